@@ -1,0 +1,33 @@
+# Two commands do everything on a fresh clone: `make demo` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup demo test lint bench clean
+
+setup: $(STAMP)
+
+# Every install goes through constraints.txt, so the resolver never picks another torch
+# (torch==2.13.0 is the local CPU build; anything else downloads gigabytes of CUDA).
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -c constraints.txt -e '.[dev]'
+	$(VENV)/bin/rerun analytics disable >/dev/null 2>&1 || true
+	touch $(STAMP)
+
+demo: setup
+	$(PY) -m framework run +experiment=sphere_local
+
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+test: lint
+	$(PY) -m pytest -q
+
+bench: setup
+	$(PY) benchmarks/loop_timing.py
+
+clean:
+	rm -rf $(VENV) runs/cache

@@ -1,0 +1,15 @@
+# v = -gain * L^+ e with the full 6x6 interaction matrix estimated at teach-in.
+# Lengths are fractions of the scene's working distance (camera-to-surface distance).
+gain: 0.3
+interaction: full
+probe_translation: 0.04      # finite-difference step for L
+probe_rotation_deg: 3.0
+max_translation: 0.05        # twist saturation per control period (one common factor)
+max_rotation_deg: 4.0
+tolerance_translation: 0.006 # arrival: |L^+ e| within these for settle_steps cycles
+tolerance_rotation_deg: 0.3
+settle_steps: 3
+max_iterations: 300
+lost_below: 3
+diverge_ratio: 4.0
+max_points: 200

@@ -1,0 +1,2 @@
+# Servo straight to the goal view, no switching (single-view IBVS baseline).
+name: fixed

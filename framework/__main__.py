@@ -1,0 +1,51 @@
+"""Command line: ``python -m framework <verb> ...``.
+
+run [overrides]        one run (Hydra; add -m for a sweep)
+plugins                every registered plugin: kind, name, where it comes from
+"""
+
+from __future__ import annotations
+
+import sys
+
+USAGE = "usage: python -m framework {run [hydra overrides] | plugins}"
+
+
+def _plugins() -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from framework.registry import load_registry
+
+    table = Table(title="registered plugins")
+    for col in ("kind", "name", "source", "description"):
+        table.add_column(col)
+    for spec in load_registry().specs():
+        table.add_row(spec.kind, spec.name, spec.source, spec.description)
+    Console(width=max(Console().width, 140)).print(table)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(USAGE, file=sys.stderr if not argv else sys.stdout)
+        return 2 if not argv else 0
+    verb, rest = argv[0], argv[1:]
+    if verb == "run":
+        from framework.app import hydra_main
+
+        sys.argv = [f"{sys.argv[0]} run", *rest]
+        hydra_main()
+        return 0
+    if verb == "plugins":
+        if rest:
+            print(f"error: 'plugins' takes no arguments, got {' '.join(rest)}", file=sys.stderr)
+            return 2
+        return _plugins()
+    print(f"error: unknown verb '{verb}'; {USAGE}", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,245 @@
+"""One run, from a composed config to ``result.json``: the Hydra application behind
+``python -m framework run``.
+
+Everything a config names is checked before anything runs (schemas, plugin names and their
+settings, the task's view ids); only then is the scene built, the reference views taught
+(cached) and the loop started. ``result.json`` is written atomically at the end, and also when
+the run fails, so a sweep always has one per job.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from framework.cache import Cache, atomic_write_json
+from framework.control import Controller, ControlSettings
+from framework.errors import ConfigError, UserError
+from framework.geometry import random_perturbation
+from framework.matching import Matcher, MatcherSettings
+from framework.registry import Registry, load_registry
+from framework.runner import RunInfo, Servo, StopRule
+from framework.schema import Config, validate
+from framework.types import GridView
+from framework.views import teach
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+
+def _resolve(name: str, grid: dict[str, GridView], named: dict[str, np.ndarray], what: str):
+    if name in grid:
+        return grid[name].pose
+    if name in named:
+        return named[name]
+    examples = ", ".join(list(named)[:4] + list(grid)[:3])
+    raise ConfigError(
+        f"{what}: '{name}' is neither a reference-view id nor a named pose of this scene "
+        f"(e.g. {examples}; see views.json of a run for all ids)"
+    )
+
+
+def execute(
+    raw: DictConfig | dict,
+    output_dir: Path,
+    overrides: list[str] | None = None,
+    registry: Registry | None = None,
+) -> dict[str, Any]:
+    """Run one task and write ``result.json``, ``views.json`` and ``run.rrd`` to
+    ``output_dir``. Returns the result."""
+    output_dir = Path(output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    started = time.time()
+    header: dict[str, Any] = {"overrides": list(overrides or [])}
+    try:
+        cfg = validate(raw)
+        header.update(seed=cfg.seed, experiment=cfg.experiment)
+        registry = registry or load_registry(cfg.plugins)
+        # Every plugin group is checked before anything is built.
+        for kind, group in (
+            ("simulator", cfg.simulator),
+            ("extractor", cfg.extractor),
+            ("strategy", cfg.strategy),
+        ):
+            registry.settings(kind, group)
+            header[kind] = group["name"]
+        result = _run(cfg, registry, output_dir, header)
+    except UserError as exc:
+        atomic_write_json(output_dir / "result.json", _failed(header, "error", str(exc), started))
+        raise
+    except KeyboardInterrupt:
+        atomic_write_json(
+            output_dir / "result.json", _failed(header, "interrupted", "interrupted", started)
+        )
+        raise
+    except Exception as exc:
+        msg = f"{type(exc).__name__}: {exc}"
+        atomic_write_json(output_dir / "result.json", _failed(header, "error", msg, started))
+        raise
+    result = {**header, **result, "wall_time_s": time.time() - started}
+    atomic_write_json(output_dir / "result.json", result)
+    return result
+
+
+def _failed(header: dict, status: str, reason: str, started: float) -> dict[str, Any]:
+    return {
+        **header,
+        "status": status,
+        "reason": reason,
+        "iterations": 0,
+        "view_sequence": [],
+        "final_error": None,
+        "timing_ms": {},
+        "matches": {"min": 0, "median": 0.0, "final": 0},
+        "wall_time_s": time.time() - started,
+    }
+
+
+def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dict[str, Any]:
+    cache = Cache(cfg.cache_dir)
+    c = cfg.controller
+    control = ControlSettings(
+        gain=c.gain,
+        interaction=c.interaction,
+        probe_translation=c.probe_translation,
+        probe_rotation_deg=c.probe_rotation_deg,
+        max_translation=c.max_translation,
+        max_rotation_deg=c.max_rotation_deg,
+    )
+    if c.interaction not in ("full", "diagonal"):
+        raise ConfigError(f"controller.interaction: '{c.interaction}'; allowed: full, diagonal")
+    stop = StopRule(
+        tolerance_translation=c.tolerance_translation,
+        tolerance_rotation_deg=c.tolerance_rotation_deg,
+        settle_steps=c.settle_steps,
+        max_iterations=c.max_iterations,
+        lost_below=c.lost_below,
+        diverge_ratio=c.diverge_ratio,
+    )
+    strategy = registry.create("strategy", cfg.strategy)
+    extractor = registry.create("extractor", cfg.extractor)
+    sim = registry.create("simulator", cfg.simulator, cache_dir=Path(cfg.cache_dir))
+    with sim:
+        grid = {gv.id: gv for gv in sim.reference_grid()}
+        named = sim.named_poses()
+        goal_pose = _resolve(cfg.task.goal, grid, named, "task.goal")
+        if cfg.task.goal not in grid:
+            grid[cfg.task.goal] = GridView(cfg.task.goal, goal_pose)
+        if cfg.task.start:
+            start_pose = _resolve(cfg.task.start, grid, named, "task.start")
+        else:
+            rng = np.random.default_rng(cfg.seed)
+            wd = sim.working_distance
+            start_pose = goal_pose @ random_perturbation(
+                rng, cfg.task.perturb_translation * wd, cfg.task.perturb_rotation_deg
+            )
+        matcher = Matcher(extractor.norm, sim.intrinsics, MatcherSettings(**asdict(cfg.matcher)))
+        needed = strategy.views_needed(cfg.task.goal, list(grid))
+        settings_key = {
+            "simulator": cfg.simulator,
+            "extractor": cfg.extractor,
+            "matcher": asdict(cfg.matcher),
+            "probe": [c.probe_translation, c.probe_rotation_deg, c.max_points],
+        }
+        views = teach(
+            sim,
+            extractor,
+            matcher,
+            [grid[v] for v in needed],
+            control,
+            c.max_points,
+            cache,
+            settings_key,
+        )
+        if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
+            raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
+        _write_views_json(output_dir / "views.json", views)
+        info = RunInfo(
+            output_dir,
+            OmegaConf.to_container(OmegaConf.structured(cfg)),
+            sim,
+            views,
+            start_pose,
+            cfg.task.goal,
+        )
+        pm = registry.pm
+        recorder = None
+        if cfg.recording.enabled:
+            from framework.recording import RerunRecorder
+
+            recorder = RerunRecorder(
+                output_dir / "run.rrd",
+                cfg.recording,
+                properties={
+                    "overrides": " ".join(header["overrides"]) or "(none)",
+                    **{k: str(header[k]) for k in ("simulator", "extractor", "strategy")},
+                },
+            )
+            pm.register(recorder)
+        try:
+            servo = Servo(
+                sim,
+                extractor,
+                matcher,
+                Controller(control, sim.working_distance, sim.controllable),
+                strategy,
+                stop,
+                c.max_points,
+                hook=pm.hook,
+            )
+            result = servo.run(info)
+        finally:
+            if recorder is not None:
+                pm.unregister(recorder)
+    result["start"] = cfg.task.start or f"{cfg.task.goal} perturbed (seed {cfg.seed})"
+    result["goal"] = cfg.task.goal
+    return result
+
+
+def _write_views_json(path: Path, views: dict) -> None:
+    atomic_write_json(
+        path,
+        {
+            "views": [
+                {
+                    "id": v.id,
+                    "pose": np.round(v.pose, 9).tolist(),
+                    "features": len(v.features),
+                    "neighbours": [],
+                }
+                for v in views.values()
+            ]
+        },
+    )
+
+
+def hydra_main() -> None:
+    """``python -m framework run [overrides]``: compose the config with Hydra and run."""
+    import hydra
+    from hydra.core.hydra_config import HydraConfig
+
+    @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
+    def _task(cfg: DictConfig) -> None:
+        hc = HydraConfig.get()
+        out = Path(hc.runtime.output_dir)
+        try:
+            result = execute(cfg, out, list(hc.overrides.task))
+        except UserError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
+        except KeyboardInterrupt:
+            print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
+            sys.exit(130)
+        err = result["final_error"]
+        print(
+            f"{result['status']}: {result['iterations']} iterations, "
+            f"final error {err['translation_m']:.4f} m / {err['rotation_deg']:.2f} deg, "
+            f"views {' -> '.join(result['view_sequence'])}; {out}"
+        )
+
+    _task()

@@ -1,0 +1,84 @@
+"""The artefact cache under ``runs/cache/``: content-keyed, written atomically, locked.
+
+A key is a digest of every setting that changes the artefact, so a changed setting builds a
+new artefact and an unchanged one is reused. Writers build into a temporary file and rename it
+into place under a file lock: parallel jobs never build the same artefact twice and never read
+a half-written one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, TypeVar
+
+from filelock import FileLock
+
+T = TypeVar("T")
+
+
+def digest(*parts: Any) -> str:
+    """A short stable digest of JSON-able parts (dict order does not matter)."""
+    text = json.dumps(parts, sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    """Call ``write(tmp)`` for a temporary file beside ``path``, then rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_json(path: Path, data: Any) -> None:
+    def write(tmp: Path) -> None:
+        tmp.write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+
+    atomic_write(path, write)
+
+
+def _json_default(obj: Any) -> Any:
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+class Cache:
+    """Artefacts by kind and key: ``root/kind/key.suffix``."""
+
+    def __init__(self, root: Path | str):
+        self.root = Path(root)
+
+    def path(self, kind: str, key: str, suffix: str) -> Path:
+        return self.root / kind / f"{key}{suffix}"
+
+    def get_or_build(
+        self,
+        kind: str,
+        key: str,
+        suffix: str,
+        build: Callable[[Path], None],
+        load: Callable[[Path], T],
+    ) -> T:
+        """Load the artefact, building it first (once, under a lock) when it is missing."""
+        path = self.path(kind, key, suffix)
+        if path.is_file():
+            return load(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with FileLock(str(path) + ".lock"):
+            if not path.is_file():
+                atomic_write(path, build)
+        return load(path)

@@ -1,0 +1,178 @@
+"""The plugin manager: one registry per kind of part, filled through the hooks.
+
+In-tree plugins and third-party packages are loaded the same way, from the
+``large_view_servoing`` entry-point group; the in-tree modules are also registered directly
+when the package metadata is missing (a source checkout that was not installed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import pluggy
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from framework import hookspecs
+from framework.errors import ConfigError, PluginNotFound
+
+KINDS = ("simulator", "extractor", "estimator", "strategy")
+_HOOKS = {
+    "simulator": "register_simulators",
+    "extractor": "register_extractors",
+    "estimator": "register_estimators",
+    "strategy": "register_strategies",
+}
+#: The in-tree plugins, by entry-point name (the same names as in pyproject.toml).
+BUILTIN = {
+    "globe": "plugins.simulators.globe",
+    "globe_pybullet": "plugins.simulators.globe_pybullet",
+    "opencv_features": "plugins.extractors.opencv_features",
+    "fixed": "plugins.strategies.fixed",
+}
+
+
+@dataclass(frozen=True)
+class PluginSpec:
+    """One registered part."""
+
+    kind: str
+    name: str
+    factory: Callable[..., Any]
+    config: type | None
+    source: str
+    description: str = ""
+
+
+class Registry:
+    """Registered parts by kind and name, built from a pluggy plugin manager."""
+
+    def __init__(self, pm: pluggy.PluginManager):
+        self.pm = pm
+        self._specs: dict[str, dict[str, PluginSpec]] = {k: {} for k in KINDS}
+        dists = {id(plugin): dist for plugin, dist in pm.list_plugin_distinfo()}
+        for kind, hook_name in _HOOKS.items():
+            for impl in getattr(pm.hook, hook_name).get_hookimpls():
+                source = _source(impl.plugin, impl.plugin_name, dists.get(id(impl.plugin)))
+                impl.function(register=self._registrar(kind, source))
+
+    def _registrar(self, kind: str, source: str) -> Callable[..., None]:
+        def register(
+            name: str, factory: Callable[..., Any], config: type | None = None, description=""
+        ) -> None:
+            if name in self._specs[kind]:
+                other = self._specs[kind][name].source
+                raise PluginNotFound(f"{kind} '{name}' is registered twice ({other}; {source})")
+            if config is not None and not dataclasses.is_dataclass(config):
+                raise TypeError(f"{kind} '{name}': config must be a dataclass type")
+            doc = description or ((factory.__doc__ or "").strip().splitlines() or [""])[0]
+            self._specs[kind][name] = PluginSpec(kind, name, factory, config, source, doc)
+
+        return register
+
+    def names(self, kind: str) -> list[str]:
+        return sorted(self._specs[kind])
+
+    def specs(self) -> list[PluginSpec]:
+        return [s for kind in KINDS for s in sorted(self._specs[kind].values(), key=_name)]
+
+    def get(self, kind: str, name: str) -> PluginSpec:
+        try:
+            return self._specs[kind][name]
+        except KeyError:
+            available = ", ".join(self.names(kind)) or "none"
+            raise PluginNotFound(
+                f"unknown {kind} '{name}'; available {kind}s: {available}"
+            ) from None
+
+    def settings(self, kind: str, group: DictConfig | dict) -> tuple[PluginSpec, Any]:
+        """Validate a config group (``name`` plus the plugin's own keys) against the plugin's
+        schema; returns the spec and the typed settings object."""
+        group = OmegaConf.create(group) if isinstance(group, dict) else group
+        name = group.get("name")
+        if not name:
+            raise ConfigError(
+                f"{kind}.name is missing; available {kind}s: "
+                f"{', '.join(self.names(kind)) or 'none'}"
+            )
+        spec = self.get(kind, str(name))
+        params = {
+            k: v for k, v in OmegaConf.to_container(group, resolve=True).items() if k != "name"
+        }
+        if spec.config is None:
+            if params:
+                raise ConfigError(f"{kind} '{name}' takes no settings, got: {', '.join(params)}")
+            return spec, None
+        try:
+            merged = OmegaConf.merge(OmegaConf.structured(spec.config), params)
+            return spec, OmegaConf.to_object(merged)
+        except OmegaConfBaseException as exc:
+            raise ConfigError(_omegaconf_message(kind, exc, spec.config)) from None
+
+    def create(self, kind: str, group: DictConfig | dict, **context: Any) -> Any:
+        """Build the part a config group names, passing ``context`` to its factory."""
+        spec, settings = self.settings(kind, group)
+        return spec.factory(settings, **context)
+
+
+def _name(spec: PluginSpec) -> str:
+    return spec.name
+
+
+def _source(plugin: object, plugin_name: str, dist: Any) -> str:
+    module = getattr(plugin, "__name__", type(plugin).__name__)
+    if module.startswith("plugins."):
+        return f"in-tree ({module})"
+    if dist is not None:
+        return f"package {dist.project_name} {dist.version} ({module})"
+    return f"registered at run time ({module})"
+
+
+def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> str:
+    key = getattr(exc, "full_key", None) or getattr(exc, "key", None) or "?"
+    fields = ", ".join(f.name for f in dataclasses.fields(schema))
+    msg = str(exc).splitlines()[0]
+    return f"{kind}.{key}: {msg} (allowed keys: {fields})"
+
+
+def plugin_manager(extra: list[object] | None = None) -> pluggy.PluginManager:
+    """A plugin manager with the hook specs, every entry-point plugin, the in-tree plugins and
+    ``extra`` plugin objects (for tests and embedding)."""
+    pm = pluggy.PluginManager(hookspecs.PROJECT)
+    pm.add_hookspecs(hookspecs)
+    pm.load_setuptools_entrypoints(hookspecs.PROJECT)
+    for name, module in BUILTIN.items():
+        if pm.get_plugin(name) is None:
+            pm.register(importlib.import_module(module), name=name)
+    for plugin in extra or []:
+        pm.register(plugin)
+    return pm
+
+
+_EXTRA: list[object] = []
+
+
+def add_plugin(plugin: object) -> None:
+    """Register a plugin object for every registry built afterwards in this process (used by
+    tests and by scripts that embed the framework)."""
+    _EXTRA.append(plugin)
+
+
+def remove_plugin(plugin: object) -> None:
+    _EXTRA.remove(plugin)
+
+
+def load_registry(modules: list[str] | tuple[str, ...] = ()) -> Registry:
+    """The registry of every installed plugin, the in-tree ones, those added with
+    :func:`add_plugin`, and the importable modules named in ``modules`` (config ``plugins``)."""
+    extra = list(_EXTRA)
+    for name in modules:
+        try:
+            extra.append(importlib.import_module(name))
+        except ImportError as exc:
+            raise ConfigError(f"plugins: cannot import plugin module '{name}' ({exc})") from None
+    return Registry(plugin_manager(extra))

@@ -1,0 +1,105 @@
+"""Structured-config schemas: the shape of every config a run accepts.
+
+The plugin groups (``simulator``, ``extractor``, ``strategy``, ``estimator``) hold a ``name``
+and the plugin's own keys; those are validated against the schema the plugin registered
+(:meth:`framework.registry.Registry.settings`). Everything else is validated here, before
+anything runs: a wrong type or an unknown key is one clear line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from framework.errors import ConfigError
+
+
+@dataclass
+class ControllerConfig:
+    """IBVS on the decoupled moments; lengths are fractions of the working distance."""
+
+    gain: float = 0.3
+    #: full: the estimated 6x6 interaction matrix; diagonal: only its diagonal (comparison).
+    interaction: str = "full"
+    probe_translation: float = 0.04
+    probe_rotation_deg: float = 3.0
+    max_translation: float = 0.05
+    max_rotation_deg: float = 4.0
+    tolerance_translation: float = 0.006
+    tolerance_rotation_deg: float = 0.3
+    settle_steps: int = 3
+    max_iterations: int = 300
+    lost_below: int = 3
+    diverge_ratio: float = 4.0
+    #: f_alpha/f_beta are O(n^2): larger matched sets are subsampled to this many features.
+    max_points: int = 200
+
+
+@dataclass
+class MatcherConfig:
+    """Lowe's ratio test, then a RANSAC fundamental matrix when enough matches remain."""
+
+    ratio: float = 0.8
+    ransac_px: float = 1.0
+    ransac_min: int = 15
+
+
+@dataclass
+class TaskConfig:
+    """Where the camera starts and which reference view it must reach.
+
+    ``goal`` and ``start`` take reference-view ids or named poses of the scene. Without a
+    ``start``, the camera starts at the goal displaced by ``perturb_translation`` (fraction of
+    the working distance) and ``perturb_rotation_deg`` in random directions drawn from
+    ``seed``.
+    """
+
+    goal: str = "lat+30_lon+015"
+    start: str = ""
+    perturb_translation: float = 0.1
+    perturb_rotation_deg: float = 10.0
+
+
+@dataclass
+class RecordingConfig:
+    """The Rerun recording ``run.rrd`` of every run."""
+
+    enabled: bool = True
+    #: JPEG quality of the logged camera images.
+    jpeg_quality: int = 80
+    #: Log every n-th image (scalars are logged every step).
+    image_every: int = 1
+
+
+@dataclass
+class Config:
+    simulator: dict[str, Any] = field(default_factory=lambda: {"name": "globe"})
+    extractor: dict[str, Any] = field(default_factory=lambda: {"name": "sift"})
+    strategy: dict[str, Any] = field(default_factory=lambda: {"name": "fixed"})
+    estimator: dict[str, Any] = field(default_factory=dict)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    matcher: MatcherConfig = field(default_factory=MatcherConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+    recording: RecordingConfig = field(default_factory=RecordingConfig)
+    seed: int = 0
+    #: Teach-in views, textures, datasets and models, keyed by their settings.
+    cache_dir: str = "runs/cache"
+    #: Extra plugin modules to import and register (no packaging needed).
+    plugins: list[str] = field(default_factory=list)
+    #: A free-form label carried into result.json (e.g. the experiment's name).
+    experiment: str = ""
+
+
+def validate(cfg: DictConfig | dict) -> Config:
+    """The typed config, or :class:`ConfigError` naming the offending key."""
+    raw = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
+    raw = {k: v for k, v in raw.items() if k != "hydra"}
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(Config), raw)
+        return OmegaConf.to_object(merged)
+    except OmegaConfBaseException as exc:
+        key = getattr(exc, "full_key", None) or "?"
+        raise ConfigError(f"{key}: {str(exc).splitlines()[0]}") from None

@@ -1,0 +1,84 @@
+"""The simulator interface: a camera that renders what it sees and moves by a twist.
+
+A simulator is a plugin (see :mod:`framework.hookspecs`). It serves a free camera as well as a
+camera carried by a robot arm: the loop only renders, reads and sets the camera pose, applies a
+twist for one control period, and saves and restores the whole state (for look-ahead such as
+the oracle estimator).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any
+
+import numpy as np
+
+from framework.geometry import apply_twist
+from framework.types import Frame, GridView, Intrinsics
+
+
+class Simulator(ABC):
+    """Base class of every simulator plugin."""
+
+    #: Which twist components the camera can actually produce (vx, vy, vz, wx, wy, wz).
+    #: A free camera has all six; a 5-DOF arm leaves one out.
+    controllable: tuple[bool, ...] = (True,) * 6
+
+    @property
+    @abstractmethod
+    def intrinsics(self) -> Intrinsics:
+        """The camera's intrinsics (fixed for the simulator's life)."""
+
+    @property
+    @abstractmethod
+    def working_distance(self) -> float:
+        """Camera-to-surface distance at the reference views, in metres.
+
+        Tolerances and perturbations in configs are fractions of it, so one config serves
+        scenes of any size.
+        """
+
+    @abstractmethod
+    def render(self) -> Frame:
+        """Render the current camera view."""
+
+    @abstractmethod
+    def get_pose(self) -> np.ndarray:
+        """The camera pose T_wc (4x4)."""
+
+    @abstractmethod
+    def set_pose(self, pose: np.ndarray) -> None:
+        """Place the camera (teleport: no dynamics)."""
+
+    @abstractmethod
+    def reference_grid(self) -> list[GridView]:
+        """Poses of the scene's reference-view grid, each with a stable id."""
+
+    def apply_twist(self, twist: np.ndarray, dt: float = 1.0) -> None:
+        """Move the camera by a twist in its own frame for one control period ``dt``."""
+        self.set_pose(apply_twist(self.get_pose(), twist, dt))
+
+    def named_poses(self) -> dict[str, np.ndarray]:
+        """Poses a task may name instead of a grid id (e.g. ``north_pole``)."""
+        return {}
+
+    def save_state(self) -> Any:
+        """An opaque snapshot of everything that moves."""
+        return self.get_pose().copy()
+
+    def restore_state(self, state: Any) -> None:
+        """Return to a snapshot taken by :meth:`save_state`."""
+        self.set_pose(np.asarray(state))
+
+    def scene_description(self) -> dict[str, Any]:
+        """What a recorder needs to draw the scene in 3D (e.g. ``{"sphere_radius": 1.0}``)."""
+        return {}
+
+    def close(self) -> None:  # noqa: B027 (optional: most backends hold nothing)
+        """Release backend resources."""
+
+    def __enter__(self) -> Simulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

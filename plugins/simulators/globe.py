@@ -1,0 +1,98 @@
+"""``globe``: analytic ray-sphere rendering of a textured globe (numpy + OpenCV remap).
+
+Every pixel's ray is intersected with the sphere in closed form; the hit point's longitude and
+latitude sample a prefiltered equirectangular texture bilinearly (``cv2.remap``). Fast (a few
+ms at 320x240) and free of the aliasing of nearest-neighbour texture lookup.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from framework import hookimpl
+from framework.simulator import Simulator
+from framework.types import Frame, GridView, Intrinsics
+from plugins.simulators import globe_scene
+from plugins.simulators.globe_scene import GlobeConfig
+
+_PAD = 4  # texture columns wrapped around on each side, for bilinear lookups across lon 180
+
+
+class GlobeSimulator(Simulator):
+    """Free 6-DOF camera around an analytically rendered textured sphere."""
+
+    def __init__(self, cfg: GlobeConfig, cache_dir: Path):
+        globe_scene.validate(cfg)
+        self.cfg = cfg
+        self._intrinsics = globe_scene.intrinsics(cfg)
+        texture = globe_scene.load_texture(cfg, cache_dir)
+        self._texture = np.concatenate((texture[:, -_PAD:], texture, texture[:, :_PAD]), axis=1)
+        self._tex_h, self._tex_w = texture.shape[:2]
+        K = self._intrinsics
+        u, v = np.meshgrid(np.arange(K.width), np.arange(K.height))
+        rays = np.stack(((u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u, float)), -1)
+        self._rays = (rays / np.linalg.norm(rays, axis=-1, keepdims=True)).reshape(-1, 3)
+        self._grid = globe_scene.grid(cfg)
+        self._pose = self._grid[0].pose.copy()
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return self._intrinsics
+
+    @property
+    def working_distance(self) -> float:
+        return (self.cfg.distance - 1.0) * self.cfg.radius
+
+    def get_pose(self) -> np.ndarray:
+        return self._pose.copy()
+
+    def set_pose(self, pose: np.ndarray) -> None:
+        self._pose = np.array(pose, dtype=float)
+
+    def reference_grid(self) -> list[GridView]:
+        return list(self._grid)
+
+    def named_poses(self) -> dict[str, np.ndarray]:
+        return globe_scene.named_poses(self.cfg)
+
+    def scene_description(self) -> dict:
+        return {"sphere_radius": self.cfg.radius}
+
+    def render(self) -> Frame:
+        K, R = self._intrinsics, self.cfg.radius
+        o = self._pose[:3, 3]
+        d = self._rays @ self._pose[:3, :3].T
+        b = d @ o
+        disc = b * b - (o @ o - R * R)
+        hit = disc >= 0.0
+        t = -b - np.sqrt(np.where(hit, disc, 0.0))
+        hit &= t > 0.0
+        p = o + t[:, None] * d
+        lon = np.arctan2(p[:, 1], p[:, 0])
+        lat = np.arcsin(np.clip(p[:, 2] / R, -1.0, 1.0))
+        map_x = (lon + np.pi) / (2.0 * np.pi) * self._tex_w - 0.5 + _PAD
+        map_y = (0.5 * np.pi - lat) / np.pi * self._tex_h - 0.5
+        shape = (K.height, K.width)
+        image = cv2.remap(
+            self._texture,
+            map_x.reshape(shape).astype(np.float32),
+            map_y.reshape(shape).astype(np.float32),
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        )
+        mask = hit.reshape(shape)
+        image[~mask] = 0
+        return Frame(image, mask)
+
+
+def create(cfg: GlobeConfig, cache_dir: Path, **_: object) -> GlobeSimulator:
+    """Analytic ray-sphere globe with bilinear sampling of a prefiltered texture."""
+    return GlobeSimulator(cfg, Path(cache_dir))
+
+
+@hookimpl
+def register_simulators(register):
+    register("globe", create, config=GlobeConfig)
