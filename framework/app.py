@@ -9,6 +9,8 @@ the run fails, so a sweep always has one per job.
 
 from __future__ import annotations
 
+import json
+import logging
 import sys
 import time
 from dataclasses import asdict
@@ -30,6 +32,7 @@ from framework.types import GridView
 from framework.views import teach
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+log = logging.getLogger(__name__)
 
 
 def _resolve(name: str, grid: dict[str, GridView], named: dict[str, np.ndarray], what: str):
@@ -236,6 +239,7 @@ def hydra_main() -> None:
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
             sys.exit(130)
         err = result["final_error"]
+        log.info("result: %s", json.dumps(result))
         print(
             f"{result['status']}: {result['iterations']} iterations, "
             f"final error {err['translation_m']:.4f} m / {err['rotation_deg']:.2f} deg, "

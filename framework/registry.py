@@ -21,6 +21,12 @@ from framework import hookspecs
 from framework.errors import ConfigError, PluginNotFound
 
 KINDS = ("simulator", "extractor", "estimator", "strategy")
+PLURAL = {
+    "simulator": "simulators",
+    "extractor": "extractors",
+    "estimator": "estimators",
+    "strategy": "strategies",
+}
 _HOOKS = {
     "simulator": "register_simulators",
     "extractor": "register_extractors",
@@ -86,7 +92,7 @@ class Registry:
         except KeyError:
             available = ", ".join(self.names(kind)) or "none"
             raise PluginNotFound(
-                f"unknown {kind} '{name}'; available {kind}s: {available}"
+                f"unknown {kind} '{name}'; available {PLURAL[kind]}: {available}"
             ) from None
 
     def settings(self, kind: str, group: DictConfig | dict) -> tuple[PluginSpec, Any]:
@@ -96,7 +102,7 @@ class Registry:
         name = group.get("name")
         if not name:
             raise ConfigError(
-                f"{kind}.name is missing; available {kind}s: "
+                f"{kind}.name is missing; available {PLURAL[kind]}: "
                 f"{', '.join(self.names(kind)) or 'none'}"
             )
         spec = self.get(kind, str(name))

@@ -1,0 +1,356 @@
+"""The Rerun recording ``run.rrd`` of one servo run, as a lifecycle-hook plugin.
+
+:class:`RerunRecorder` implements the lifecycle hooks of :mod:`framework.hookspecs`; register an
+instance with the plugin manager for one run and the loop never knows it is recorded. Each
+recorder owns its own :class:`rerun.RecordingStream` that writes straight to a file: it never
+touches the global recording, never spawns a viewer and opens no network connection. The file
+is complete (footer written, stream closed) when :meth:`RerunRecorder.on_run_end` returns;
+open it with ``rerun run.rrd``.
+
+Entity layout (time-varying entities are on the sequence timeline ``iteration`` = the step's
+iteration; ``static`` ones are logged once at run start):
+
+======================================  ==============================  =======================
+Entity path                             Archetype                       When
+======================================  ==============================  =======================
+``world``                               ViewCoordinates (RH, z up)      static
+``world/scene``                         Ellipsoids3D (the sphere)       static, if the scene
+                                                                        has ``sphere_radius``
+``world/views/<id>``                    Transform3D (T_wc) + Pinhole    static, every view
+``world/views/<goal>/image``            EncodedImage (JPEG)             static, goal view only
+``world/goal``                          Transform3D + TransformAxes3D   static
+``world/camera``                        Pinhole (static), Transform3D   every step
+``world/camera/image``                  EncodedImage (JPEG)             every ``image_every``
+                                                                        steps (and the last)
+``world/camera/image/keypoints``        Points2D, pixels                with the image
+``world/camera/image/matches``          Points2D, pixels                with the image
+``world/camera/image/flow``             Arrows2D, each match to its     with the image
+                                        reference position, pixels
+``world/trajectory``                    LineStrips3D, path so far       every step
+``errors/<name>``                       Scalars, ``moments.NAMES``      every step (*)
+``matches/count``                       Scalars                         every step
+``task_error/translation_m``            Scalars                         every step
+``task_error/rotation_deg``             Scalars                         every step
+``timing_ms/<stage>``                   Scalars, ``runner.STAGES``      every step
+``view/current``                        Scalars, index in ``run.views`` every step
+``view/id``                             TextLog, the current view's id  when it changes
+``events``                              TextLog: start, switches, end   on events
+``config``                              TextDocument (JSON)             static
+``result``                              TextDocument (JSON)             static, at run end
+======================================  ==============================  =======================
+
+(*) All ``Scalars`` entities are buffered and sent column-wise every :data:`SCALAR_BATCH` steps
+and at the end, which keeps the per-step cost near 1 ms; the Pinhole of ``world/camera`` and the
+colours and radii of the 2D overlays and the trajectory are static, only positions go per step.
+
+View ids are escaped with :func:`rerun.escape_entity_path_part` (``lat+30_lon+015`` becomes
+``world/views/lat\\+30_lon\\+015``).
+
+Recording properties: ``run`` holds the ``properties`` given to the recorder (overrides and the
+like), ``task`` the goal, the number of views, the simulator and its working distance. The
+recording name is the name of the run's output directory.
+
+Camera frames follow :mod:`framework.types`: ``T_wc`` maps camera to world coordinates and the
+camera is OpenCV's RDF frame, which is also the Pinhole's default ``camera_xyz``. Matched
+positions are normalised coordinates in :class:`framework.types.MatchedSet`; they are drawn in
+pixels (``u = x fx + cx``).
+"""
+
+from __future__ import annotations
+
+import json
+import uuid
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import rerun as rr
+
+from framework.hookspecs import hookimpl
+from framework.moments import NAMES
+from framework.runner import RunInfo, StepRecord
+from framework.schema import RecordingConfig
+from framework.types import Intrinsics
+
+APPLICATION_ID = "large_view_servoing"
+TIMELINE = "iteration"
+#: Scalars are buffered and sent column-wise every this many steps (and at run end): one
+#: ``rr.log`` per scalar would cost ~60 us each, a third of the per-step budget.
+SCALAR_BATCH = 10
+
+_KEYPOINT_COLOR = (255, 200, 0)
+_MATCH_COLOR = (0, 255, 80)
+_FLOW_COLOR = (0, 200, 255)
+_VIEW_COLOR = (150, 150, 150)
+_GOAL_COLOR = (255, 60, 60)
+_CAMERA_COLOR = (0, 160, 255)
+_TRAJECTORY_COLOR = (255, 140, 0)
+_SCENE_COLOR = (80, 120, 200)
+
+
+def encode_jpeg(image: np.ndarray, quality: int) -> rr.EncodedImage:
+    """An RGB uint8 image as a JPEG :class:`rerun.EncodedImage` (OpenCV's encoder is the
+    fastest here: about 0.5 ms at 320x240, half of ``rr.Image(...).compress``)."""
+    bgr = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2BGR)
+    ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise RuntimeError("JPEG encoding failed")
+    return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
+
+
+def pinhole(K: Intrinsics, image_plane_distance: float, color: tuple[int, int, int]) -> rr.Pinhole:
+    """A Pinhole for the intrinsics (camera_xyz defaults to RDF, OpenCV's frame)."""
+    return rr.Pinhole(
+        image_from_camera=K.matrix,
+        resolution=[K.width, K.height],
+        image_plane_distance=image_plane_distance,
+        color=color,
+    )
+
+
+def transform(pose: np.ndarray) -> rr.Transform3D:
+    """A Transform3D (parent from child) for a pose T_wc."""
+    T = np.asarray(pose, dtype=float)
+    return rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3])
+
+
+def to_pixels(K: Intrinsics, xy: np.ndarray) -> np.ndarray:
+    """Normalised image coordinates (n, 2) -> pixels (n, 2)."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    return np.column_stack((xy[:, 0] * K.fx + K.cx, xy[:, 1] * K.fy + K.cy))
+
+
+def _text(value: Any) -> str:
+    return json.dumps(value, indent=2, sort_keys=True, default=str)
+
+
+class RerunRecorder:
+    """Writes one ``.rrd`` per run from the lifecycle hooks.
+
+    ``path`` is the file to write (e.g. ``run_dir / "run.rrd"``), created with its parent
+    directory at construction; ``settings`` the run's :class:`RecordingConfig` (with
+    ``enabled=False`` the recorder writes nothing); ``recording_id`` the recording's id (a
+    fresh UUID when ``None``); ``properties`` recording properties such as the command-line
+    overrides. One recorder serves one run: after :meth:`on_run_end` (or :meth:`close`) the
+    stream is closed and further hook calls are ignored.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        settings: RecordingConfig,
+        recording_id: str | None = None,
+        properties: dict[str, str] | None = None,
+    ):
+        self.path = Path(path)
+        self.settings = settings
+        self.properties = dict(properties or {})
+        self.recording_id = recording_id or str(uuid.uuid4())
+        self._every = max(1, int(settings.image_every))
+        self._quality = int(np.clip(settings.jpeg_quality, 1, 100))
+        self._intrinsics: Intrinsics | None = None
+        self._view_index: dict[str, int] = {}
+        self._trajectory: list[np.ndarray] = []
+        self._steps = 0
+        self._last_view: str | None = None
+        self._pending: StepRecord | None = None  # last step whose image was not logged
+        self._scalars: dict[str, tuple[list[int], list[float]]] = {}
+        self._stream: rr.RecordingStream | None = None
+        if settings.enabled:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            stream = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id)
+            stream.save(self.path)
+            self._stream = stream
+
+    @property
+    def is_open(self) -> bool:
+        """Whether the stream still accepts data."""
+        return self._stream is not None
+
+    # -- lifecycle hooks ---------------------------------------------------------------------
+
+    @hookimpl
+    def on_run_start(self, run: RunInfo) -> None:
+        rec = self._stream
+        if rec is None:
+            return
+        sim = run.simulator
+        K = sim.intrinsics
+        wd = float(sim.working_distance)
+        self._intrinsics = K
+        self._view_index = {view_id: i for i, view_id in enumerate(run.views)}
+
+        rec.send_recording_name(Path(run.output_dir).name or str(run.output_dir))
+        if self.properties:
+            values = {k: str(v) for k, v in self.properties.items()}
+            rec.send_property("run", rr.AnyValues(**values))
+        rec.send_property(
+            "task",
+            rr.AnyValues(
+                goal=str(run.goal),
+                views=len(run.views),
+                simulator=type(sim).__name__,
+                working_distance=wd,
+            ),
+        )
+        rec.log("config", rr.TextDocument(_text(run.config)), static=True)
+
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        scene = sim.scene_description()
+        if "sphere_radius" in scene:
+            r = float(scene["sphere_radius"])
+            center = np.asarray(scene.get("sphere_center", (0.0, 0.0, 0.0)), dtype=float)
+            rec.log(
+                "world/scene",
+                rr.Ellipsoids3D(
+                    centers=[center],
+                    half_sizes=[[r, r, r]],
+                    colors=[_SCENE_COLOR],
+                    fill_mode=rr.components.FillMode.MajorWireframe,
+                    line_radii=[-0.75],
+                ),
+                static=True,
+            )
+
+        for view_id, view in run.views.items():
+            is_goal = view_id == run.goal
+            entity = f"world/views/{rr.escape_entity_path_part(str(view_id))}"
+            color = _GOAL_COLOR if is_goal else _VIEW_COLOR
+            rec.log(entity, transform(view.pose), pinhole(K, 0.15 * wd, color), static=True)
+            if is_goal and view.image is not None:
+                rec.log(f"{entity}/image", encode_jpeg(view.image, self._quality), static=True)
+        rec.log(
+            "world/goal",
+            transform(run.goal_pose),
+            rr.TransformAxes3D(0.2 * wd),
+            static=True,
+        )
+        rec.log("world/camera", pinhole(K, 0.3 * wd, _CAMERA_COLOR), static=True)
+        rec.log(
+            "world/trajectory",
+            rr.LineStrips3D.from_fields(colors=[_TRAJECTORY_COLOR], radii=[-1.5]),
+            static=True,
+        )
+        image = "world/camera/image"
+        style = rr.Points2D.from_fields(colors=[_KEYPOINT_COLOR], radii=[1.5])
+        rec.log(f"{image}/keypoints", style, static=True)
+        style = rr.Points2D.from_fields(colors=[_MATCH_COLOR], radii=[2.5])
+        rec.log(f"{image}/matches", style, static=True)
+        rec.log(f"{image}/flow", rr.Arrows2D.from_fields(colors=[_FLOW_COLOR]), static=True)
+
+        rec.set_time(TIMELINE, sequence=0)
+        text = f"start: goal {run.goal}, {len(run.views)} views"
+        rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.INFO))
+
+    @hookimpl
+    def on_step(self, run: RunInfo, step: StepRecord) -> None:
+        rec = self._stream
+        if rec is None:
+            return
+        K = self._intrinsics or run.simulator.intrinsics
+        rec.set_time(TIMELINE, sequence=int(step.iteration))
+
+        pose = np.asarray(step.pose, dtype=float)
+        rec.log("world/camera", transform(pose))
+        self._trajectory.append(pose[:3, 3].astype(np.float32))
+        if len(self._trajectory) >= 2:
+            rec.log("world/trajectory", rr.LineStrips3D([np.asarray(self._trajectory)]))
+
+        if self._steps % self._every == 0:
+            self._log_image(rec, K, step)
+            self._pending = None
+        else:
+            self._pending = step
+        self._steps += 1
+
+        it = int(step.iteration)
+        error = np.asarray(step.error, dtype=float).ravel()
+        for name, value in zip(NAMES, error, strict=False):
+            self._scalar(f"errors/{name}", it, value)
+        self._scalar("matches/count", it, len(step.matched))
+        translation, rotation = step.task_error
+        self._scalar("task_error/translation_m", it, translation)
+        self._scalar("task_error/rotation_deg", it, rotation)
+        for stage, ms in step.timings_ms.items():
+            self._scalar(f"timing_ms/{stage}", it, ms)
+        self._scalar("view/current", it, self._view_index.get(step.view_id, -1))
+        if step.view_id != self._last_view:
+            rec.log("view/id", rr.TextLog(str(step.view_id)))
+            self._last_view = step.view_id
+        if self._steps % SCALAR_BATCH == 0:
+            self._send_scalars(rec)
+
+    @hookimpl
+    def on_switch(self, run: RunInfo, step: StepRecord, previous: str, chosen: str) -> None:
+        rec = self._stream
+        if rec is None:
+            return
+        rec.set_time(TIMELINE, sequence=int(step.iteration))
+        rec.log("events", rr.TextLog(f"switch {previous} -> {chosen}", level=rr.TextLogLevel.INFO))
+
+    @hookimpl
+    def on_run_end(self, run: RunInfo, result: dict[str, Any]) -> None:
+        rec = self._stream
+        if rec is None:
+            return
+        try:
+            if self._pending is not None:
+                K = self._intrinsics or run.simulator.intrinsics
+                rec.set_time(TIMELINE, sequence=int(self._pending.iteration))
+                self._log_image(rec, K, self._pending)
+                self._pending = None
+            status = str(result.get("status", "?"))
+            reason = str(result.get("reason", ""))
+            iterations = int(result.get("iterations", self._steps))
+            rec.set_time(TIMELINE, sequence=iterations)
+            level = rr.TextLogLevel.INFO if status == "converged" else rr.TextLogLevel.WARN
+            text = f"{status}: {reason}" if reason else status
+            rec.log("events", rr.TextLog(text, level=level))
+            rec.log("result", rr.TextDocument(_text(result)), static=True)
+        finally:
+            self.close()
+
+    # -- helpers -----------------------------------------------------------------------------
+
+    def _log_image(self, rec: rr.RecordingStream, K: Intrinsics, step: StepRecord) -> None:
+        # Colours and radii are static (logged at run start): only positions go per step.
+        rec.log("world/camera/image", encode_jpeg(step.frame.image, self._quality))
+        keypoints = np.asarray(step.features.positions, dtype=np.float32).reshape(-1, 2)
+        rec.log("world/camera/image/keypoints", rr.Points2D(keypoints))
+        current = to_pixels(K, step.matched.positions).astype(np.float32)
+        reference = to_pixels(K, step.matched.ref_positions).astype(np.float32)
+        rec.log("world/camera/image/matches", rr.Points2D(current))
+        flow = rr.Arrows2D(origins=current, vectors=reference - current)
+        rec.log("world/camera/image/flow", flow)
+
+    def _scalar(self, entity: str, iteration: int, value: float) -> None:
+        its, values = self._scalars.setdefault(entity, ([], []))
+        its.append(iteration)
+        values.append(float(value))
+
+    def _send_scalars(self, rec: rr.RecordingStream) -> None:
+        """Send the buffered scalars column-wise (one call per entity, not one per value)."""
+        for entity, (its, values) in self._scalars.items():
+            if its:
+                rec.send_columns(
+                    entity,
+                    indexes=[rr.TimeColumn(TIMELINE, sequence=its)],
+                    columns=rr.Scalars.columns(scalars=values),
+                )
+        self._scalars = {}
+
+    def close(self) -> None:
+        """Flush and close the file (idempotent); the ``.rrd`` is complete afterwards."""
+        rec, self._stream = self._stream, None
+        if rec is None:
+            return
+        self._send_scalars(rec)
+        rec.flush()
+        rec.disconnect()
+
+    def __enter__(self) -> RerunRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,56 @@
+"""Shared fixtures: composing configs the way the CLI does, and one artefact cache per session
+(the prefiltered texture and taught views are reused across tests)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from framework.app import CONF_DIR, execute
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def cache_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("cache")
+
+
+def compose_config(overrides: list[str]):
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=overrides)
+
+
+@pytest.fixture
+def run_task(cache_dir, tmp_path):
+    """Run one task in-process from CLI-style overrides; returns (result, run_dir)."""
+
+    def _run(overrides: list[str], name: str = "run", registry=None):
+        overrides = [f"cache_dir={cache_dir}", *overrides]
+        out = tmp_path / name
+        return execute(compose_config(overrides), out, overrides, registry=registry), out
+
+    return _run
+
+
+@pytest.fixture
+def cli(cache_dir, tmp_path):
+    """Run ``python -m framework ...`` as a user would; returns the CompletedProcess."""
+
+    def _cli(*args: str, timeout: float = 300, env: dict | None = None):
+        full_env = {**os.environ, **(env or {})}
+        return subprocess.run(
+            [sys.executable, "-m", "framework", *args],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+            env=full_env,
+        )
+
+    return _cli

@@ -1,0 +1,109 @@
+"""Configs: every experiment composes and validates; bad input is one clear line and a
+non-zero exit, before anything runs."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import compose_config
+
+from framework.app import CONF_DIR
+from framework.errors import ConfigError, PluginNotFound
+from framework.registry import load_registry
+from framework.schema import validate
+
+EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+
+
+def test_there_are_experiments():
+    assert "sphere_local" in EXPERIMENTS
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+def test_every_experiment_composes_and_validates(experiment):
+    cfg = validate(compose_config([f"+experiment={experiment}"]))
+    assert cfg.experiment == experiment
+    registry = load_registry(cfg.plugins)
+    for kind in ("simulator", "extractor", "strategy"):
+        registry.settings(kind, getattr(cfg, kind))
+
+
+@pytest.mark.parametrize(
+    "group", sorted(f"{p.parent.name}={p.stem}" for p in CONF_DIR.glob("*/*.yaml"))
+)
+def test_every_config_group_option_validates(group):
+    if group.startswith("experiment="):
+        group = "+" + group
+    cfg = validate(compose_config([group]))
+    registry = load_registry()
+    for kind in ("simulator", "extractor", "strategy"):
+        registry.settings(kind, getattr(cfg, kind))
+
+
+def test_wrong_type_names_the_key():
+    with pytest.raises(ConfigError, match=r"controller\.gain"):
+        validate(compose_config(["controller.gain=fast"]))
+
+
+def test_unknown_plugin_names_kind_and_available_names():
+    cfg = validate(compose_config(["simulator.name=moon"]))
+    with pytest.raises(PluginNotFound) as info:
+        load_registry().settings("simulator", cfg.simulator)
+    assert str(info.value) == (
+        "unknown simulator 'moon'; available simulators: globe, globe_pybullet"
+    )
+
+
+def test_unknown_plugin_setting_lists_the_allowed_keys():
+    cfg = validate(compose_config(["+simulator.radius_km=6371"]))
+    with pytest.raises(ConfigError, match=r"simulator\.radius_km.*allowed keys: texture"):
+        load_registry().settings("simulator", cfg.simulator)
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ("controller.gain=fast", "controller.gain"),
+        ("strategy.name=teleport", "unknown strategy 'teleport'; available strategies: fixed"),
+        ("extractor.name=surf", "unknown extractor 'surf'; available extractors: orb, sift"),
+        ("task.goal=atlantis", "task.goal: 'atlantis' is neither a reference-view id"),
+        ("+extractor.octaves=9", "extractor.octaves"),
+        ("simulator.texture=/no/such.png", "simulator.texture: no such image file"),
+        ("plugins=[no_such_module]", "cannot import plugin module 'no_such_module'"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override, expected):
+    run_dir = tmp_path / "bad"
+    proc = cli(
+        "run",
+        "+experiment=sphere_local",
+        override,
+        f"cache_dir={cache_dir}",
+        f"hydra.run.dir={run_dir}",
+        "recording.enabled=false",
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error: ") and expected in lines[0]
+    assert "Traceback" not in proc.stderr + proc.stdout
+    # the run directory still says what happened
+    result = json.loads((run_dir / "result.json").read_text())
+    assert result["status"] == "error" and expected in result["reason"]
+
+
+def test_cli_unknown_group_option_fails_before_running(cli, tmp_path):
+    proc = cli("run", "simulator=moon", f"hydra.run.dir={tmp_path / 'x'}")
+    assert proc.returncode != 0
+    assert "simulator/moon" in proc.stderr and "globe_pybullet" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "x" / "result.json").exists()
+
+
+def test_cli_unknown_verb(cli):
+    proc = cli("fly")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: unknown verb 'fly'; usage: python -m framework {run [hydra overrides] | plugins}"
+    ]

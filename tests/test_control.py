@@ -1,0 +1,76 @@
+"""The control law, the interaction-matrix estimate and the saturation, on linear plants."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from framework.control import Controller, ControlSettings, estimate_interaction, saturate
+
+
+def coupled_matrix() -> np.ndarray:
+    """An interaction matrix shaped like the globe's: f_alpha nearly collinear with -2 f_y,
+    f_beta with -2 f_x (the weak directions are orbits about a point near the surface)."""
+    return np.array(
+        [
+            [-0.54, 0.0, 0.0, 0.0, -1.03, 0.01],
+            [0.0, -0.54, 0.0, 1.02, 0.0, 0.01],
+            [0.0, 0.0, 0.007, 0.0, 0.0, 0.0],
+            [0.0, 1.07, 0.0, -2.06, 0.01, 0.03],
+            [1.07, 0.0, -0.02, -0.02, 2.09, -0.05],
+            [-0.06, 0.09, 0.02, -0.08, 0.03, -1.08],
+        ]
+    )
+
+
+def test_central_differences_recover_a_linear_interaction_matrix():
+    L = coupled_matrix()
+    estimate = estimate_interaction(lambda twist: L @ twist, 0.07, np.radians(3.0))
+    np.testing.assert_allclose(estimate, L, atol=1e-12)
+
+
+def test_estimation_reports_an_axis_without_matches():
+    with pytest.raises(RuntimeError, match="axis 0"):
+        estimate_interaction(lambda twist: None, 0.07, 0.05)
+
+
+def simulate(controller: Controller, L: np.ndarray, e0: np.ndarray, steps: int) -> np.ndarray:
+    e = e0.copy()
+    for _ in range(steps):
+        e = e + L @ controller.twist(L, e)
+    return e
+
+
+def test_full_matrix_converges_at_the_gain_rate_the_diagonal_one_much_slower():
+    L = coupled_matrix()
+    e0 = L @ np.array([0.1, -0.08, 0.1, 0.05, -0.06, 0.1])
+    full = Controller(ControlSettings(gain=0.3), working_distance=1.75)
+    diag = Controller(ControlSettings(gain=0.3, interaction="diagonal"), working_distance=1.75)
+    full_left = np.linalg.norm(simulate(full, L, e0, 20)) / np.linalg.norm(e0)
+    diag_left = np.linalg.norm(simulate(diag, L, e0, 20)) / np.linalg.norm(e0)
+    assert full_left == pytest.approx(0.7**20, rel=1e-6)  # e_k+1 = (1 - gain) e_k
+    assert diag_left > 5 * full_left
+
+
+def test_saturation_scales_the_whole_twist_by_one_factor():
+    twist = np.array([0.3, 0.4, 0.0, 0.0, 0.0, 0.02])
+    out = saturate(twist, max_v=0.1, max_w=1.0)
+    assert np.linalg.norm(out[:3]) == pytest.approx(0.1)
+    np.testing.assert_allclose(out / np.linalg.norm(out), twist / np.linalg.norm(twist))
+    np.testing.assert_array_equal(saturate(twist * 0.01, 0.1, 1.0), twist * 0.01)
+
+
+def test_offset_is_the_first_order_camera_displacement():
+    L = coupled_matrix()
+    displacement = np.array([0.02, -0.01, 0.05, 0.01, 0.0, -0.02])
+    c = Controller(ControlSettings(), working_distance=1.75)
+    np.testing.assert_allclose(c.offset(L, L @ displacement), displacement, atol=1e-9)
+
+
+def test_uncontrollable_degree_of_freedom_gets_no_velocity():
+    L = coupled_matrix()
+    dofs = (True, True, True, True, True, False)
+    c = Controller(ControlSettings(), working_distance=1.75, controllable=dofs)
+    twist = c.twist(L, L @ np.array([0.02, 0.01, 0.03, 0.01, 0.02, 0.05]))
+    assert twist[5] == 0.0
+    assert np.linalg.norm(twist[:5]) > 0

@@ -1,0 +1,117 @@
+"""The servo loop on rendered globe images: convergence from perturbed starts, the statuses of
+the stop rule, and the outputs of a run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from scipy.spatial.transform import Rotation
+
+from framework.cache import Cache
+from framework.control import Controller, ControlSettings
+from framework.geometry import make_pose
+from framework.matching import Matcher, MatcherSettings
+from framework.registry import load_registry
+from framework.runner import RunInfo, Servo, StopRule
+from framework.views import teach
+from plugins.strategies.fixed import FixedStrategy
+
+LOCAL = ["+experiment=sphere_local", "recording.enabled=false"]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_converges_from_perturbed_starts_on_rendered_images(run_task, seed):
+    result, out = run_task([*LOCAL, f"seed={seed}"])
+    assert result["status"] == "converged", result["reason"]
+    # started 10% of the camera-to-surface distance and 10 degrees away
+    assert result["final_error"]["translation_rel"] < 0.02
+    assert result["final_error"]["rotation_deg"] < 1.0
+    assert result["iterations"] < 100
+    assert result["matches"]["min"] >= 50
+    on_disk = json.loads((out / "result.json").read_text())
+    assert on_disk["status"] == "converged" and on_disk["view_sequence"] == ["lat+30_lon+015"]
+    assert set(on_disk["timing_ms"]) == {"render", "extract", "match", "control", "plan"}
+
+
+@pytest.mark.parametrize("seed", [0, 5])
+def test_pybullet_backend_converges_too(run_task, seed):
+    result, _ = run_task([*LOCAL, "simulator=globe_pybullet", f"seed={seed}"])
+    assert result["status"] == "converged", result["reason"]
+    assert result["simulator"] == "globe_pybullet"
+    assert result["final_error"]["translation_rel"] < 0.02
+    assert result["final_error"]["rotation_deg"] < 1.0
+
+
+def test_orb_extractor_also_converges(run_task):
+    result, _ = run_task([*LOCAL, "extractor=orb", "seed=3"])
+    assert result["status"] == "converged", result["reason"]
+    assert result["final_error"]["translation_rel"] < 0.02
+    assert result["final_error"]["rotation_deg"] < 1.0
+
+
+def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
+    registry = load_registry()
+    sim = registry.create("simulator", {"name": "globe"}, cache_dir=cache_dir)
+    extractor = registry.create("extractor", {"name": "sift"})
+    matcher = Matcher(extractor.norm, sim.intrinsics, MatcherSettings())
+    goal = sim.reference_grid()[30]
+    views = teach(sim, extractor, matcher, [goal], ControlSettings(), 200, Cache(cache_dir), {})
+    looking_away = goal.pose @ make_pose(Rotation.from_euler("y", 180, degrees=True).as_matrix(), 0)
+    servo = Servo(
+        sim, extractor, matcher, Controller(ControlSettings(), 1.75), FixedStrategy(), StopRule()
+    )
+    result = servo.run(RunInfo(tmp_path, {}, sim, views, looking_away, goal.id))
+    assert result["status"] == "lost"
+    assert result["reason"] == f"0 matches with view {goal.id} at iteration 1 (fewer than 3)"
+
+
+def test_start_on_the_far_side_fails_and_says_where(run_task):
+    result, out = run_task([*LOCAL, "task.start=lat-30_lon-165"])
+    # a few chance matches survive the ratio test; the run must still end, not converge
+    assert result["status"] in ("lost", "diverged")
+    assert "lat+30_lon+015" in result["reason"]
+    assert json.loads((out / "result.json").read_text())["status"] == result["status"]
+
+
+def test_iteration_budget_gives_timeout(run_task):
+    result, _ = run_task([*LOCAL, "controller.max_iterations=3"])
+    assert result["status"] == "timeout"
+    assert result["iterations"] == 3
+    assert result["final_error"]["translation_m"] > 0.01
+
+
+def test_views_json_lists_the_taught_views(run_task):
+    _, out = run_task(LOCAL)
+    views = json.loads((out / "views.json").read_text())["views"]
+    assert [v["id"] for v in views] == ["lat+30_lon+015"]
+    assert views[0]["features"] > 100 and len(views[0]["pose"]) == 4
+
+
+def test_cli_run_writes_result_and_recording(cli, tmp_path, cache_dir):
+    run_dir = tmp_path / "cli"
+    proc = cli(
+        "run", "+experiment=sphere_local", f"cache_dir={cache_dir}", f"hydra.run.dir={run_dir}"
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1].startswith("converged:")
+    result = json.loads((run_dir / "result.json").read_text())
+    assert result["status"] == "converged"
+    assert result["overrides"][0] == "+experiment=sphere_local"
+    assert (run_dir / "run.rrd").stat().st_size > 10_000
+
+
+def test_cli_multirun_lands_each_job_in_its_own_directory(cli, tmp_path, cache_dir):
+    sweep = tmp_path / "sweep"
+    proc = cli(
+        "run",
+        "-m",
+        "+experiment=sphere_local",
+        "seed=4,5",
+        "recording.enabled=false",
+        f"cache_dir={cache_dir}",
+        f"hydra.sweep.dir={sweep}",
+    )
+    assert proc.returncode == 0, proc.stderr
+    statuses = [json.loads((sweep / j / "result.json").read_text())["status"] for j in "01"]
+    assert statuses == ["converged", "converged"]
