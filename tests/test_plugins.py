@@ -82,14 +82,16 @@ def test_cli_lists_every_plugin_with_kind_name_and_source(cli):
     assert "pybullet build time" not in proc.stdout + proc.stderr
 
 
-def test_the_readme_plugin_example_registers_and_validates(tmp_path):
+def test_the_readme_plugin_example_registers_and_validates(monkeypatch):
     import re
+    import sys
     import types
 
     from conftest import ROOT
 
     block = re.search(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
     module = types.ModuleType("readme_example")
+    monkeypatch.setitem(sys.modules, "readme_example", module)
     exec(compile(block, "README.md", "exec"), module.__dict__)
     registry = Registry(plugin_manager([module]))
     strategy = registry.create("strategy", {"name": "mine", "patience": 3})
