@@ -14,6 +14,8 @@ experiment: ""
 cache_dir: runs/cache
 # Extra plugin modules to import (a plugin of your own without packaging it).
 plugins: []
+# Worker processes for teach-in and training runs (0: one per core).
+workers: 0
 
 matcher:
   ratio: 0.8

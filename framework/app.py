@@ -13,7 +13,6 @@ import json
 import logging
 import sys
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -21,12 +20,11 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from framework.cache import Cache, atomic_write_json
-from framework.control import Controller, ControlSettings
 from framework.errors import ConfigError, UserError
 from framework.geometry import random_perturbation
-from framework.matching import Matcher, MatcherSettings
 from framework.registry import Registry, load_registry
-from framework.runner import RunInfo, Servo, StopRule
+from framework.rig import Rig
+from framework.runner import RunInfo, Servo
 from framework.schema import Config, validate
 from framework.types import GridView
 from framework.views import teach
@@ -105,29 +103,9 @@ def _failed(header: dict, status: str, reason: str, started: float) -> dict[str,
 
 def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dict[str, Any]:
     cache = Cache(cfg.cache_dir)
-    c = cfg.controller
-    control = ControlSettings(
-        gain=c.gain,
-        interaction=c.interaction,
-        probe_translation=c.probe_translation,
-        probe_rotation_deg=c.probe_rotation_deg,
-        max_translation=c.max_translation,
-        max_rotation_deg=c.max_rotation_deg,
-    )
-    if c.interaction not in ("full", "diagonal"):
-        raise ConfigError(f"controller.interaction: '{c.interaction}'; allowed: full, diagonal")
-    stop = StopRule(
-        tolerance_translation=c.tolerance_translation,
-        tolerance_rotation_deg=c.tolerance_rotation_deg,
-        settle_steps=c.settle_steps,
-        max_iterations=c.max_iterations,
-        lost_below=c.lost_below,
-        diverge_ratio=c.diverge_ratio,
-    )
     strategy = registry.create("strategy", cfg.strategy)
-    extractor = registry.create("extractor", cfg.extractor)
-    sim = registry.create("simulator", cfg.simulator, cache_dir=Path(cfg.cache_dir))
-    with sim:
+    with Rig.build(cfg, registry) as rig:
+        sim = rig.sim
         grid = {gv.id: gv for gv in sim.reference_grid()}
         named = sim.named_poses()
         goal_pose = _resolve(cfg.task.goal, grid, named, "task.goal")
@@ -141,24 +119,8 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             start_pose = goal_pose @ random_perturbation(
                 rng, cfg.task.perturb_translation * wd, cfg.task.perturb_rotation_deg
             )
-        matcher = Matcher(extractor.norm, sim.intrinsics, MatcherSettings(**asdict(cfg.matcher)))
         needed = strategy.views_needed(cfg.task.goal, list(grid))
-        settings_key = {
-            "simulator": cfg.simulator,
-            "extractor": cfg.extractor,
-            "matcher": asdict(cfg.matcher),
-            "probe": [c.probe_translation, c.probe_rotation_deg, c.max_points],
-        }
-        views = teach(
-            sim,
-            extractor,
-            matcher,
-            [grid[v] for v in needed],
-            control,
-            c.max_points,
-            cache,
-            settings_key,
-        )
+        views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
         if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
             raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
         _write_views_json(output_dir / "views.json", views)
@@ -187,12 +149,12 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
         try:
             servo = Servo(
                 sim,
-                extractor,
-                matcher,
-                Controller(control, sim.working_distance, sim.controllable),
+                rig.extractor,
+                rig.matcher,
+                rig.controller,
                 strategy,
-                stop,
-                c.max_points,
+                rig.stop,
+                rig.max_points,
                 hook=pm.hook,
             )
             result = servo.run(info)

@@ -87,6 +87,8 @@ class Config:
     seed: int = 0
     #: Teach-in views, textures, datasets and models, keyed by their settings.
     cache_dir: str = "runs/cache"
+    #: Worker processes for teach-in and training runs (0: one per core).
+    workers: int = 0
     #: Extra plugin modules to import and register (no packaging needed).
     plugins: list[str] = field(default_factory=list)
     #: A free-form label carried into result.json (e.g. the experiment's name).

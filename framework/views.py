@@ -10,10 +10,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
-from tqdm import tqdm
 
 from framework.cache import Cache, digest
 from framework.control import ControlSettings, estimate_interaction
@@ -23,6 +22,10 @@ from framework.matching import Matcher
 from framework.moments import feature_error
 from framework.simulator import Simulator
 from framework.types import Features, GridView, ReferenceView
+from framework.workers import parallel_map
+
+if TYPE_CHECKING:
+    from framework.rig import Rig
 
 FORMAT = 1
 
@@ -80,27 +83,34 @@ def load_view(path: Path) -> ReferenceView:
         return ReferenceView(str(z["id"]), z["pose"], z["image"], features, z["interaction"])
 
 
+def _teach_into_cache(rig: Rig, job: tuple[Path, GridView]) -> Path:
+    path, gv = job
+
+    def build(tmp: Path) -> None:
+        view = teach_view(rig.sim, rig.extractor, rig.matcher, gv, rig.control, rig.max_points)
+        save_view(tmp, view)
+
+    cache = Cache(path.parent.parent)
+    cache.get_or_build(path.parent.name, path.stem, path.suffix, build, lambda p: p)
+    return path
+
+
 def teach(
-    sim: Simulator,
-    extractor: Extractor,
-    matcher: Matcher,
+    rig: Rig,
     grid_views: Iterable[GridView],
-    control: ControlSettings,
-    max_points: int,
     cache: Cache,
-    settings_key: dict[str, Any],
+    workers: int = 1,
 ) -> dict[str, ReferenceView]:
-    """Reference views for ``grid_views``, from the cache where their settings match."""
-    grid_views = list(grid_views)
-    out: dict[str, ReferenceView] = {}
-    saved = sim.save_state()
-    bar = tqdm(grid_views, desc="teach-in", unit="view", disable=len(grid_views) < 4)
-    for gv in bar:
-        key = digest(FORMAT, settings_key, gv.id, np.round(gv.pose, 9).tolist())
-
-        def build(tmp: Path, gv: GridView = gv) -> None:
-            save_view(tmp, teach_view(sim, extractor, matcher, gv, control, max_points))
-
-        out[gv.id] = cache.get_or_build("views", key, ".npz", build, load_view)
-    sim.restore_state(saved)
-    return out
+    """Reference views for ``grid_views``, taught where the cache has none for their settings
+    (in ``workers`` processes), in the order given."""
+    key = rig.view_key()
+    jobs = [
+        (cache.path("views", digest(FORMAT, key, gv.id, np.round(gv.pose, 9).tolist()), ".npz"), gv)
+        for gv in grid_views
+    ]
+    missing = [job for job in jobs if not job[0].is_file()]
+    if missing:
+        saved = rig.sim.save_state()
+        parallel_map(rig.cfg, _teach_into_cache, missing, workers, "teach-in", rig=rig)
+        rig.sim.restore_state(saved)
+    return {gv.id: load_view(path) for path, gv in jobs}

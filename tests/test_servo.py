@@ -5,15 +5,16 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
+from conftest import compose_config
 from scipy.spatial.transform import Rotation
 
 from framework.cache import Cache
-from framework.control import Controller, ControlSettings
 from framework.geometry import make_pose
-from framework.matching import Matcher, MatcherSettings
-from framework.registry import load_registry
-from framework.runner import RunInfo, Servo, StopRule
+from framework.rig import Rig
+from framework.runner import RunInfo, Servo
+from framework.schema import validate
 from framework.views import teach
 from plugins.strategies.fixed import FixedStrategy
 
@@ -51,17 +52,16 @@ def test_orb_extractor_also_converges(run_task):
 
 
 def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
-    registry = load_registry()
-    sim = registry.create("simulator", {"name": "globe"}, cache_dir=cache_dir)
-    extractor = registry.create("extractor", {"name": "sift"})
-    matcher = Matcher(extractor.norm, sim.intrinsics, MatcherSettings())
-    goal = sim.reference_grid()[30]
-    views = teach(sim, extractor, matcher, [goal], ControlSettings(), 200, Cache(cache_dir), {})
-    looking_away = goal.pose @ make_pose(Rotation.from_euler("y", 180, degrees=True).as_matrix(), 0)
-    servo = Servo(
-        sim, extractor, matcher, Controller(ControlSettings(), 1.75), FixedStrategy(), StopRule()
-    )
-    result = servo.run(RunInfo(tmp_path, {}, sim, views, looking_away, goal.id))
+    cfg = validate(compose_config([f"cache_dir={cache_dir}"]))
+    with Rig.build(cfg) as rig:
+        goal = rig.sim.reference_grid()[30]
+        views = teach(rig, [goal], Cache(cache_dir))
+        turn = Rotation.from_euler("y", 180, degrees=True).as_matrix()
+        looking_away = goal.pose @ make_pose(turn, np.zeros(3))
+        servo = Servo(
+            rig.sim, rig.extractor, rig.matcher, rig.controller, FixedStrategy(), rig.stop
+        )
+        result = servo.run(RunInfo(tmp_path, {}, rig.sim, views, looking_away, goal.id))
     assert result["status"] == "lost"
     assert result["reason"] == f"0 matches with view {goal.id} at iteration 1 (fewer than 3)"
 

@@ -1,0 +1,71 @@
+"""Work spread over worker processes, each with its own rig, with a progress bar.
+
+Teach-in and training runs are embarrassingly parallel: every item needs a simulator, an
+extractor and a matcher, and nothing else. Workers (joblib's process pool) build one rig per
+process from the config and keep it for all the items they are given; OpenCV is limited to one
+thread per worker so that two workers really use two cores.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+import cv2
+from joblib import Parallel, delayed
+from tqdm import tqdm
+
+from framework.cache import digest
+from framework.rig import Rig
+from framework.schema import Config
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+_RIGS: dict[str, Rig] = {}
+
+
+def resolve_workers(workers: int) -> int:
+    """``workers`` from a config: 0 means one per core."""
+    return max(1, os.cpu_count() or 1) if workers <= 0 else workers
+
+
+def _rig(cfg: Config) -> Rig:
+    key = digest(cfg)
+    if key not in _RIGS:
+        cv2.setNumThreads(1)
+        _RIGS[key] = Rig.build(cfg)
+    return _RIGS[key]
+
+
+def _call(cfg: Config, fn: Callable[[Rig, Any], Any], item: Any) -> Any:
+    return fn(_rig(cfg), item)
+
+
+def parallel_map(
+    cfg: Config,
+    fn: Callable[[Rig, T], R],
+    items: Sequence[T],
+    workers: int,
+    desc: str,
+    rig: Rig | None = None,
+) -> list[R]:
+    """``[fn(rig, item) for item in items]``, in order, over ``workers`` processes.
+
+    With one worker (or one item) everything runs here, on ``rig`` if given. ``fn`` must be a
+    module-level function (it is sent to the workers by reference).
+    """
+    workers = min(resolve_workers(workers), max(1, len(items)))
+    show = len(items) >= 4
+    if workers == 1:
+        local = rig or Rig.build(cfg)
+        try:
+            return [fn(local, item) for item in tqdm(items, desc=desc, disable=not show)]
+        finally:
+            if rig is None:
+                local.close()
+    jobs = Parallel(n_jobs=workers, return_as="generator")(
+        delayed(_call)(cfg, fn, item) for item in items
+    )
+    return list(tqdm(jobs, total=len(items), desc=desc, disable=not show))
