@@ -4,12 +4,15 @@ defaults:
   - simulator: globe
   - extractor: sift
   - strategy: fixed
+  - estimator: mlp
   - controller: full
   - task: perturbed
   - _self_
 
 seed: 0
 experiment: ""
+# servo: run a task; cost_study: train and compare the time-to-convergence estimators
+job: servo
 # Teach-in views, textures, datasets, models; keyed by every setting that changes them.
 cache_dir: runs/cache
 # Extra plugin modules to import (a plugin of your own without packaging it).
@@ -21,6 +24,33 @@ matcher:
   ratio: 0.8
   ransac_px: 1.0
   ransac_min: 15
+
+# Control criteria c(I), eq. 5-9
+criteria:
+  n_min: 5
+  n_max: 40
+  bins: 10
+
+# The view graph: an edge where two reference views share >= min_shared features
+graph:
+  min_shared: 5
+
+# Training runs for the estimators (section III-B); cached under runs/cache/datasets/
+training:
+  runs: 150
+  seed: 0
+  candidates: 6
+  starts: views              # views: near a random reference view; scene: anywhere
+  spread_translation: 0.4    # x working distance
+  spread_rotation_deg: 8.0
+  max_iterations: 80
+  convergence_ratio: 0.1
+  validation_fraction: 0.15
+  test_fraction: 0.25
+
+# job=cost_study: the models compared (NAME:INPUTS, inputs f or f+c)
+study:
+  models: ["mlp:f", "mlp:f+c", "linear:f", "linear:f+c"]
 
 recording:
   enabled: true

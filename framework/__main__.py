@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import sys
 
+from framework.errors import UserError
+
 USAGE = "usage: python -m framework {run [hydra overrides] | plugins}"
 
 
@@ -42,7 +44,11 @@ def main(argv: list[str] | None = None) -> int:
         if rest:
             print(f"error: 'plugins' takes no arguments, got {' '.join(rest)}", file=sys.stderr)
             return 2
-        return _plugins()
+        try:
+            return _plugins()
+        except UserError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     print(f"error: unknown verb '{verb}'; {USAGE}", file=sys.stderr)
     return 2
 

@@ -22,11 +22,16 @@ from omegaconf import DictConfig, OmegaConf
 from framework.cache import Cache, atomic_write_json
 from framework.errors import ConfigError, UserError
 from framework.geometry import random_perturbation
+from framework.graph import ViewGraph
+from framework.planning import build_estimator, build_graph, check_reachable
 from framework.registry import Registry, load_registry
 from framework.rig import Rig
 from framework.runner import RunInfo, Servo
 from framework.schema import Config, validate
-from framework.types import GridView
+from framework.strategy import Navigation
+from framework.study import parse_model, run_study
+from framework.training import criteria_settings, load_training
+from framework.types import Features, GridView
 from framework.views import teach
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
@@ -69,7 +74,12 @@ def execute(
         ):
             registry.settings(kind, group)
             header[kind] = group["name"]
-        result = _run(cfg, registry, output_dir, header)
+        if cfg.job == "servo":
+            result = _run(cfg, registry, output_dir, header)
+        elif cfg.job == "cost_study":
+            result = _study(cfg, registry, output_dir)
+        else:
+            raise ConfigError(f"job: '{cfg.job}'; allowed: servo, cost_study")
     except UserError as exc:
         atomic_write_json(output_dir / "result.json", _failed(header, "error", str(exc), started))
         raise
@@ -123,7 +133,14 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
         views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
         if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
             raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
-        _write_views_json(output_dir / "views.json", views)
+        graph, estimator = None, None
+        if strategy.needs_graph:
+            estimator = build_estimator(cfg, registry, rig, views, cache)
+            graph = build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+            sim.set_pose(start_pose)
+            start_features = rig.extractor.detect(sim.render())
+            check_reachable(graph, start_features, rig, views, cfg.criteria.n_min)
+        _write_views_json(output_dir / "views.json", views, graph)
         info = RunInfo(
             output_dir,
             OmegaConf.to_container(OmegaConf.structured(cfg)),
@@ -131,6 +148,19 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             views,
             start_pose,
             cfg.task.goal,
+            extras={"graph": graph},
+        )
+        nav = Navigation(
+            views,
+            cfg.task.goal,
+            Features.empty(),
+            lambda features, vid: rig.matcher.match(views[vid].features, features),
+            sim.intrinsics,
+            criteria_settings(cfg),
+            graph,
+            estimator,
+            sim.save_state,
+            rig.max_points,
         )
         pm = registry.pm
         recorder = None
@@ -157,7 +187,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
                 rig.max_points,
                 hook=pm.hook,
             )
-            result = servo.run(info)
+            result = servo.run(info, nav)
         finally:
             if recorder is not None:
                 pm.unregister(recorder)
@@ -166,7 +196,50 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
     return result
 
 
-def _write_views_json(path: Path, views: dict) -> None:
+def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
+    cache = Cache(cfg.cache_dir)
+    for spec in cfg.study.models:
+        registry.get("estimator", parse_model(spec)[0])
+    with Rig.build(cfg, registry) as rig:
+        data = load_training(cfg, rig, cache)
+    report = run_study(
+        registry, cfg.study.models, cfg.estimator, data, output_dir, {"cache": cache}
+    )
+    _print_report(report)
+    return {
+        "status": "completed",
+        "reason": f"{len(report['table2'])} models evaluated on {report['runs']['test']} test runs",
+        "report": "estimator_report.json",
+        "table2": report["table2"],
+    }
+
+
+def _print_report(report: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t1 = Table(title="Table I: Pearson r with the time to convergence")
+    for name in report["table1"]:
+        t1.add_column(name)
+    t1.add_row(*(f"{r:.2f}" for r in report["table1"].values()))
+    t2 = Table(title="Table II: estimators on held-out runs (costs normalised / in iterations)")
+    for col in ("model", "inputs", "rmse_train", "rmse_test", "r_test", "rmse_test_iterations"):
+        t2.add_column(col)
+    for row in report["table2"]:
+        t2.add_row(
+            row["model"],
+            row["inputs"],
+            f"{row['rmse_train']:.4f}",
+            f"{row['rmse_test']:.4f}",
+            f"{row['r_test']:.3f}",
+            f"{row['rmse_test_iterations']:.2f}",
+        )
+    console = Console(width=max(Console().width, 140))
+    console.print(t1)
+    console.print(t2)
+
+
+def _write_views_json(path: Path, views: dict, graph: ViewGraph | None) -> None:
     atomic_write_json(
         path,
         {
@@ -175,7 +248,18 @@ def _write_views_json(path: Path, views: dict) -> None:
                     "id": v.id,
                     "pose": np.round(v.pose, 9).tolist(),
                     "features": len(v.features),
-                    "neighbours": [],
+                    "neighbours": graph.neighbours(v.id) if graph is not None else [],
+                    **(
+                        {
+                            "cost_to_go": graph.cost_to_go.get(v.id),
+                            "shared": {
+                                n: int(graph.g.edges[v.id, n]["shared"])
+                                for n in graph.g.successors(v.id)
+                            },
+                        }
+                        if graph is not None
+                        else {}
+                    ),
                 }
                 for v in views.values()
             ]
@@ -200,8 +284,11 @@ def hydra_main() -> None:
         except KeyboardInterrupt:
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
             sys.exit(130)
-        err = result["final_error"]
         log.info("result: %s", json.dumps(result))
+        if result["status"] == "completed":
+            print(f"completed: {result['reason']}; {out}")
+            return
+        err = result["final_error"]
         print(
             f"{result['status']}: {result['iterations']} iterations, "
             f"final error {err['translation_m']:.4f} m / {err['rotation_deg']:.2f} deg, "

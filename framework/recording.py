@@ -35,6 +35,11 @@ Entity path                             Archetype                       When
 ``view/current``                        Scalars, index in ``run.views`` every step
 ``view/id``                             TextLog, the current view's id  when it changes
 ``events``                              TextLog: start, switches, end   on events
+``world/graph``                         LineStrips3D, the view graph    static, with a graph
+``world/plan``                          LineStrips3D, Dijkstra path     at start and switches
+``world/reference``                     Points3D, current ref. view     when it changes
+``reference/image``                     EncodedImage, its image         when it changes
+``strategy/<name>``                     Scalars, e.g. estimated_cost    every step it is set
 ``config``                              TextDocument (JSON)             static
 ``result``                              TextDocument (JSON)             static, at run end
 ======================================  ==============================  =======================
@@ -87,6 +92,8 @@ _GOAL_COLOR = (255, 60, 60)
 _CAMERA_COLOR = (0, 160, 255)
 _TRAJECTORY_COLOR = (255, 140, 0)
 _SCENE_COLOR = (80, 120, 200)
+_GRAPH_COLOR = (120, 120, 120)
+_PLAN_COLOR = (60, 220, 120)
 
 
 def encode_jpeg(image: np.ndarray, quality: int) -> rr.EncodedImage:
@@ -239,7 +246,19 @@ class RerunRecorder:
         rec.log(f"{image}/matches", style, static=True)
         rec.log(f"{image}/flow", rr.Arrows2D.from_fields(colors=[_FLOW_COLOR]), static=True)
 
+        graph = run.extras.get("graph")
+        if graph is not None:
+            pos = {vid: np.asarray(v.pose[:3, 3], dtype=np.float32) for vid, v in run.views.items()}
+            edges = {tuple(sorted(e)) for e in graph.g.edges()}
+            segments = [np.stack((pos[a], pos[b])) for a, b in sorted(edges)]
+            if segments:
+                rec.log(
+                    "world/graph",
+                    rr.LineStrips3D(segments, colors=[_GRAPH_COLOR], radii=[-0.5]),
+                    static=True,
+                )
         rec.set_time(TIMELINE, sequence=0)
+        self._log_plan(rec, run, run.extras.get("initial_view", run.goal))
         text = f"start: goal {run.goal}, {len(run.views)} views"
         rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.INFO))
 
@@ -275,8 +294,17 @@ class RerunRecorder:
         for stage, ms in step.timings_ms.items():
             self._scalar(f"timing_ms/{stage}", it, ms)
         self._scalar("view/current", it, self._view_index.get(step.view_id, -1))
+        for key, value in step.diagnostics.items():
+            if np.isfinite(value):
+                self._scalar(f"strategy/{key}", it, value)
         if step.view_id != self._last_view:
             rec.log("view/id", rr.TextLog(str(step.view_id)))
+            view = run.views[step.view_id]
+            rec.log(
+                "world/reference",
+                rr.Points3D([view.pose[:3, 3]], colors=[_GOAL_COLOR], radii=[-8.0]),
+            )
+            rec.log("reference/image", encode_jpeg(view.image, self._quality))
             self._last_view = step.view_id
         if self._steps % SCALAR_BATCH == 0:
             self._send_scalars(rec)
@@ -288,6 +316,7 @@ class RerunRecorder:
             return
         rec.set_time(TIMELINE, sequence=int(step.iteration))
         rec.log("events", rr.TextLog(f"switch {previous} -> {chosen}", level=rr.TextLogLevel.INFO))
+        self._log_plan(rec, run, chosen)
 
     @hookimpl
     def on_run_end(self, run: RunInfo, result: dict[str, Any]) -> None:
@@ -312,6 +341,14 @@ class RerunRecorder:
             self.close()
 
     # -- helpers -----------------------------------------------------------------------------
+
+    def _log_plan(self, rec: rr.RecordingStream, run: RunInfo, view: str) -> None:
+        """The planned path from ``view`` to the goal (Dijkstra on the view graph)."""
+        graph = run.extras.get("graph")
+        if graph is None or not graph.reachable(view):
+            return
+        points = np.array([run.views[v].pose[:3, 3] for v in graph.path(view)], dtype=np.float32)
+        rec.log("world/plan", rr.LineStrips3D([points], colors=[_PLAN_COLOR], radii=[-2.5]))
 
     def _log_image(self, rec: rr.RecordingStream, K: Intrinsics, step: StepRecord) -> None:
         # Colours and radii are static (logged at run start): only positions go per step.

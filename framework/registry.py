@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import importlib.metadata
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +40,12 @@ BUILTIN = {
     "globe_pybullet": "plugins.simulators.globe_pybullet",
     "opencv_features": "plugins.extractors.opencv_features",
     "fixed": "plugins.strategies.fixed",
+    "cost_optimal": "plugins.strategies.cost_optimal",
+    "distance": "plugins.strategies.distance",
+    "static": "plugins.strategies.static",
+    "mlp": "plugins.estimators.mlp",
+    "linear": "plugins.estimators.linear",
+    "oracle": "plugins.estimators.oracle",
 }
 
 
@@ -60,10 +67,9 @@ class Registry:
     def __init__(self, pm: pluggy.PluginManager):
         self.pm = pm
         self._specs: dict[str, dict[str, PluginSpec]] = {k: {} for k in KINDS}
-        dists = {id(plugin): dist for plugin, dist in pm.list_plugin_distinfo()}
         for kind, hook_name in _HOOKS.items():
             for impl in getattr(pm.hook, hook_name).get_hookimpls():
-                source = _source(impl.plugin, impl.plugin_name, dists.get(id(impl.plugin)))
+                source = _source(impl.plugin, _DISTS.get(id(impl.plugin)))
                 impl.function(register=self._registrar(kind, source))
 
     def _registrar(self, kind: str, source: str) -> Callable[..., None]:
@@ -129,12 +135,12 @@ def _name(spec: PluginSpec) -> str:
     return spec.name
 
 
-def _source(plugin: object, plugin_name: str, dist: Any) -> str:
+def _source(plugin: object, dist: str | None) -> str:
     module = getattr(plugin, "__name__", type(plugin).__name__)
     if module.startswith("plugins."):
         return f"in-tree ({module})"
     if dist is not None:
-        return f"package {dist.project_name} {dist.version} ({module})"
+        return f"package {dist} ({module})"
     return f"registered at run time ({module})"
 
 
@@ -147,10 +153,26 @@ def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> 
 
 def plugin_manager(extra: list[object] | None = None) -> pluggy.PluginManager:
     """A plugin manager with the hook specs, every entry-point plugin, the in-tree plugins and
-    ``extra`` plugin objects (for tests and embedding)."""
+    ``extra`` plugin objects (for tests and embedding).
+
+    A plugin that fails to import is a :class:`PluginNotFound` naming it and its package, not
+    a traceback from deep inside the loader.
+    """
     pm = pluggy.PluginManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
-    pm.load_setuptools_entrypoints(hookspecs.PROJECT)
+    for ep in importlib.metadata.entry_points(group=hookspecs.PROJECT):
+        if pm.get_plugin(ep.name) is not None or pm.is_blocked(ep.name):
+            continue
+        try:
+            plugin = ep.load()
+        except Exception as exc:
+            dist = ep.dist.name if ep.dist else "unknown package"
+            raise PluginNotFound(
+                f"plugin '{ep.name}' ({ep.value}, from {dist}) failed to import: {exc}"
+            ) from None
+        pm.register(plugin, name=ep.name)
+        if ep.dist is not None:
+            _DISTS[id(plugin)] = f"{ep.dist.name} {ep.dist.version}"
     for name, module in BUILTIN.items():
         if pm.get_plugin(name) is None:
             pm.register(importlib.import_module(module), name=name)
@@ -159,6 +181,7 @@ def plugin_manager(extra: list[object] | None = None) -> pluggy.PluginManager:
     return pm
 
 
+_DISTS: dict[int, str] = {}
 _EXTRA: list[object] = []
 
 

@@ -22,7 +22,7 @@ from framework.geometry import pose_error
 from framework.matching import Matcher
 from framework.moments import feature_error
 from framework.simulator import Simulator
-from framework.strategy import Observation, Strategy
+from framework.strategy import Navigation, Observation, Strategy
 from framework.types import Features, Frame, MatchedSet, ReferenceView
 
 STATUSES = ("converged", "lost", "timeout", "diverged", "interrupted")
@@ -80,6 +80,8 @@ class StepRecord:
     twist: np.ndarray
     task_error: tuple[float, float]
     timings_ms: dict[str, float]
+    #: the strategy's scalars about its last decision (e.g. estimated_cost)
+    diagnostics: dict[str, float] = field(default_factory=dict)
 
 
 def _normalised(offset: np.ndarray, wd: float) -> float:
@@ -110,19 +112,25 @@ class Servo:
         if self.hook is not None:
             getattr(self.hook, name)(**kwargs)
 
-    def run(self, info: RunInfo) -> dict[str, Any]:
+    def run(self, info: RunInfo, nav: Navigation) -> dict[str, Any]:
         sim, stop, views = self.sim, self.stop, info.views
         wd = sim.working_distance
         sim.set_pose(info.start_pose)
-        current = self.strategy.start(info.goal, views)
-        sequence = [current]
+        nav.start_features = self.extractor.detect(sim.render())
         timings: dict[str, list[float]] = {s: [] for s in STAGES}
         match_counts: list[int] = []
         status, reason, settled_for, first_offset = "timeout", "", 0, None
         iteration = 0
-        self._emit("on_run_start", run=info)
         try:
-            for iteration in range(1, stop.max_iterations + 1):
+            current = self.strategy.start(nav)
+        except RuntimeError as exc:
+            current, status, reason = info.goal, "lost", f"at the start: {exc}"
+        sequence = [current]
+        info.extras["initial_view"] = current
+        self._emit("on_run_start", run=info)
+        cycles = range(1, stop.max_iterations + 1) if status != "lost" else range(0)
+        try:
+            for iteration in cycles:
                 t0 = time.perf_counter()
                 frame = sim.render()
                 t1 = time.perf_counter()
@@ -163,6 +171,7 @@ class Servo:
                     twist,
                     pose_error(pose, info.goal_pose),
                     {},
+                    dict(getattr(self.strategy, "diagnostics", {})),
                 )
                 settled = settled_for >= stop.settle_steps
                 if current == info.goal and settled:
@@ -187,7 +196,6 @@ class Servo:
                     self._emit("on_switch", run=info, step=record, previous=current, chosen=chosen)
                     current, settled_for = chosen, 0
                     sequence.append(current)
-                    twist = np.zeros(6)
                 sim.apply_twist(twist)
         except KeyboardInterrupt:
             status, reason = "interrupted", f"interrupted at iteration {iteration}"

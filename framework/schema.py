@@ -64,6 +64,55 @@ class TaskConfig:
 
 
 @dataclass
+class CriteriaConfig:
+    """Control criteria c(I) (eq. 5-9)."""
+
+    #: fewest matches that count (C_n = 0 below; also the graph's edge threshold)
+    n_min: int = 5
+    n_max: int = 40
+    #: columns and rows of the entropy histograms
+    bins: int = 10
+
+
+@dataclass
+class GraphConfig:
+    """The view graph (section III-C.1)."""
+
+    #: an edge joins two views sharing at least this many features
+    min_shared: int = 5
+
+
+@dataclass
+class TrainingConfig:
+    """Training runs for the time-to-convergence estimators (section III-B)."""
+
+    runs: int = 150
+    seed: int = 0
+    #: nearest reference views tried as the target of a run
+    candidates: int = 6
+    #: views: near a random reference view (displaced by up to spread_translation x working
+    #: distance and spread_rotation_deg), like the transitions between neighbouring views the
+    #: paper trains on; scene: anywhere in the task space (Simulator.random_pose)
+    starts: str = "views"
+    spread_translation: float = 0.4
+    spread_rotation_deg: float = 8.0
+    max_iterations: int = 80
+    #: a transition has converged when every feature error is within this ratio of its start
+    convergence_ratio: float = 0.1
+    validation_fraction: float = 0.15
+    test_fraction: float = 0.25
+
+
+@dataclass
+class StudyConfig:
+    """The estimation study (job=cost_study): models as NAME:INPUTS."""
+
+    models: list[str] = field(
+        default_factory=lambda: ["mlp:f", "mlp:f+c", "linear:f", "linear:f+c"]
+    )
+
+
+@dataclass
 class RecordingConfig:
     """The Rerun recording ``run.rrd`` of every run."""
 
@@ -79,11 +128,17 @@ class Config:
     simulator: dict[str, Any] = field(default_factory=lambda: {"name": "globe"})
     extractor: dict[str, Any] = field(default_factory=lambda: {"name": "sift"})
     strategy: dict[str, Any] = field(default_factory=lambda: {"name": "fixed"})
-    estimator: dict[str, Any] = field(default_factory=dict)
+    estimator: dict[str, Any] = field(default_factory=lambda: {"name": "mlp"})
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     matcher: MatcherConfig = field(default_factory=MatcherConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     recording: RecordingConfig = field(default_factory=RecordingConfig)
+    criteria: CriteriaConfig = field(default_factory=CriteriaConfig)
+    graph: GraphConfig = field(default_factory=GraphConfig)
+    training: TrainingConfig = field(default_factory=TrainingConfig)
+    study: StudyConfig = field(default_factory=StudyConfig)
+    #: what a run does: servo (a task) or cost_study (train and compare the estimators)
+    job: str = "servo"
     seed: int = 0
     #: Teach-in views, textures, datasets and models, keyed by their settings.
     cache_dir: str = "runs/cache"

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from framework.geometry import apply_twist
+from framework.geometry import apply_twist, random_perturbation
 from framework.types import Frame, GridView, Intrinsics
 
 
@@ -57,6 +57,13 @@ class Simulator(ABC):
     def apply_twist(self, twist: np.ndarray, dt: float = 1.0) -> None:
         """Move the camera by a twist in its own frame for one control period ``dt``."""
         self.set_pose(apply_twist(self.get_pose(), twist, dt))
+
+    def random_pose(self, rng: np.random.Generator) -> np.ndarray:
+        """A random camera pose in the scene's task space, from which the object is in view
+        (the starts of training runs). By default a random grid view, displaced a little."""
+        grid = self.reference_grid()
+        view = grid[int(rng.integers(len(grid)))]
+        return view.pose @ random_perturbation(rng, 0.1 * self.working_distance, 5.0)
 
     def named_poses(self) -> dict[str, np.ndarray]:
         """Poses a task may name instead of a grid id (e.g. ``north_pole``)."""

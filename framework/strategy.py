@@ -1,23 +1,35 @@
-"""The switching-strategy interface: which reference view the controller servos to."""
+"""The switching-strategy interface: which reference view the controller servos to
+(paper, section III-C and IV).
+
+A strategy only chooses views; it never moves the camera. It gets a :class:`Navigation` at the
+start (the views, the view graph with its Dijkstra costs, the estimator, and the means to match
+the current image against any view) and an :class:`Observation` after every control cycle.
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from framework.types import Features, MatchedSet, ReferenceView
+from framework.criteria import CriteriaSettings, control_criteria
+from framework.estimator import Estimator, Start
+from framework.moments import feature_error
+from framework.types import Features, Intrinsics, MatchedSet, ReferenceView
+
+if TYPE_CHECKING:
+    from framework.graph import ViewGraph
 
 
 @dataclass
 class Observation:
     """What a strategy sees after one control cycle.
 
-    ``settled`` is the controller's convergence test to the current view (the error is at its
-    tolerance); ``features`` are the current image's keypoints, so a strategy can match them
-    against other reference views.
+    ``settled`` is the controller's arrival test at the current view (the stop rule's
+    tolerance held for its settle steps); ``features`` are the current image's keypoints.
     """
 
     iteration: int
@@ -28,8 +40,60 @@ class Observation:
     features: Features
 
 
+@dataclass
+class Candidate:
+    """A reference view seen from the current image: its matches and estimated cost."""
+
+    view: str
+    matches: int
+    cost: float = float("nan")
+
+
+@dataclass
+class Navigation:
+    """Everything a strategy may consult. ``graph`` is ``None`` for a single-view task;
+    ``estimator`` is ``None`` when no strategy asked for one."""
+
+    views: Mapping[str, ReferenceView]
+    goal: str
+    start_features: Features
+    match: Callable[[Features, str], MatchedSet]
+    intrinsics: Intrinsics
+    criteria: CriteriaSettings
+    graph: ViewGraph | None = None
+    estimator: Estimator | None = None
+    #: the simulator's current state (for estimators that simulate, such as the oracle)
+    state: Callable[[], Any] = field(default=lambda: None)
+    max_points: int = 200
+
+    def candidates(self, features: Features, views: Iterable[str]) -> list[Candidate]:
+        """The views among ``views`` sharing at least ``n_min`` features with ``features``,
+        with the estimated cost of servoing there (when there is an estimator)."""
+        found, sets = [], []
+        for vid in views:
+            m = self.match(features, vid)
+            if len(m) >= max(self.criteria.n_min, 3) and np.all(
+                np.isfinite(self.views[vid].interaction)
+            ):
+                found.append(Candidate(vid, len(m)))
+                sets.append(m)
+        if found and self.estimator is not None:
+            f = np.array([feature_error(m, self.max_points) for m in sets])
+            c = np.array([control_criteria(m, self.intrinsics, self.criteria) for m in sets])
+            state = self.state()
+            costs = self.estimator.predict(f, c, [Start(state, x.view) for x in found])
+            for cand, cost in zip(found, costs, strict=True):
+                cand.cost = float(cost)
+        return found
+
+
 class Strategy(ABC):
-    """Base class of every strategy plugin. It only chooses views; it never moves the camera."""
+    """Base class of every strategy plugin."""
+
+    #: whether the run must build the view graph and the estimator for this strategy
+    needs_graph: bool = True
+    #: scalars about the last decision, for recorders (e.g. ``{"estimated_cost": 42.0}``)
+    diagnostics: dict[str, float]
 
     def views_needed(self, goal: str, grid: list[str]) -> list[str]:
         """The reference views this strategy may servo to; they are taught before the run.
@@ -37,7 +101,7 @@ class Strategy(ABC):
         return list(grid)
 
     @abstractmethod
-    def start(self, goal: str, views: Mapping[str, ReferenceView]) -> str:
+    def start(self, nav: Navigation) -> str:
         """The first reference view to servo to."""
 
     @abstractmethod

@@ -95,14 +95,14 @@ def _teach_into_cache(rig: Rig, job: tuple[Path, GridView]) -> Path:
     return path
 
 
-def teach(
+def teach_paths(
     rig: Rig,
     grid_views: Iterable[GridView],
     cache: Cache,
     workers: int = 1,
-) -> dict[str, ReferenceView]:
-    """Reference views for ``grid_views``, taught where the cache has none for their settings
-    (in ``workers`` processes), in the order given."""
+) -> dict[str, Path]:
+    """Cache files of the reference views for ``grid_views``, teaching (in ``workers``
+    processes) those the cache has none for with the rig's settings; in the order given."""
     key = rig.view_key()
     jobs = [
         (cache.path("views", digest(FORMAT, key, gv.id, np.round(gv.pose, 9).tolist()), ".npz"), gv)
@@ -113,4 +113,14 @@ def teach(
         saved = rig.sim.save_state()
         parallel_map(rig.cfg, _teach_into_cache, missing, workers, "teach-in", rig=rig)
         rig.sim.restore_state(saved)
-    return {gv.id: load_view(path) for path, gv in jobs}
+    return {gv.id: path for path, gv in jobs}
+
+
+def teach(
+    rig: Rig,
+    grid_views: Iterable[GridView],
+    cache: Cache,
+    workers: int = 1,
+) -> dict[str, ReferenceView]:
+    """The reference views for ``grid_views`` (see :func:`teach_paths`)."""
+    return {vid: load_view(p) for vid, p in teach_paths(rig, grid_views, cache, workers).items()}

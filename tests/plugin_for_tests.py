@@ -27,9 +27,11 @@ class PatientStrategy(Strategy):
     def views_needed(self, goal, grid):
         return [goal]
 
-    def start(self, goal, views):
-        EVENTS.append(f"start:{goal}:{self.cfg.note}")
-        return goal
+    needs_graph = False
+
+    def start(self, nav):
+        EVENTS.append(f"start:{nav.goal}:{self.cfg.note}")
+        return nav.goal
 
     def select(self, observation: Observation) -> str:
         self.seen.append(observation.iteration)

@@ -65,7 +65,11 @@ def test_unknown_plugin_setting_lists_the_allowed_keys():
     ("override", "expected"),
     [
         ("controller.gain=fast", "controller.gain"),
-        ("strategy.name=teleport", "unknown strategy 'teleport'; available strategies: fixed"),
+        (
+            "strategy.name=teleport",
+            "unknown strategy 'teleport'; available strategies: cost_optimal, distance, fixed,"
+            " static",
+        ),
         ("extractor.name=surf", "unknown extractor 'surf'; available extractors: orb, sift"),
         ("task.goal=atlantis", "task.goal: 'atlantis' is neither a reference-view id"),
         ("+extractor.octaves=9", "extractor.octaves"),

@@ -86,6 +86,7 @@ def test_the_readme_plugin_example_registers_and_validates(monkeypatch):
     import re
     import sys
     import types
+    from types import SimpleNamespace
 
     from conftest import ROOT
 
@@ -96,4 +97,4 @@ def test_the_readme_plugin_example_registers_and_validates(monkeypatch):
     registry = Registry(plugin_manager([module]))
     strategy = registry.create("strategy", {"name": "mine", "patience": 3})
     assert strategy.cfg.patience == 3
-    assert strategy.start("goal", {}) == "goal"
+    assert strategy.start(SimpleNamespace(goal="goal")) == "goal"

@@ -11,10 +11,13 @@ from conftest import compose_config
 from scipy.spatial.transform import Rotation
 
 from framework.cache import Cache
+from framework.criteria import CriteriaSettings
 from framework.geometry import make_pose
 from framework.rig import Rig
 from framework.runner import RunInfo, Servo
 from framework.schema import validate
+from framework.strategy import Navigation
+from framework.types import Features
 from framework.views import teach
 from plugins.strategies.fixed import FixedStrategy
 
@@ -61,7 +64,15 @@ def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
         servo = Servo(
             rig.sim, rig.extractor, rig.matcher, rig.controller, FixedStrategy(), rig.stop
         )
-        result = servo.run(RunInfo(tmp_path, {}, rig.sim, views, looking_away, goal.id))
+        nav = Navigation(
+            views,
+            goal.id,
+            Features.empty(),
+            lambda features, vid: rig.matcher.match(views[vid].features, features),
+            rig.sim.intrinsics,
+            CriteriaSettings(),
+        )
+        result = servo.run(RunInfo(tmp_path, {}, rig.sim, views, looking_away, goal.id), nav)
     assert result["status"] == "lost"
     assert result["reason"] == f"0 matches with view {goal.id} at iteration 1 (fewer than 3)"
 

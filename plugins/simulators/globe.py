@@ -58,6 +58,9 @@ class GlobeSimulator(Simulator):
     def named_poses(self) -> dict[str, np.ndarray]:
         return globe_scene.named_poses(self.cfg)
 
+    def random_pose(self, rng: np.random.Generator) -> np.ndarray:
+        return globe_scene.random_pose(self.cfg, rng)
+
     def scene_description(self) -> dict:
         return {"sphere_radius": self.cfg.radius}
 

@@ -15,9 +15,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from framework.errors import ConfigError
-from framework.geometry import look_at
+from framework.geometry import look_at, make_pose, random_perturbation
 from framework.types import GridView, Intrinsics
 
 
@@ -109,6 +110,22 @@ def grid(cfg: GlobeConfig) -> list[GridView]:
         for col, lon in enumerate([0.0] if abs(abs(lat) - 90.0) < 1e-9 else lons):
             views.append(GridView(view_id(lat, lon), view_pose(cfg, lat, lon), row, col))
     return views
+
+
+def random_pose(cfg: GlobeConfig, rng: np.random.Generator) -> np.ndarray:
+    """A camera anywhere around the globe: a uniformly random direction, the reference
+    distance +-10%, looking at the centre, rolled by up to 20 degrees and tilted by up to 4."""
+    while True:
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        if abs(direction[2]) < 0.999:  # "north" is defined away from the poles
+            break
+    d = cfg.distance * cfg.radius * rng.uniform(0.9, 1.1)
+    pose = look_at(d * direction, np.zeros(3), np.array([0.0, 0.0, 1.0]))
+    roll = make_pose(
+        Rotation.from_rotvec([0, 0, np.radians(rng.uniform(-20, 20))]).as_matrix(), np.zeros(3)
+    )
+    return pose @ roll @ random_perturbation(rng, 0.0, rng.uniform(0.0, 4.0))
 
 
 def named_poses(cfg: GlobeConfig) -> dict[str, np.ndarray]:

@@ -3,19 +3,24 @@
 from __future__ import annotations
 
 from framework import hookimpl
-from framework.strategy import Observation, Strategy
+from framework.strategy import Navigation, Observation, Strategy
 
 
 class FixedStrategy(Strategy):
     """One reference view for the whole run: the goal. The baseline that large-view servoing
     improves on; it only works where the goal's features are visible from the start."""
 
+    needs_graph = False
+
+    def __init__(self) -> None:
+        self.diagnostics: dict[str, float] = {}
+
     def views_needed(self, goal, grid):
         return [goal]
 
-    def start(self, goal, views):
-        self._goal = goal
-        return goal
+    def start(self, nav: Navigation) -> str:
+        self._goal = nav.goal
+        return nav.goal
 
     def select(self, observation: Observation) -> str:
         return self._goal

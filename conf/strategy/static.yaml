@@ -1,0 +1,2 @@
+# Follows the initial Dijkstra path, switching to the next view on convergence to the current.
+name: static

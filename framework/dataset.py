@@ -1,0 +1,288 @@
+"""Training data for the time-to-convergence estimators (paper, section III-B).
+
+Runs start from random poses spread over the task space (:meth:`Simulator.random_pose`); each
+servos to a reference view that shares at least ``n_min`` features with the start image,
+chosen at random among the nearest views that do. Every control step of a run that converges
+is a sample: the raw feature error f(I) and the criteria c(I), labelled with the iterations
+still needed until the transition converged (:mod:`framework.transition`). Runs execute in
+worker processes, reproducibly from their seed, and the dataset is cached under
+``runs/cache/datasets/``, keyed by every setting that changes it.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from framework.cache import Cache, digest
+from framework.geometry import random_perturbation
+from framework.moments import feature_error
+from framework.rig import Rig
+from framework.transition import Trace, TransitionSettings, run_transition
+from framework.types import ReferenceView
+from framework.views import load_view
+from framework.workers import parallel_map
+
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class TrainingPlan:
+    runs: int = 150
+    seed: int = 0
+    #: nearest reference views (by camera position) tried as targets of a run
+    candidates: int = 6
+    attempts: int = 20
+    #: "scene": anywhere in the task space (Simulator.random_pose); "views": a random
+    #: reference view displaced by up to ``spread_translation`` (x working distance) and
+    #: ``spread_rotation_deg``: the situations a navigation meets between its views
+    starts: str = "views"
+    spread_translation: float = 0.4
+    spread_rotation_deg: float = 8.0
+    transition: TransitionSettings = TransitionSettings()
+
+
+@dataclass
+class Dataset:
+    """Samples of all converged training runs, plus one record per run (converged or not)."""
+
+    run: np.ndarray  # (m,) run index of each sample
+    step: np.ndarray  # (m,)
+    f: np.ndarray  # (m, 6) raw feature error
+    c: np.ndarray  # (m, 7) control criteria
+    n: np.ndarray  # (m,) matches
+    label: np.ndarray  # (m,) iterations still needed
+    runs: list[dict[str, Any]]
+
+    def __len__(self) -> int:
+        return len(self.label)
+
+    def subset(self, keep: np.ndarray) -> Dataset:
+        return Dataset(
+            self.run[keep],
+            self.step[keep],
+            self.f[keep],
+            self.c[keep],
+            self.n[keep],
+            self.label[keep],
+            self.runs,
+        )
+
+    @classmethod
+    def concat(cls, parts: list[Dataset]) -> Dataset:
+        keys = ("run", "step", "f", "c", "n", "label")
+        return cls(*(np.concatenate([getattr(p, k) for p in parts]) for k in keys), parts[0].runs)
+
+    def split(self, validation: float, test: float, seed: int) -> tuple[Dataset, ...]:
+        """(train, validation, test), split by run, never by sample."""
+        ids = np.unique(self.run)
+        ids = ids[np.random.default_rng(seed).permutation(len(ids))]
+        n_test = max(1, round(test * len(ids)))
+        n_val = max(1, round(validation * len(ids)))
+        if n_test + n_val >= len(ids):
+            raise ValueError(f"{len(ids)} converged runs are too few to split")
+        parts = (ids[n_test + n_val :], ids[n_test : n_test + n_val], ids[:n_test])
+        return tuple(self.subset(np.isin(self.run, p)) for p in parts)
+
+    def save(self, path: Path) -> None:
+        with open(path, "wb") as fh:
+            np.savez_compressed(
+                fh,
+                format=FORMAT,
+                run=self.run,
+                step=self.step,
+                f=self.f,
+                c=self.c,
+                n=self.n,
+                label=self.label,
+                runs=json.dumps(self.runs),
+            )
+
+    @classmethod
+    def load(cls, path: Path) -> Dataset:
+        with np.load(path) as z:
+            if int(z["format"]) != FORMAT:
+                raise ValueError(f"{path}: dataset format {int(z['format'])}, expected {FORMAT}")
+            return cls(
+                z["run"], z["step"], z["f"], z["c"], z["n"], z["label"], json.loads(str(z["runs"]))
+            )
+
+    @classmethod
+    def from_traces(cls, traces: list[tuple[int, Trace | None]]) -> Dataset:
+        cols: dict[str, list] = {k: [] for k in ("run", "step", "f", "c", "n", "label")}
+        runs = []
+        for run_id, trace in traces:
+            if trace is None:
+                runs.append({"run": run_id, "status": "no target", "target": None})
+                continue
+            runs.append(
+                {
+                    "run": run_id,
+                    "status": trace.status,
+                    "target": trace.target,
+                    "iterations": trace.converged_at,
+                }
+            )
+            if trace.converged_at is None:
+                continue
+            T = trace.converged_at
+            steps = np.arange(T + 1)
+            cols["run"].append(np.full(T + 1, run_id))
+            cols["step"].append(steps)
+            cols["f"].append(trace.f[: T + 1])
+            cols["c"].append(trace.c[: T + 1])
+            cols["n"].append(trace.n[: T + 1])
+            cols["label"].append(T - steps)
+        if not cols["run"]:
+            raise RuntimeError("no training run converged: nothing to learn from")
+        arrays = {k: np.concatenate(v) for k, v in cols.items()}
+        return cls(runs=runs, **arrays)
+
+
+@dataclass
+class TrainingData:
+    """The training runs, split by run; ``key`` identifies the dataset in the cache."""
+
+    train: Dataset
+    validation: Dataset
+    test: Dataset
+    key: str
+    #: convergence thresholds of the labels (see :func:`thresholds`)
+    thresholds: np.ndarray
+
+    @property
+    def ranges(self) -> np.ndarray:
+        """Maximum |f_i| over the training samples: the normalisation of eq. 4."""
+        return np.maximum(np.abs(self.train.f).max(axis=0), 1e-12)
+
+
+_VIEWS: dict[str, dict[str, ReferenceView]] = {}
+
+
+def _views(paths: dict[str, str]) -> dict[str, ReferenceView]:
+    key = digest(paths)
+    if key not in _VIEWS:
+        _VIEWS[key] = {vid: load_view(Path(p)) for vid, p in paths.items()}
+    return _VIEWS[key]
+
+
+def _draw_start(rig: Rig, job: tuple[int, TrainingPlan, dict[str, str]]) -> dict[str, Any]:
+    """A random start and a target view sharing >= n_min features with it."""
+    run_id, plan, paths = job
+    usable = [v for v in _views(paths).values() if np.all(np.isfinite(v.interaction))]
+    positions = np.array([v.pose[:3, 3] for v in usable])
+    rng = np.random.default_rng([plan.seed, run_id])
+    n_min = plan.transition.criteria.n_min
+    sim = rig.sim
+    grid = sim.reference_grid()
+    wd = sim.working_distance
+    for _ in range(plan.attempts):
+        if plan.starts == "views":
+            view = grid[int(rng.integers(len(grid)))]
+            pose = view.pose @ random_perturbation(
+                rng,
+                rng.uniform(0.0, plan.spread_translation) * wd,
+                rng.uniform(0.0, plan.spread_rotation_deg),
+            )
+        else:
+            pose = sim.random_pose(rng)
+        sim.set_pose(pose)
+        features = rig.extractor.detect(sim.render())
+        near = np.argsort(np.linalg.norm(positions - pose[:3, 3], axis=1))[: plan.candidates]
+        matched = [rig.matcher.match(usable[i].features, features) for i in near]
+        ok = [(usable[i], m) for i, m in zip(near, matched, strict=True) if len(m) >= n_min]
+        if ok:
+            target, m = ok[int(rng.integers(len(ok)))]
+            e0 = feature_error(m, rig.max_points)
+            return {"run": run_id, "pose": pose.tolist(), "target": target.id, "e0": e0.tolist()}
+    return {"run": run_id, "pose": None, "target": None, "e0": None}
+
+
+def draw_starts(
+    rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan, cache: Cache, workers: int
+) -> list[dict[str, Any]]:
+    """The start pose, target view and initial feature error of every training run (cached)."""
+    key = digest(FORMAT, rig.view_key(), asdict(plan), sorted(view_paths))
+    paths = {vid: str(p) for vid, p in view_paths.items()}
+
+    def build(tmp: Path) -> None:
+        jobs = [(i, plan, paths) for i in range(plan.runs)]
+        starts = parallel_map(rig.cfg, _draw_start, jobs, workers, "training starts", rig=rig)
+        tmp.write_text(json.dumps(starts))
+
+    return cache.get_or_build("datasets", key, ".starts.json", build, _read_json)
+
+
+def _read_json(path: Path) -> Any:
+    return json.loads(path.read_text())
+
+
+def thresholds(starts: list[dict[str, Any]], ratio: float) -> np.ndarray:
+    """Convergence thresholds of the training transitions (section III-B): ``ratio`` (10%) of
+    the average initial value of each feature error over the runs. One threshold per feature
+    for all runs, so the iterations still needed depend on the current error alone, not on
+    where a run happened to start."""
+    e0 = np.array([s["e0"] for s in starts if s["e0"] is not None])
+    if len(e0) == 0:
+        raise RuntimeError("no training run found a target view with enough shared features")
+    return ratio * np.abs(e0).mean(axis=0)
+
+
+def _one_run(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str]]) -> tuple[int, Any]:
+    start, transition, paths = job
+    if start["target"] is None:
+        return start["run"], None
+    rig.sim.set_pose(np.array(start["pose"]))
+    view = _views(paths)[start["target"]]
+    return start["run"], run_transition(rig, view, rig.sim.save_state(), transition)
+
+
+def collect(
+    rig: Rig,
+    view_paths: dict[str, Path],
+    plan: TrainingPlan,
+    cache: Cache,
+    workers: int,
+) -> tuple[Dataset, str, np.ndarray]:
+    """The dataset of ``plan`` (from the cache when its settings match), its cache key and the
+    convergence thresholds its labels were computed with."""
+    starts = draw_starts(rig, view_paths, plan, cache, workers)
+    tau = thresholds(starts, plan.transition.ratio)
+    transition = replace(plan.transition, thresholds=tuple(tau.tolist()))
+    key = digest(
+        FORMAT,
+        rig.view_key(),
+        asdict(rig.control),
+        asdict(rig.stop),
+        asdict(plan),
+        sorted(view_paths),
+    )
+
+    def build(tmp: Path) -> None:
+        paths = {vid: str(p) for vid, p in view_paths.items()}
+        jobs = [(start, transition, paths) for start in starts]
+        saved = rig.sim.save_state()
+        traces = parallel_map(rig.cfg, _one_run, jobs, workers, "training runs", rig=rig)
+        rig.sim.restore_state(saved)
+        Dataset.from_traces(traces).save(tmp)
+
+    return cache.get_or_build("datasets", key, ".npz", build, Dataset.load), key, tau
+
+
+def training_data(
+    rig: Rig,
+    view_paths: dict[str, Path],
+    plan: TrainingPlan,
+    split: tuple[float, float],
+    cache: Cache,
+    workers: int,
+) -> TrainingData:
+    """The dataset of ``plan``, split by run into train / validation / test with the
+    ``split`` fractions (validation, test)."""
+    dataset, key, tau = collect(rig, view_paths, plan, cache, workers)
+    train, validation, test = dataset.split(split[0], split[1], plan.seed)
+    return TrainingData(train, validation, test, key, tau)

@@ -1,0 +1,179 @@
+"""The view graph (paper, section III-C.1): reference views as nodes, overlaps as edges.
+
+The number of shared features is computed for every pair of reference views; an edge joins two
+views sharing at least ``min_shared`` (five). Each direction of an edge carries the estimated
+time to converge from one view to the other, from the matched set between them (eq. 1-9 through
+the configured estimator). Dijkstra (networkx) gives every view's cost-to-go to the goal, the
+number of nodes on that path and the next view on it. The pairwise matches are cached; costs are
+recomputed for the estimator at hand.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from framework.cache import Cache, digest
+from framework.criteria import CriteriaSettings, control_criteria
+from framework.estimator import Estimator, Start
+from framework.matching import Matcher
+from framework.moments import feature_error
+from framework.types import Intrinsics, ReferenceView
+
+FORMAT = 1
+
+
+@dataclass
+class Overlaps:
+    """Shared features of every ordered pair, and f(I), c(I) of every directed edge."""
+
+    ids: list[str]
+    shared: np.ndarray  # (n, n): matches of view i's image (current) against view j (reference)
+    edges: np.ndarray  # (m, 2) indices (i, j), i -> j, shared >= min_shared
+    f: np.ndarray  # (m, 6)
+    c: np.ndarray  # (m, 7)
+
+    def save(self, path: Path) -> None:
+        with open(path, "wb") as fh:
+            np.savez_compressed(
+                fh,
+                format=FORMAT,
+                ids=json.dumps(self.ids),
+                shared=self.shared,
+                edges=self.edges,
+                f=self.f,
+                c=self.c,
+            )
+
+    @classmethod
+    def load(cls, path: Path) -> Overlaps:
+        with np.load(path) as z:
+            if int(z["format"]) != FORMAT:
+                raise ValueError(f"{path}: overlap format {int(z['format'])}, expected {FORMAT}")
+            return cls(json.loads(str(z["ids"])), z["shared"], z["edges"], z["f"], z["c"])
+
+
+def overlaps(
+    views: Mapping[str, ReferenceView],
+    matcher: Matcher,
+    intrinsics: Intrinsics,
+    criteria: CriteriaSettings,
+    min_shared: int,
+    max_points: int,
+) -> Overlaps:
+    """Match every pair of views (each unordered pair once for the count, both directions for
+    the edges' f(I) and c(I))."""
+    ids = list(views)
+    n = len(ids)
+    shared = np.zeros((n, n), dtype=int)
+    sets: dict[tuple[int, int], Any] = {}
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = matcher.match(views[ids[j]].features, views[ids[i]].features)
+            shared[i, j] = shared[j, i] = len(m)
+            if len(m) >= min_shared:
+                sets[i, j] = m
+                sets[j, i] = matcher.match(views[ids[i]].features, views[ids[j]].features)
+    edges, fs, cs = [], [], []
+    for (i, j), m in sorted(sets.items()):
+        if len(m) < 3 or not np.all(np.isfinite(views[ids[j]].interaction)):
+            continue
+        edges.append((i, j))
+        fs.append(feature_error(m, max_points))
+        cs.append(control_criteria(m, intrinsics, criteria))
+    return Overlaps(
+        ids,
+        shared,
+        np.array(edges, dtype=int).reshape(-1, 2),
+        np.array(fs).reshape(-1, 6),
+        np.array(cs).reshape(-1, 7),
+    )
+
+
+def cached_overlaps(
+    views: Mapping[str, ReferenceView],
+    matcher: Matcher,
+    intrinsics: Intrinsics,
+    criteria: CriteriaSettings,
+    min_shared: int,
+    max_points: int,
+    cache: Cache,
+    views_key: Any,
+) -> Overlaps:
+    key = digest(FORMAT, views_key, sorted(views), criteria, min_shared, max_points)
+
+    def build(tmp: Path) -> None:
+        overlaps(views, matcher, intrinsics, criteria, min_shared, max_points).save(tmp)
+
+    return cache.get_or_build("graphs", key, ".npz", build, Overlaps.load)
+
+
+class ViewGraph:
+    """Views, weighted directed edges, and shortest paths to one goal view."""
+
+    def __init__(self, overlaps: Overlaps, costs: np.ndarray, goal: str):
+        self.ids = overlaps.ids
+        self.shared = overlaps.shared
+        self.goal = goal
+        g = nx.DiGraph()
+        g.add_nodes_from(self.ids)
+        for (i, j), cost in zip(overlaps.edges, costs, strict=True):
+            a, b = self.ids[i], self.ids[j]
+            g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=int(overlaps.shared[i, j]))
+        self.g = g
+        # Dijkstra from the goal on the reversed graph: every view's cost-to-go and path.
+        dist, paths = nx.single_source_dijkstra(g.reverse(copy=False), goal, weight="cost")
+        self.cost_to_go: dict[str, float] = {v: float(d) for v, d in dist.items()}
+        self._paths = {v: list(reversed(p)) for v, p in paths.items()}
+
+    def reachable(self, view: str) -> bool:
+        return view in self.cost_to_go
+
+    def path(self, view: str) -> list[str]:
+        """The cheapest path from ``view`` to the goal (both included)."""
+        if view not in self._paths:
+            raise KeyError(f"no path from {view} to {self.goal}")
+        return list(self._paths[view])
+
+    def hops(self, view: str) -> int:
+        """Edges on the cheapest path from ``view`` to the goal."""
+        return len(self._paths[view]) - 1
+
+    def neighbours(self, view: str) -> list[str]:
+        return sorted(set(self.g.successors(view)) | set(self.g.predecessors(view)))
+
+    def neighbourhood(self, view: str, radius: int) -> list[str]:
+        """Views within ``radius`` edges of ``view`` (itself included); radius 0: all views."""
+        if radius <= 0:
+            return list(self.ids)
+        reach = nx.single_source_shortest_path_length(
+            self.g.to_undirected(as_view=True), view, cutoff=radius
+        )
+        return [v for v in self.ids if v in reach]
+
+    def edge_cost(self, a: str, b: str) -> float:
+        return float(self.g.edges[a, b]["cost"])
+
+    def n_edges(self) -> int:
+        return self.g.number_of_edges()
+
+
+def edge_costs(
+    overlaps: Overlaps,
+    estimator: Estimator,
+    views: Mapping[str, ReferenceView],
+    state_at: Any,
+) -> np.ndarray:
+    """Estimated iterations of every directed edge, in one batch. ``state_at(view)`` gives
+    the simulator state at a view's pose (only estimators that simulate use it)."""
+    if len(overlaps.edges) == 0:
+        return np.zeros(0)
+    ids = overlaps.ids
+    starts = [Start(state_at(views[ids[i]]), ids[j]) for i, j in overlaps.edges]
+    return np.asarray(estimator.predict(overlaps.f, overlaps.c, starts), dtype=float)

@@ -1,0 +1,91 @@
+"""A run's plan: the estimator and the view graph a strategy navigates with (section III-C.1).
+
+Built only for strategies that need them. The estimator comes from the registry with what it
+may need: the training data (learned estimators; collected or loaded from the cache), or the
+rig, the views and the training data's transition rule (the oracle, which simulates). The
+graph's edge costs come from that estimator, the cost-to-go from Dijkstra.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from framework.cache import Cache
+from framework.errors import ConfigError
+from framework.estimator import Estimator
+from framework.graph import ViewGraph, cached_overlaps, edge_costs
+from framework.registry import Registry
+from framework.rig import Rig
+from framework.schema import Config
+from framework.training import criteria_settings, load_training, trained_transition
+from framework.types import Features, ReferenceView
+
+
+def build_estimator(
+    cfg: Config, registry: Registry, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
+) -> Estimator:
+    spec, _ = registry.settings("estimator", cfg.estimator)
+    transition = trained_transition(cfg, rig, cache) if spec.name == "oracle" else None
+    return registry.create(
+        "estimator",
+        cfg.estimator,
+        training=lambda: load_training(cfg, rig, cache),
+        cache=cache,
+        rig=rig,
+        views=views,
+        transition=transition,
+    )
+
+
+def build_graph(
+    cfg: Config,
+    rig: Rig,
+    views: Mapping[str, ReferenceView],
+    estimator: Estimator,
+    goal: str,
+    cache: Cache,
+) -> ViewGraph:
+    overlaps = cached_overlaps(
+        views,
+        rig.matcher,
+        rig.sim.intrinsics,
+        criteria_settings(cfg),
+        cfg.graph.min_shared,
+        rig.max_points,
+        cache,
+        rig.view_key(),
+    )
+    saved = rig.sim.save_state()
+
+    def state_at(view: ReferenceView):
+        rig.sim.set_pose(view.pose)
+        return rig.sim.save_state()
+
+    costs = edge_costs(overlaps, estimator, views, state_at)
+    rig.sim.restore_state(saved)
+    return ViewGraph(overlaps, costs, goal)
+
+
+def check_reachable(graph: ViewGraph, start_features: Features, rig: Rig, views, n_min: int):
+    """Fail before the run when no view the start image shares features with leads to the
+    goal."""
+    seen = [
+        vid
+        for vid in graph.ids
+        if len(rig.matcher.match(views[vid].features, start_features)) >= max(n_min, 3)
+    ]
+    if not any(graph.reachable(v) for v in seen):
+        connected = sum(graph.reachable(v) for v in graph.ids)
+        raise ConfigError(
+            f"task.goal: '{graph.goal}' cannot be reached from the start in the view graph "
+            f"(the start shares >= {n_min} features with {len(seen)} views, none on a path to "
+            f"the goal; {connected} of {len(graph.ids)} views connect to it with edges of "
+            f">= {graph_min(graph)} shared features)"
+        )
+
+
+def graph_min(graph: ViewGraph) -> int:
+    shared = [d["shared"] for _, _, d in graph.g.edges(data=True)]
+    return int(np.min(shared)) if shared else 0

@@ -1,0 +1,148 @@
+"""The estimation study (paper, section III-B, Tables I-II, Fig. 3).
+
+Collects (or reuses) the training runs, trains the configured models on the training runs,
+and evaluates them on held-out runs: Pearson correlation of each criterion with the cost
+(Table I, eq. 10), RMSE and correlation of each model (Table II), and estimate against true cost
+with regression lines (Fig. 3). Costs are reported in iterations and, as in the paper,
+normalised by the largest cost in the training data.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.stats import pearsonr
+
+from framework.cache import atomic_write, atomic_write_json
+from framework.criteria import NAMES as CRITERIA
+from framework.criteria import normalised_error, total_error
+from framework.dataset import Dataset, TrainingData
+from framework.errors import ConfigError
+from framework.moments import NAMES as MOMENTS
+from framework.registry import Registry
+
+
+def parse_model(spec: str) -> tuple[str, str]:
+    """``"mlp:f+c"`` -> ("mlp", "f+c")."""
+    name, sep, inputs = spec.partition(":")
+    if not sep or inputs not in ("f", "f+c"):
+        raise ConfigError(f"study.models: '{spec}' must be NAME:f or NAME:f+c, e.g. mlp:f+c")
+    if name == "oracle":
+        raise ConfigError(
+            "study.models: the oracle simulates transitions and cannot be scored on stored "
+            "samples; its exactness is checked by the tests"
+        )
+    return name, inputs
+
+
+def _r(x: np.ndarray, y: np.ndarray) -> float:
+    if np.std(x) == 0 or np.std(y) == 0:
+        return 0.0
+    return float(pearsonr(x, y).statistic)
+
+
+def correlation_table(data: Dataset, ranges: np.ndarray) -> dict[str, float]:
+    """Table I: Pearson r (eq. 10) of each normalised feature error, of f_hat (eq. 4), of the
+    raw match count C(I) and of each criterion c(I) with the time to convergence."""
+    fn = normalised_error(data.f, ranges)
+    y = data.label.astype(float)
+    table = {f"df_{name}": _r(fn[:, i], y) for i, name in enumerate(MOMENTS)}
+    table["f_hat"] = _r(total_error(fn), y)
+    table["C"] = _r(data.n.astype(float), y)
+    table.update({name: _r(data.c[:, i], y) for i, name in enumerate(CRITERIA)})
+    return table
+
+
+def evaluate(model: Any, data: TrainingData) -> dict[str, Any]:
+    """Table II row of one model: RMSE on training and test runs, r on test runs."""
+    scale = max(float(data.train.label.max()), 1.0)
+    row: dict[str, Any] = {}
+    for part, ds in (("train", data.train), ("test", data.test)):
+        pred = model.predict(ds.f, ds.c)
+        rmse = float(np.sqrt(np.mean((pred - ds.label) ** 2)))
+        row[f"rmse_{part}"] = rmse / scale
+        row[f"rmse_{part}_iterations"] = rmse
+        if part == "test":
+            row["r_test"] = _r(pred, ds.label.astype(float))
+            row["_test_prediction"] = pred
+    return row
+
+
+def plot_estimates(path: Path, data: TrainingData, full: np.ndarray, partial: np.ndarray | None):
+    """Fig. 3: estimate (x) against true cost (y) for the f+c network, and the regression
+    lines of the f-only and the f+c network."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    y = data.test.label.astype(float)
+    fig, ax = plt.subplots(figsize=(5.5, 5))
+    ax.scatter(full, y, s=8, marker="+", color="tab:blue", alpha=0.6, label="f(I), c(I) network")
+    grid = np.linspace(0, max(full.max(), y.max()) * 1.05, 50)
+    for pred, label, colour in ((full, "f(I), c(I)", "tab:blue"), (partial, "f(I)", "tab:red")):
+        if pred is None or np.std(pred) == 0:
+            continue
+        slope, intercept = np.polyfit(pred, y, 1)
+        r = _r(pred, y)
+        ax.plot(
+            grid, slope * grid + intercept, color=colour, label=f"regression {label}, r={r:.2f}"
+        )
+    ax.plot(grid, grid, color="grey", lw=0.8, ls=":", label="estimate = true")
+    ax.set_xlabel("estimated cost (iterations)")
+    ax.set_ylabel("true cost (iterations)")
+    ax.set_title("Estimated against true time to convergence (test runs)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    plt.close(fig)
+
+
+def run_study(
+    registry: Registry,
+    models: list[str],
+    estimator_group: dict[str, Any],
+    data: TrainingData,
+    output_dir: Path,
+    context: dict[str, Any],
+) -> dict[str, Any]:
+    """Train and evaluate ``models`` on ``data``; write ``estimator_report.json`` and
+    ``fig3_estimates.png`` to ``output_dir``; return the report."""
+    rows, predictions = [], {}
+    for spec in models:
+        name, inputs = parse_model(spec)
+        group = dict(estimator_group) if estimator_group.get("name") == name else {"name": name}
+        group["inputs"] = inputs
+        model = registry.create("estimator", group, training=lambda: data, **context)
+        row = evaluate(model, data)
+        predictions[spec] = row.pop("_test_prediction")
+        rows.append({"model": name, "inputs": inputs, **row})
+    runs = data.train.runs
+    report = {
+        "table1": correlation_table(
+            Dataset.concat([data.train, data.validation, data.test]), data.ranges
+        ),
+        "table2": rows,
+        "samples": {
+            "train": len(data.train),
+            "validation": len(data.validation),
+            "test": len(data.test),
+        },
+        "runs": {
+            "total": len(runs),
+            "converged": sum(r["status"] == "converged" for r in runs),
+            "train": int(len(np.unique(data.train.run))),
+            "validation": int(len(np.unique(data.validation.run))),
+            "test": int(len(np.unique(data.test.run))),
+        },
+        "cost_scale_iterations": max(float(data.train.label.max()), 1.0),
+        "dataset": data.key,
+    }
+    atomic_write_json(output_dir / "estimator_report.json", report)
+    full = next((p for s, p in predictions.items() if s.endswith(":f+c")), None)
+    partial = next((p for s, p in predictions.items() if s.endswith(":f")), None)
+    if full is not None:
+        plot_estimates(output_dir / "fig3_estimates.png", data, full, partial)
+    return report

@@ -1,0 +1,51 @@
+"""From a config to the estimators' training data, and to the transition rule they share."""
+
+from __future__ import annotations
+
+from framework.cache import Cache
+from framework.criteria import CriteriaSettings
+from framework.dataset import TrainingData, TrainingPlan, draw_starts, thresholds, training_data
+from framework.errors import ConfigError
+from framework.rig import Rig
+from framework.schema import Config
+from framework.transition import TransitionSettings
+from framework.views import teach_paths
+
+
+def criteria_settings(cfg: Config) -> CriteriaSettings:
+    return CriteriaSettings(cfg.criteria.n_min, cfg.criteria.n_max, cfg.criteria.bins)
+
+
+def training_plan(cfg: Config) -> TrainingPlan:
+    t = cfg.training
+    criteria = criteria_settings(cfg)
+    transition = TransitionSettings(t.convergence_ratio, t.max_iterations, criteria)
+    if t.starts not in ("views", "scene"):
+        raise ConfigError(f"training.starts: '{t.starts}'; allowed: views, scene")
+    return TrainingPlan(
+        runs=t.runs,
+        seed=t.seed,
+        candidates=t.candidates,
+        starts=t.starts,
+        spread_translation=t.spread_translation,
+        spread_rotation_deg=t.spread_rotation_deg,
+        transition=transition,
+    )
+
+
+def load_training(cfg: Config, rig: Rig, cache: Cache) -> TrainingData:
+    """Teach every view of the scene's grid and collect (or reuse) the training runs."""
+    paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
+    split = (cfg.training.validation_fraction, cfg.training.test_fraction)
+    return training_data(rig, paths, training_plan(cfg), split, cache, cfg.workers)
+
+
+def trained_transition(cfg: Config, rig: Rig, cache: Cache) -> TransitionSettings:
+    """The transition rule with the training data's convergence thresholds (what the labels
+    mean): what the oracle must use to agree with the learned estimators."""
+    plan = training_plan(cfg)
+    paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
+    starts = draw_starts(rig, paths, plan, cache, cfg.workers)
+    tau = thresholds(starts, plan.transition.ratio)
+    t = plan.transition
+    return TransitionSettings(t.ratio, t.max_iterations, t.criteria, tuple(tau.tolist()))

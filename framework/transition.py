@@ -1,0 +1,101 @@
+"""A transition: servoing from a given simulator state to one reference view, step by step.
+
+This is what the cost of a transition *is*: the training runs record it to label samples with
+the iterations still needed, and the oracle estimator runs it to know a cost exactly. Both use
+this one function, so the oracle's answer is by construction the iterations of actually running
+that transition.
+
+Convergence of a transition (section III-B): every feature error within 10% of its average
+initial value. The training data fixes those thresholds (10% of each feature's mean initial
+error over the training runs, :func:`framework.dataset.thresholds`) and hands them to every
+transition, the oracle's included; without them a transition uses 10% of its own initial
+errors. Either way, each component also counts as converged below the error that an offset of
+the controller's arrival tolerance causes at that view, ``|L| @ tolerance``: SIFT noise lives
+there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from framework.criteria import CriteriaSettings, control_criteria
+from framework.moments import feature_error
+from framework.rig import Rig
+from framework.types import ReferenceView
+
+
+@dataclass(frozen=True)
+class TransitionSettings:
+    ratio: float = 0.1
+    max_iterations: int = 80
+    criteria: CriteriaSettings = field(default_factory=CriteriaSettings)
+    #: fixed per-feature thresholds (the training data's); None: ``ratio`` of the run's own
+    #: initial errors
+    thresholds: tuple[float, ...] | None = None
+
+
+@dataclass
+class Trace:
+    """Per control step of one transition: raw feature error f(I) (6), criteria c(I) (7), match
+    count; ``converged_at`` is the first step meeting the convergence rule (``None``: never)."""
+
+    target: str
+    f: np.ndarray
+    c: np.ndarray
+    n: np.ndarray
+    converged_at: int | None
+    status: str
+
+    @property
+    def iterations(self) -> int | None:
+        return self.converged_at
+
+
+def noise_floor(rig: Rig, view: ReferenceView) -> np.ndarray:
+    """Per-component feature error of a camera offset at the arrival tolerance."""
+    stop = rig.stop
+    tol = np.array(
+        [stop.tolerance_translation * rig.sim.working_distance] * 3
+        + [np.radians(stop.tolerance_rotation_deg)] * 3
+    )
+    return np.abs(view.interaction) @ tol
+
+
+def run_transition(
+    rig: Rig, view: ReferenceView, start_state: Any, settings: TransitionSettings
+) -> Trace:
+    """Restore ``start_state`` and servo to ``view`` until the convergence rule holds."""
+    sim = rig.sim
+    sim.restore_state(start_state)
+    floor = noise_floor(rig, view)
+    fs, cs, ns = [], [], []
+    converged_at, status, threshold = None, "timeout", None
+    for step in range(settings.max_iterations + 1):
+        matched = rig.matcher.match(view.features, rig.extractor.detect(sim.render()))
+        if len(matched) < max(rig.stop.lost_below, 3):
+            status = "lost"
+            break
+        e = feature_error(matched, rig.max_points)
+        fs.append(e)
+        cs.append(control_criteria(matched, sim.intrinsics, settings.criteria))
+        ns.append(len(matched))
+        if threshold is None:
+            if settings.thresholds is None:
+                threshold = np.maximum(settings.ratio * np.abs(e), floor)
+            else:
+                threshold = np.maximum(np.array(settings.thresholds), floor)
+        if np.all(np.abs(e) <= threshold):
+            converged_at, status = step, "converged"
+            break
+        sim.apply_twist(rig.controller.twist(view.interaction, e))
+    return Trace(
+        view.id,
+        np.array(fs).reshape(-1, 6),
+        np.array(cs).reshape(-1, 7),
+        np.array(ns, dtype=int),
+        converged_at,
+        status,
+    )
