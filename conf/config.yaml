@@ -24,6 +24,8 @@ matcher:
   ratio: 0.8
   ransac_px: 1.0
   ransac_min: 15
+  consistency_deg: 20.0     # matches must agree on the change of orientation (degrees) ...
+  consistency_scale: 1.4    # ... and of scale (factor); 0 disables
 
 # Control criteria c(I), eq. 5-9
 criteria:
@@ -39,7 +41,7 @@ graph:
 training:
   runs: 150
   seed: 0
-  candidates: 6
+  candidates: 0              # targets among the nearest N views sharing >= n_min (0: all)
   starts: views              # views: near a random reference view; scene: anywhere
   spread_translation: 0.4    # x working distance
   spread_rotation_deg: 8.0

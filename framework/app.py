@@ -112,6 +112,7 @@ def _failed(header: dict, status: str, reason: str, started: float) -> dict[str,
 
 
 def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dict[str, Any]:
+    started = time.time()
     cache = Cache(cfg.cache_dir)
     strategy = registry.create("strategy", cfg.strategy)
     with Rig.build(cfg, registry) as rig:
@@ -133,10 +134,21 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
         views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
         if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
             raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
+        log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)
         graph, estimator = None, None
         if strategy.needs_graph:
             estimator = build_estimator(cfg, registry, rig, views, cache)
+            log.info(
+                "estimator %s ready after %.1f s", cfg.estimator["name"], time.time() - started
+            )
             graph = build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+            log.info(
+                "view graph: %d edges, %d of %d views reach the goal; after %.1f s",
+                graph.n_edges(),
+                len(graph.cost_to_go),
+                len(graph.ids),
+                time.time() - started,
+            )
             sim.set_pose(start_pose)
             start_features = rig.extractor.detect(sim.render())
             check_reachable(graph, start_features, rig, views, cfg.criteria.n_min)

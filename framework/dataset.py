@@ -2,9 +2,12 @@
 
 Runs start from random poses spread over the task space (:meth:`Simulator.random_pose`); each
 servos to a reference view that shares at least ``n_min`` features with the start image,
-chosen at random among the nearest views that do. Every control step of a run that converges
-is a sample: the raw feature error f(I) and the criteria c(I), labelled with the iterations
-still needed until the transition converged (:mod:`framework.transition`). Runs execute in
+chosen at random among the views that do. Every control step is a sample: the raw
+feature error f(I) and the criteria c(I), labelled with the iterations still needed until the
+transition converged (:mod:`framework.transition`). A run that does not converge within the
+budget (lost, or timed out) is kept, its labels counting down from the budget and marked
+censored: without it the estimators would only ever see the transitions that work, and would
+call a hopeless one cheap. Scores (Table II) use the converged runs only. Runs execute in
 worker processes, reproducibly from their seed, and the dataset is cached under
 ``runs/cache/datasets/``, keyed by every setting that changes it.
 """
@@ -27,7 +30,7 @@ from framework.types import ReferenceView
 from framework.views import load_view
 from framework.workers import parallel_map
 
-FORMAT = 1
+FORMAT = 2
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,13 @@ class Dataset:
     n: np.ndarray  # (m,) matches
     label: np.ndarray  # (m,) iterations still needed
     runs: list[dict[str, Any]]
+    #: (m,) True for samples of runs that did not converge within the budget: their label is
+    #: the budget left, a lower bound (right-censored)
+    censored: np.ndarray = None  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.censored is None:
+            self.censored = np.zeros(len(self.label), dtype=bool)
 
     def __len__(self) -> int:
         return len(self.label)
@@ -70,12 +80,19 @@ class Dataset:
             self.n[keep],
             self.label[keep],
             self.runs,
+            self.censored[keep],
         )
+
+    def converged(self) -> Dataset:
+        """Only the samples of runs that converged (exact labels)."""
+        return self.subset(~self.censored)
 
     @classmethod
     def concat(cls, parts: list[Dataset]) -> Dataset:
         keys = ("run", "step", "f", "c", "n", "label")
-        return cls(*(np.concatenate([getattr(p, k) for p in parts]) for k in keys), parts[0].runs)
+        arrays = [np.concatenate([getattr(p, k) for p in parts]) for k in keys]
+        censored = np.concatenate([p.censored for p in parts])
+        return cls(*arrays, parts[0].runs, censored)
 
     def split(self, validation: float, test: float, seed: int) -> tuple[Dataset, ...]:
         """(train, validation, test), split by run, never by sample."""
@@ -99,6 +116,7 @@ class Dataset:
                 c=self.c,
                 n=self.n,
                 label=self.label,
+                censored=self.censored,
                 runs=json.dumps(self.runs),
             )
 
@@ -108,12 +126,21 @@ class Dataset:
             if int(z["format"]) != FORMAT:
                 raise ValueError(f"{path}: dataset format {int(z['format'])}, expected {FORMAT}")
             return cls(
-                z["run"], z["step"], z["f"], z["c"], z["n"], z["label"], json.loads(str(z["runs"]))
+                z["run"],
+                z["step"],
+                z["f"],
+                z["c"],
+                z["n"],
+                z["label"],
+                json.loads(str(z["runs"])),
+                z["censored"],
             )
 
     @classmethod
-    def from_traces(cls, traces: list[tuple[int, Trace | None]]) -> Dataset:
-        cols: dict[str, list] = {k: [] for k in ("run", "step", "f", "c", "n", "label")}
+    def from_traces(cls, traces: list[tuple[int, Trace | None]], budget: int) -> Dataset:
+        """Samples of every run: a converged run's label counts down to its convergence; a run
+        that did not converge (lost, timeout) counts down from ``budget``, censored."""
+        cols: dict[str, list] = {k: [] for k in ("run", "step", "f", "c", "n", "label", "censored")}
         runs = []
         for run_id, trace in traces:
             if trace is None:
@@ -128,16 +155,20 @@ class Dataset:
                 }
             )
             if trace.converged_at is None:
+                end, last = len(trace.f), budget
+            else:
+                end, last = trace.converged_at + 1, trace.converged_at
+            if end == 0:
                 continue
-            T = trace.converged_at
-            steps = np.arange(T + 1)
-            cols["run"].append(np.full(T + 1, run_id))
+            steps = np.arange(end)
+            cols["run"].append(np.full(end, run_id))
             cols["step"].append(steps)
-            cols["f"].append(trace.f[: T + 1])
-            cols["c"].append(trace.c[: T + 1])
-            cols["n"].append(trace.n[: T + 1])
-            cols["label"].append(T - steps)
-        if not cols["run"]:
+            cols["f"].append(trace.f[:end])
+            cols["c"].append(trace.c[:end])
+            cols["n"].append(trace.n[:end])
+            cols["label"].append(last - steps)
+            cols["censored"].append(np.full(end, trace.converged_at is None))
+        if not any(r.get("iterations") is not None for r in runs):
             raise RuntimeError("no training run converged: nothing to learn from")
         arrays = {k: np.concatenate(v) for k, v in cols.items()}
         return cls(runs=runs, **arrays)
@@ -192,7 +223,8 @@ def _draw_start(rig: Rig, job: tuple[int, TrainingPlan, dict[str, str]]) -> dict
             pose = sim.random_pose(rng)
         sim.set_pose(pose)
         features = rig.extractor.detect(sim.render())
-        near = np.argsort(np.linalg.norm(positions - pose[:3, 3], axis=1))[: plan.candidates]
+        near = np.argsort(np.linalg.norm(positions - pose[:3, 3], axis=1))
+        near = near[: plan.candidates] if plan.candidates > 0 else near
         matched = [rig.matcher.match(usable[i].features, features) for i in near]
         ok = [(usable[i], m) for i, m in zip(near, matched, strict=True) if len(m) >= n_min]
         if ok:
@@ -241,6 +273,19 @@ def _one_run(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str]]) -> 
     return start["run"], run_transition(rig, view, rig.sim.save_state(), transition)
 
 
+def dataset_key(rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan) -> str:
+    """Every setting that changes the dataset: the views (scene, extractor, matcher), the
+    controller and its stop rule, the training plan."""
+    return digest(
+        FORMAT,
+        rig.view_key(),
+        asdict(rig.control),
+        asdict(rig.stop),
+        asdict(plan),
+        sorted(view_paths),
+    )
+
+
 def collect(
     rig: Rig,
     view_paths: dict[str, Path],
@@ -253,14 +298,7 @@ def collect(
     starts = draw_starts(rig, view_paths, plan, cache, workers)
     tau = thresholds(starts, plan.transition.ratio)
     transition = replace(plan.transition, thresholds=tuple(tau.tolist()))
-    key = digest(
-        FORMAT,
-        rig.view_key(),
-        asdict(rig.control),
-        asdict(rig.stop),
-        asdict(plan),
-        sorted(view_paths),
-    )
+    key = dataset_key(rig, view_paths, plan)
 
     def build(tmp: Path) -> None:
         paths = {vid: str(p) for vid, p in view_paths.items()}
@@ -268,7 +306,7 @@ def collect(
         saved = rig.sim.save_state()
         traces = parallel_map(rig.cfg, _one_run, jobs, workers, "training runs", rig=rig)
         rig.sim.restore_state(saved)
-        Dataset.from_traces(traces).save(tmp)
+        Dataset.from_traces(traces, transition.max_iterations + 1).save(tmp)
 
     return cache.get_or_build("datasets", key, ".npz", build, Dataset.load), key, tau
 

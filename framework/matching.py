@@ -1,5 +1,6 @@
-"""Descriptor matching: Lowe's ratio test, one match per reference keypoint, then geometric
-outlier rejection with a RANSAC fundamental matrix (OpenCV)."""
+"""Descriptor matching: Lowe's ratio test, mutual nearest neighbours (one match per reference
+keypoint), agreement on the change of orientation and scale, then geometric outlier rejection
+with a RANSAC fundamental matrix (OpenCV)."""
 
 from __future__ import annotations
 
@@ -16,6 +17,20 @@ class MatcherSettings:
     ratio: float = 0.8
     ransac_px: float = 1.0
     ransac_min: int = 15
+    #: keep the largest group of matches agreeing on the change of keypoint orientation
+    #: (within this many degrees) and of scale (within this factor); 0 disables
+    consistency_deg: float = 20.0
+    consistency_scale: float = 1.4
+
+
+def consistent(d_angle: np.ndarray, log_scale: np.ndarray, tol_rad: float, tol_log: float):
+    """The largest set of matches whose orientation change and log scale ratio lie within the
+    tolerances of one of them: Lowe's pose-consistency vote, reduced to rotation and scale.
+    True matches between two views share roughly one rotation and one scale change; chance
+    matches scatter, so few of them survive."""
+    da = (d_angle[:, None] - d_angle[None, :] + np.pi) % (2 * np.pi) - np.pi
+    agree = (np.abs(da) <= tol_rad) & (np.abs(log_scale[:, None] - log_scale[None, :]) <= tol_log)
+    return agree[int(np.argmax(agree.sum(axis=1)))]
 
 
 class Matcher:
@@ -31,19 +46,29 @@ class Matcher:
         if len(reference) < 2 or len(current) < 2:
             return _to_set(reference, current, np.zeros(0, int), np.zeros(0, int), self._intrinsics)
         knn = self._bf.knnMatch(current.descriptors, reference.descriptors, k=2)
-        cur_idx, ref_idx, dist = [], [], []
+        cur_idx, ref_idx = [], []
         for pair in knn:
             if len(pair) == 2 and pair[0].distance < s.ratio * pair[1].distance:
                 cur_idx.append(pair[0].queryIdx)
                 ref_idx.append(pair[0].trainIdx)
-                dist.append(pair[0].distance)
-        cur_idx, ref_idx, dist = np.array(cur_idx, int), np.array(ref_idx, int), np.array(dist)
-        # One match per reference keypoint: keep the closest descriptor.
-        order = np.lexsort((dist, ref_idx))
-        first = np.ones(len(order), bool)
-        first[1:] = ref_idx[order][1:] != ref_idx[order][:-1]
-        keep = order[first]
-        cur_idx, ref_idx = cur_idx[keep], ref_idx[keep]
+        cur_idx, ref_idx = np.array(cur_idx, int), np.array(ref_idx, int)
+        # Mutual nearest neighbours only: the reference keypoint's best match must be this
+        # current keypoint. This also keeps one match per reference keypoint, and removes most
+        # chance matches between unrelated views, which the ratio test alone lets through.
+        if len(ref_idx):
+            back = self._bf.match(reference.descriptors, current.descriptors)
+            best_current = np.full(len(reference), -1)
+            best_current[[m.queryIdx for m in back]] = [m.trainIdx for m in back]
+            mutual = best_current[ref_idx] == cur_idx
+            cur_idx, ref_idx = cur_idx[mutual], ref_idx[mutual]
+        if s.consistency_deg > 0 and len(cur_idx) >= 2:
+            keep = consistent(
+                current.angles[cur_idx] - reference.angles[ref_idx],
+                np.log(current.scales[cur_idx] / reference.scales[ref_idx]),
+                np.radians(s.consistency_deg),
+                np.log(s.consistency_scale),
+            )
+            cur_idx, ref_idx = cur_idx[keep], ref_idx[keep]
         if len(cur_idx) >= s.ransac_min:
             _, inliers = cv2.findFundamentalMat(
                 current.positions[cur_idx].astype(np.float32),

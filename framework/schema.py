@@ -45,6 +45,8 @@ class MatcherConfig:
     ratio: float = 0.8
     ransac_px: float = 1.0
     ransac_min: int = 15
+    consistency_deg: float = 20.0
+    consistency_scale: float = 1.4
 
 
 @dataclass
@@ -88,8 +90,8 @@ class TrainingConfig:
 
     runs: int = 150
     seed: int = 0
-    #: nearest reference views tried as the target of a run
-    candidates: int = 6
+    #: nearest reference views tried as the target of a run (0: every view)
+    candidates: int = 0
     #: views: near a random reference view (displaced by up to spread_translation x working
     #: distance and spread_rotation_deg), like the transitions between neighbouring views the
     #: paper trains on; scene: anywhere in the task space (Simulator.random_pose)

@@ -66,6 +66,17 @@ class Navigation:
     state: Callable[[], Any] = field(default=lambda: None)
     max_points: int = 200
 
+    def locate(self, features: Features) -> str:
+        """The reference view sharing the most features with ``features``: where the camera
+        is, in the view graph's terms."""
+        return max(self.views, key=lambda vid: len(self.match(features, vid)))
+
+    def around(self, view: str, radius: int) -> list[str]:
+        """Views within ``radius`` graph edges of ``view`` (all views without a graph)."""
+        if self.graph is None:
+            return list(self.views)
+        return self.graph.neighbourhood(view, radius)
+
     def candidates(self, features: Features, views: Iterable[str]) -> list[Candidate]:
         """The views among ``views`` sharing at least ``n_min`` features with ``features``,
         with the estimated cost of servoing there (when there is an estimator)."""

@@ -57,9 +57,10 @@ def correlation_table(data: Dataset, ranges: np.ndarray) -> dict[str, float]:
 
 def evaluate(model: Any, data: TrainingData) -> dict[str, Any]:
     """Table II row of one model: RMSE on training and test runs, r on test runs."""
-    scale = max(float(data.train.label.max()), 1.0)
+    scale = max(float(data.train.converged().label.max()), 1.0)
     row: dict[str, Any] = {}
-    for part, ds in (("train", data.train), ("test", data.test)):
+    # scored on the runs that converged (exact labels); censored runs only train the models
+    for part, ds in (("train", data.train.converged()), ("test", data.test.converged())):
         pred = model.predict(ds.f, ds.c)
         rmse = float(np.sqrt(np.mean((pred - ds.label) ** 2)))
         row[f"rmse_{part}"] = rmse / scale
@@ -78,7 +79,7 @@ def plot_estimates(path: Path, data: TrainingData, full: np.ndarray, partial: np
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    y = data.test.label.astype(float)
+    y = data.test.converged().label.astype(float)
     fig, ax = plt.subplots(figsize=(5.5, 5))
     ax.scatter(full, y, s=8, marker="+", color="tab:blue", alpha=0.6, label="f(I), c(I) network")
     grid = np.linspace(0, max(full.max(), y.max()) * 1.05, 50)
@@ -122,7 +123,7 @@ def run_study(
     runs = data.train.runs
     report = {
         "table1": correlation_table(
-            Dataset.concat([data.train, data.validation, data.test]), data.ranges
+            Dataset.concat([data.train, data.validation, data.test]).converged(), data.ranges
         ),
         "table2": rows,
         "samples": {
@@ -138,6 +139,9 @@ def run_study(
             "test": int(len(np.unique(data.test.run))),
         },
         "cost_scale_iterations": max(float(data.train.label.max()), 1.0),
+        "censored_samples": int(
+            sum(d.censored.sum() for d in (data.train, data.validation, data.test))
+        ),
         "dataset": data.key,
     }
     atomic_write_json(output_dir / "estimator_report.json", report)

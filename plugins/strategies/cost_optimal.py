@@ -1,7 +1,8 @@
 """``cost_optimal``: the paper's online switching (section III-C.2).
 
 Every ``every``-th control cycle the current image is matched against the reference views
-around the current one in the view graph; each view sharing at least n_min features is a
+around the current one in the view graph (at the start: around the view the start image shares
+most features with); each view sharing at least n_min features is a
 candidate, scored by the estimated cost of servoing to it plus its Dijkstra cost-to-go to the
 goal, the latter weighted by the number of nodes on its path to the goal (so views nearer the
 goal are more attractive and switching back is suppressed). A better view is taken only when it
@@ -11,10 +12,13 @@ out of a limit cycle around the switching point.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 from framework import hookimpl
 from framework.strategy import Candidate, Navigation, Observation, Strategy
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -52,12 +56,23 @@ class CostOptimalStrategy(Strategy):
         ]
         if not scored:
             return None, float("nan"), 0
-        best_score, best = min(scored, key=lambda sc: sc[0])
+        scored.sort(key=lambda sc: sc[0])
+        log.debug(
+            "candidates: %s",
+            ", ".join(
+                f"{c.view} (matches {c.matches}, cost {c.cost:.1f}, to go "
+                f"{nav.graph.cost_to_go[c.view]:.1f} in {nav.graph.hops(c.view)}) = {sc:.1f}"
+                for sc, c in scored[:6]
+            ),
+        )
+        best_score, best = scored[0]
         return best.view, best_score, len(scored)
 
     def start(self, nav: Navigation) -> str:
         self.nav, self._pending, self._wins = nav, None, 0
-        view, best_score, n = self._best(nav.start_features, nav.graph.ids)
+        # Candidates around the view the start image shares most with, as during the run.
+        area = nav.around(nav.locate(nav.start_features), self.cfg.neighbourhood)
+        view, best_score, n = self._best(nav.start_features, area)
         if view is None:
             raise RuntimeError("no reference view shares enough features with the start image")
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
@@ -66,7 +81,7 @@ class CostOptimalStrategy(Strategy):
     def select(self, obs: Observation) -> str:
         if obs.iteration % self.cfg.every != 0:
             return obs.current_view
-        area = self.nav.graph.neighbourhood(obs.current_view, self.cfg.neighbourhood)
+        area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
         best, best_score, n = self._best(obs.features, area)
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
         if best is None or best == obs.current_view:

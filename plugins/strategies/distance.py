@@ -42,7 +42,8 @@ class DistanceStrategy(Strategy):
 
     def start(self, nav: Navigation) -> str:
         self.nav = nav
-        view = self._nearest(nav.start_features, nav.views)
+        area = nav.around(nav.locate(nav.start_features), self.cfg.neighbourhood)
+        view = self._nearest(nav.start_features, area)
         if view is None:
             raise RuntimeError("no reference view shares enough features with the start image")
         self.diagnostics = {"goal_distance": self._distance(view)}
@@ -51,11 +52,7 @@ class DistanceStrategy(Strategy):
     def select(self, obs: Observation) -> str:
         if obs.iteration % self.cfg.every != 0:
             return obs.current_view
-        area = (
-            self.nav.graph.neighbourhood(obs.current_view, self.cfg.neighbourhood)
-            if self.nav.graph is not None
-            else list(self.nav.views)
-        )
+        area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
         best = self._nearest(obs.features, area)
         if best is not None and self._distance(best) < self._distance(obs.current_view) - 1e-9:
             self.diagnostics = {"goal_distance": self._distance(best)}

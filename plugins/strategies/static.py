@@ -1,6 +1,7 @@
 """``static``: follow the initial Dijkstra path, switching on convergence (section IV).
 
-At the start the current image is matched against every view; the view with the lowest
+At the start the current image is matched against the views around the one it shares most
+features with; the view with the lowest
 estimated cost plus cost-to-go begins the path, which is then the graph's cheapest path to the
 goal, fixed for the whole run. The strategy moves to the next view of the path only once the
 controller has converged to the current one. Robust, never opportunistic: it wastes iterations
@@ -22,9 +23,8 @@ class StaticStrategy(Strategy):
 
     def start(self, nav: Navigation) -> str:
         graph = nav.graph
-        found = [
-            c for c in nav.candidates(nav.start_features, graph.ids) if graph.reachable(c.view)
-        ]
+        area = nav.around(nav.locate(nav.start_features), 1)
+        found = [c for c in nav.candidates(nav.start_features, area) if graph.reachable(c.view)]
         if not found:
             raise RuntimeError("no reference view on a path to the goal shares enough features")
         first = min(found, key=lambda c: c.cost + graph.cost_to_go[c.view])

@@ -1,0 +1,156 @@
+"""Time-to-convergence estimation on small real data: training runs on a coarse globe grid,
+the split by run, the cache, the learned models, their safe storage, and the oracle."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+import torch
+from conftest import compose_config
+
+import framework.dataset as dataset_module
+from framework.cache import Cache
+from framework.errors import UserError
+from framework.estimator import Start
+from framework.registry import load_registry
+from framework.rig import Rig
+from framework.schema import validate
+from framework.training import load_training, trained_transition, training_plan
+from framework.transition import run_transition
+from framework.views import teach
+from plugins.estimators.mlp import MLPConfig, MLPEstimator
+
+SMALL = [
+    "+experiment=sphere_cost",
+    "simulator.lat_step_deg=45",
+    "simulator.lon_step_deg=45",
+    "training.runs=16",
+    "workers=2",
+]
+
+
+@pytest.fixture(scope="module")
+def small(cache_dir):
+    cfg = validate(compose_config([*SMALL, f"cache_dir={cache_dir}"]))
+    rig = Rig.build(cfg)
+    data = load_training(cfg, rig, Cache(cache_dir))
+    yield cfg, rig, data
+    rig.close()
+
+
+def test_split_is_by_run(small):
+    _, _, data = small
+    parts = [set(np.unique(d.run)) for d in (data.train, data.validation, data.test)]
+    assert all(parts)
+    assert not (parts[0] & parts[1] or parts[0] & parts[2] or parts[1] & parts[2])
+
+
+def test_labels_count_down_to_convergence(small):
+    _, _, data = small
+    for d in (data.train, data.test):
+        for run in np.unique(d.run):
+            labels = d.label[d.run == run]
+            steps = d.step[d.run == run]
+            np.testing.assert_array_equal(labels, labels[0] - steps)
+            assert labels[-1] == 0
+
+
+def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
+    small, cache_dir, monkeypatch
+):
+    cfg, rig, data = small
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the cached dataset was built again")
+
+    monkeypatch.setattr(dataset_module, "parallel_map", no_work)
+    again = load_training(cfg, rig, Cache(cache_dir))
+    assert again.key == data.key
+    np.testing.assert_array_equal(again.train.label, data.train.label)
+    paths = {v.id: None for v in rig.sim.reference_grid()}
+    assert dataset_module.dataset_key(rig, paths, training_plan(cfg)) == data.key
+    for change in ("training.seed=7", "training.runs=17", "training.convergence_ratio=0.2"):
+        other = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", change]))
+        assert dataset_module.dataset_key(rig, paths, training_plan(other)) != data.key, change
+    slower = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", "controller.gain=0.2"]))
+    with Rig.build(slower) as other_rig:
+        assert dataset_module.dataset_key(other_rig, paths, training_plan(cfg)) != data.key
+
+
+def test_mlp_beats_a_constant_predictor_on_held_out_runs(small, cache_dir):
+    _, _, data = small
+    registry = load_registry()
+    mlp = registry.create(
+        "estimator", {"name": "mlp", "inputs": "f+c"}, training=lambda: data, cache=None
+    )
+    constant = data.train.label.mean()
+    rmse_mlp = np.sqrt(np.mean((mlp.predict(data.test.f, data.test.c) - data.test.label) ** 2))
+    rmse_constant = np.sqrt(np.mean((constant - data.test.label) ** 2))
+    assert rmse_mlp < 0.9 * rmse_constant
+
+
+def test_model_file_round_trip_and_safe_loading(small, tmp_path):
+    _, _, data = small
+    model = MLPEstimator.fit(MLPConfig(max_epochs=300), data)
+    path = tmp_path / "model.pt"
+    model.save(path)
+    loaded = MLPEstimator.load(path)
+    np.testing.assert_allclose(
+        loaded.predict(data.test.f, data.test.c), model.predict(data.test.f, data.test.c)
+    )
+    # another format version: a clear error, not a crash
+    state = torch.load(path, weights_only=True)
+    state["format"] = 99
+    torch.save(state, tmp_path / "future.pt")
+    with pytest.raises(UserError, match=r"has format 99, this version reads format 1"):
+        MLPEstimator.load(tmp_path / "future.pt")
+    # a file that would run code when unpickled is refused
+    (tmp_path / "evil.pt").write_bytes(pickle.dumps(Evil()))
+    with pytest.raises(UserError, match="cannot be read safely"):
+        MLPEstimator.load(tmp_path / "evil.pt")
+
+
+class Evil:
+    def __reduce__(self):
+        return (print, ("this must never run",))
+
+
+def test_oracle_equals_the_iterations_of_running_the_transition(small, cache_dir):
+    cfg, rig, data = small
+    cache = Cache(cache_dir)
+    views = teach(rig, rig.sim.reference_grid(), cache)
+    transition = trained_transition(cfg, rig, cache)
+    assert transition.thresholds is not None
+    oracle = load_registry().create(
+        "estimator", {"name": "oracle"}, rig=rig, views=views, transition=transition
+    )
+    run = next(r for r in data.train.runs if r["status"] == "converged")
+    starts = json.loads(next((cache.root / "datasets").glob("*.starts.json")).read_text())
+    start = next(s for s in starts if s["run"] == run["run"])
+    rig.sim.set_pose(np.array(start["pose"]))
+    state = rig.sim.save_state()
+    rig.sim.set_pose(views[start["target"]].pose)  # somewhere else: the oracle must restore it
+    before = rig.sim.get_pose()
+    estimate = oracle.predict(np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])])
+    np.testing.assert_array_equal(rig.sim.get_pose(), before)
+    actual = run_transition(rig, views[start["target"]], state, transition)
+    assert actual.converged_at is not None
+    assert estimate[0] == actual.converged_at
+
+
+def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp_path, small):
+    out = tmp_path / "study"
+    proc = cli("run", *SMALL, f"cache_dir={cache_dir}", f"hydra.run.dir={out}")
+    assert proc.returncode == 0, proc.stderr
+    assert "training runs" not in proc.stderr  # the module fixture collected them already
+    report = json.loads((out / "estimator_report.json").read_text())
+    assert {"df_x", "f_hat", "C", "C_n", "E_u", "sigma_v"} <= set(report["table1"])
+    rows = {(r["model"], r["inputs"]): r for r in report["table2"]}
+    assert set(rows) == {("mlp", "f"), ("mlp", "f+c"), ("linear", "f"), ("linear", "f+c")}
+    for row in rows.values():
+        assert {"rmse_train", "rmse_test", "r_test"} <= set(row)
+    assert (out / "fig3_estimates.png").stat().st_size > 10_000
+    assert json.loads((out / "result.json").read_text())["status"] == "completed"

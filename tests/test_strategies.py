@@ -1,0 +1,128 @@
+"""The switching strategies on constructed graphs, match counts and costs."""
+
+from __future__ import annotations
+
+import pytest
+from strategy_fixtures import Scene, chain_graph
+
+from plugins.strategies.cost_optimal import CostOptimalConfig, CostOptimalStrategy
+from plugins.strategies.distance import DistanceConfig, DistanceStrategy
+from plugins.strategies.fixed import FixedStrategy
+from plugins.strategies.static import StaticStrategy
+
+IDS = ["s", "a", "b", "g"]
+# s - a - g and s - b - g: two routes of equal length
+POSITIONS = [(0, 0, 0), (1, 1, 0), (1, -1, 0), (2, 0, 0)]
+
+
+def diamond(cost_a=10.0, cost_b=10.0) -> Scene:
+    graph = chain_graph(
+        IDS, {("s", "a"): cost_a, ("s", "b"): cost_b, ("a", "g"): cost_a, ("b", "g"): cost_b}, "g"
+    )
+    return Scene(IDS, POSITIONS, graph, "g")
+
+
+def test_hysteresis_stops_a_two_view_flip_flop():
+    scene = diamond()
+    scene.counts.update(s=40, a=30, b=30)
+    scene.estimator.costs.update(s=50.0, a=5.0, b=6.0)
+    strategy = CostOptimalStrategy(CostOptimalConfig(every=5, confirmations=2, neighbourhood=0))
+    current = strategy.start(scene.nav)
+    assert current == "a"
+    # a and b take turns at being best, evaluation after evaluation: no switch ever happens
+    for k, it in enumerate(range(5, 60, 5)):
+        scene.estimator.costs.update(a=9.0, b=4.0) if k % 2 == 0 else scene.estimator.costs.update(
+            a=4.0, b=9.0
+        )
+        assert strategy.select(scene.observe(it, current)) == current
+    scene.estimator.costs.update(a=4.0, b=9.0)
+    assert strategy.select(scene.observe(60, current)) == "a"
+    # b better twice in a row: switch on the second
+    scene.estimator.costs.update(a=9.0, b=4.0)
+    assert strategy.select(scene.observe(65, current)) == "a"
+    assert strategy.select(scene.observe(70, current)) == "b"
+
+
+def test_cost_optimal_evaluates_only_every_fifth_cycle():
+    scene = diamond()
+    scene.counts.update(s=40, a=30, b=30, g=10)
+    scene.estimator.costs.update(s=50.0, a=5.0, b=6.0, g=3.0)
+    strategy = CostOptimalStrategy(CostOptimalConfig(every=5, neighbourhood=0))
+    current = strategy.start(scene.nav)
+    assert current == "g"  # the goal itself is visible and cheapest
+    scene.estimator.costs.update(g=500.0)
+    for it in (1, 2, 3, 4, 6, 7):
+        assert strategy.select(scene.observe(it, current)) == current
+
+
+def test_cost_to_go_weighted_by_hops_prefers_views_nearer_the_goal():
+    # s: 2 hops to the goal; a: 1 hop. Same estimated cost to reach either.
+    scene = diamond(cost_a=10.0, cost_b=10.0)
+    scene.counts.update(s=40, a=40, b=0)
+    scene.estimator.costs.update(s=1.0, a=12.0)
+    hops = CostOptimalStrategy(CostOptimalConfig(weighting="hops", neighbourhood=0))
+    flat = CostOptimalStrategy(CostOptimalConfig(weighting="none", neighbourhood=0))
+    # s: 1 + 2 x 20 = 41 against a: 12 + 1 x 10 = 22 (hops); s: 1 + 20 = 21 < 22 (none)
+    assert hops.start(scene.nav) == "a"
+    assert flat.start(scene.nav) == "s"
+
+
+def test_views_with_fewer_than_n_min_matches_are_not_candidates():
+    scene = diamond()
+    scene.counts.update(s=40, a=4, b=30, g=4)
+    scene.estimator.costs.update(s=50.0, a=0.0, b=6.0, g=0.0)
+    strategy = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0))
+    assert strategy.start(scene.nav) == "b"
+
+
+def test_static_follows_its_path_and_waits_for_convergence():
+    scene = diamond(cost_a=5.0, cost_b=10.0)
+    scene.counts.update(s=40, a=10, b=40)
+    scene.estimator.costs.update(s=1.0, a=30.0, b=2.0)
+    strategy = StaticStrategy()
+    assert strategy.start(scene.nav) == "s"
+    assert strategy.path == ["s", "a", "g"]  # Dijkstra: 5 + 5 < 10 + 10
+    for it in range(1, 30):
+        assert strategy.select(scene.observe(it, "s", settled=False)) == "s"
+    assert strategy.select(scene.observe(30, "s", settled=True)) == "a"
+    assert strategy.select(scene.observe(31, "a", settled=False)) == "a"
+    assert strategy.select(scene.observe(40, "a", settled=True)) == "g"
+    assert strategy.select(scene.observe(50, "g", settled=True)) == "g"
+
+
+def test_distance_ignores_feature_quality():
+    scene = diamond()
+    scene.nav.estimator = None  # it needs none
+    scene.counts.update(s=200, a=5, b=150, g=0)
+    # b is much better supported, a is nearer the goal by a hair: distance takes a
+    scene.nav.views["a"].pose[:3, 3] = (1.0, 0.99, 0.0)
+    strategy = DistanceStrategy(DistanceConfig(every=5, neighbourhood=0))
+    assert strategy.start(scene.nav) == "a"
+    scene.counts.update(g=5)
+    assert strategy.select(scene.observe(3, "a")) == "a"  # not an evaluation cycle
+    assert strategy.select(scene.observe(5, "a")) == "g"
+
+
+def test_distance_never_moves_away_from_the_goal():
+    scene = diamond()
+    scene.nav.estimator = None
+    scene.counts.update(s=200, a=50, b=50, g=0)
+    strategy = DistanceStrategy(DistanceConfig(every=1, neighbourhood=0))
+    current = strategy.start(scene.nav)
+    assert current in ("a", "b")
+    scene.counts.update(a=0, b=0, s=300)
+    assert strategy.select(scene.observe(1, current)) == current
+
+
+def test_fixed_servoes_to_the_goal_only():
+    scene = diamond()
+    strategy = FixedStrategy()
+    assert strategy.views_needed("g", IDS) == ["g"]
+    assert strategy.start(scene.nav) == "g"
+    assert strategy.select(scene.observe(5, "g", settled=True)) == "g"
+
+
+def test_no_visible_view_is_reported():
+    scene = diamond()
+    with pytest.raises(RuntimeError, match="no reference view"):
+        CostOptimalStrategy(CostOptimalConfig()).start(scene.nav)
