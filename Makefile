@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: setup
-	$(PY) -m framework run +experiment=sphere_local
+	$(PY) -m framework run +experiment=sphere
 
 lint: setup
 	$(VENV)/bin/ruff check .

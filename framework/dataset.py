@@ -275,14 +275,11 @@ def _one_run(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str]]) -> 
 
 def dataset_key(rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan) -> str:
     """Every setting that changes the dataset: the views (scene, extractor, matcher), the
-    controller and its stop rule, the training plan."""
+    controller, the parts of the stop rule a transition uses, the training plan."""
+    stop = rig.stop  # the tolerances set the noise floor; lost_below ends a lost run
+    used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
     return digest(
-        FORMAT,
-        rig.view_key(),
-        asdict(rig.control),
-        asdict(rig.stop),
-        asdict(plan),
-        sorted(view_paths),
+        FORMAT, rig.view_key(), asdict(rig.control), used, asdict(plan), sorted(view_paths)
     )
 
 

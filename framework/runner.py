@@ -194,7 +194,7 @@ class Servo:
                     if chosen not in views:
                         raise KeyError(f"strategy chose unknown view '{chosen}'")
                     self._emit("on_switch", run=info, step=record, previous=current, chosen=chosen)
-                    current, settled_for = chosen, 0
+                    current, settled_for, first_offset = chosen, 0, None
                     sequence.append(current)
                 sim.apply_twist(twist)
         except KeyboardInterrupt:

@@ -1,0 +1,47 @@
+"""Navigation end to end on a coarse globe grid: teach-in, training, the view graph, switching,
+and the outputs a user reads."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from framework.errors import ConfigError
+
+COARSE = [
+    "+experiment=sphere",
+    "simulator.lat_step_deg=45",
+    "simulator.lon_step_deg=45",
+    "training.runs=16",
+    "workers=2",
+    "controller.max_iterations=400",
+]
+ROUTE = ["task.start=lat+45_lon+000", "task.goal=lat+00_lon+045"]
+
+
+@pytest.mark.parametrize("strategy", ["cost_optimal", "static"])
+def test_short_navigation_switches_views_and_converges(run_task, strategy):
+    result, out = run_task([*COARSE, *ROUTE, f"strategy={strategy}"])
+    assert result["status"] == "converged", result["reason"]
+    assert result["view_sequence"][-1] == "lat+00_lon+045"
+    assert len(result["view_sequence"]) >= 2
+    assert result["final_error"]["translation_rel"] < 0.02
+    assert result["final_error"]["rotation_deg"] < 1.0
+    views = {v["id"]: v for v in json.loads((out / "views.json").read_text())["views"]}
+    assert len(views) == 26
+    assert views["lat+45_lon+000"]["neighbours"]
+    assert views["lat+00_lon+045"]["cost_to_go"] == 0.0
+    assert (out / "run.rrd").stat().st_size > 10_000
+
+
+def test_unreachable_goal_fails_before_the_run(run_task):
+    with pytest.raises(ConfigError, match="cannot be reached from the start in the view graph"):
+        run_task(
+            [
+                *COARSE,
+                "task.start=lat+45_lon+000",
+                "task.goal=south_pole",
+                "graph.min_shared=100000",
+            ]
+        )
