@@ -11,27 +11,26 @@ from framework.errors import ConfigError
 
 COARSE = [
     "+experiment=sphere",
-    "simulator.lat_step_deg=45",
-    "simulator.lon_step_deg=45",
     "training.runs=16",
     "workers=2",
     "controller.max_iterations=400",
 ]
-ROUTE = ["task.start=lat+45_lon+000", "task.goal=lat+00_lon+045"]
+# over Africa, three grid steps
+ROUTE = ["task.start=lat+30_lon+000", "task.goal=lat-30_lon+030"]
 
 
 @pytest.mark.parametrize("strategy", ["cost_optimal", "static"])
 def test_short_navigation_switches_views_and_converges(run_task, strategy):
     result, out = run_task([*COARSE, *ROUTE, f"strategy={strategy}"])
     assert result["status"] == "converged", result["reason"]
-    assert result["view_sequence"][-1] == "lat+00_lon+045"
+    assert result["view_sequence"][-1] == "lat-30_lon+030"
     assert len(result["view_sequence"]) >= 2
     assert result["final_error"]["translation_rel"] < 0.02
     assert result["final_error"]["rotation_deg"] < 1.0
     views = {v["id"]: v for v in json.loads((out / "views.json").read_text())["views"]}
-    assert len(views) == 26
-    assert views["lat+45_lon+000"]["neighbours"]
-    assert views["lat+00_lon+045"]["cost_to_go"] == 0.0
+    assert len(views) == 62
+    assert views["lat+30_lon+000"]["neighbours"]
+    assert views["lat-30_lon+030"]["cost_to_go"] == 0.0
     assert (out / "run.rrd").stat().st_size > 10_000
 
 

@@ -9,14 +9,15 @@ experiment: sphere
 # The globe scene of the navigation experiment and its estimation study (shared, so the study's
 # training data and network are the navigation's): a 30 x 30 degree grid of reference views;
 # the 300 strongest SIFT features per image, so that views two grid steps apart rarely share
-# the 10 features an edge needs while neighbours over the ocean still do.
+# the 15 features an edge needs (neighbours over land share 40 and more, over the South
+# Pacific 10 to 15: the Pacific problem).
 simulator:
   lat_step_deg: 30.0
   lon_step_deg: 30.0
 extractor:
   n_features: 300
 graph:
-  min_shared: 10
+  min_shared: 15
 training:
   max_iterations: 60
 task:

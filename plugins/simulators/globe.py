@@ -13,21 +13,18 @@ import cv2
 import numpy as np
 
 from framework import hookimpl
-from framework.simulator import Simulator
-from framework.types import Frame, GridView, Intrinsics
+from framework.types import Frame
 from plugins.simulators import globe_scene
-from plugins.simulators.globe_scene import GlobeConfig
+from plugins.simulators.globe_scene import GlobeCamera, GlobeConfig
 
 _PAD = 4  # texture columns wrapped around on each side, for bilinear lookups across lon 180
 
 
-class GlobeSimulator(Simulator):
+class GlobeSimulator(GlobeCamera):
     """Free 6-DOF camera around an analytically rendered textured sphere."""
 
     def __init__(self, cfg: GlobeConfig, cache_dir: Path):
-        globe_scene.validate(cfg)
-        self.cfg = cfg
-        self._intrinsics = globe_scene.intrinsics(cfg)
+        super().__init__(cfg)
         texture = globe_scene.load_texture(cfg, cache_dir)
         self._texture = np.concatenate((texture[:, -_PAD:], texture, texture[:, :_PAD]), axis=1)
         self._tex_h, self._tex_w = texture.shape[:2]
@@ -35,34 +32,6 @@ class GlobeSimulator(Simulator):
         u, v = np.meshgrid(np.arange(K.width), np.arange(K.height))
         rays = np.stack(((u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u, float)), -1)
         self._rays = (rays / np.linalg.norm(rays, axis=-1, keepdims=True)).reshape(-1, 3)
-        self._grid = globe_scene.grid(cfg)
-        self._pose = self._grid[0].pose.copy()
-
-    @property
-    def intrinsics(self) -> Intrinsics:
-        return self._intrinsics
-
-    @property
-    def working_distance(self) -> float:
-        return (self.cfg.distance - 1.0) * self.cfg.radius
-
-    def get_pose(self) -> np.ndarray:
-        return self._pose.copy()
-
-    def set_pose(self, pose: np.ndarray) -> None:
-        self._pose = np.array(pose, dtype=float)
-
-    def reference_grid(self) -> list[GridView]:
-        return list(self._grid)
-
-    def named_poses(self) -> dict[str, np.ndarray]:
-        return globe_scene.named_poses(self.cfg)
-
-    def random_pose(self, rng: np.random.Generator) -> np.ndarray:
-        return globe_scene.random_pose(self.cfg, rng)
-
-    def scene_description(self) -> dict:
-        return {"sphere_radius": self.cfg.radius}
 
     def render(self) -> Frame:
         K, R = self._intrinsics, self.cfg.radius

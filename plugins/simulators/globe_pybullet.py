@@ -25,10 +25,9 @@ import numpy as np
 
 from framework import hookimpl
 from framework.cache import atomic_write
-from framework.simulator import Simulator
-from framework.types import Frame, GridView, Intrinsics
+from framework.types import Frame, Intrinsics
 from plugins.simulators import globe_scene
-from plugins.simulators.globe_scene import GlobeConfig
+from plugins.simulators.globe_scene import GlobeCamera, GlobeConfig
 
 #: Mesh resolution: segments around a parallel and between the poles.
 N_LON = 128
@@ -136,15 +135,11 @@ def projection_matrix(K: Intrinsics, near: float, far: float) -> list[float]:
     return P.flatten(order="F").tolist()
 
 
-class GlobePyBulletSimulator(Simulator):
+class GlobePyBulletSimulator(GlobeCamera):
     """Free 6-DOF camera around a textured sphere mesh rendered by PyBullet's TinyRenderer."""
 
     def __init__(self, cfg: GlobeConfig, cache_dir: Path):
-        globe_scene.validate(cfg)
-        self.cfg = cfg
-        self._intrinsics = globe_scene.intrinsics(cfg)
-        self._grid = globe_scene.grid(cfg)
-        self._pose = self._grid[0].pose.copy()
+        super().__init__(cfg)
         R = cfg.radius
         self._near = 0.01 * R
         self._far = 10.0 * cfg.distance * R
@@ -178,32 +173,6 @@ class GlobePyBulletSimulator(Simulator):
     def client_id(self) -> int:
         """The PyBullet physics client (-1 once closed)."""
         return self._client
-
-    @property
-    def intrinsics(self) -> Intrinsics:
-        return self._intrinsics
-
-    @property
-    def working_distance(self) -> float:
-        return (self.cfg.distance - 1.0) * self.cfg.radius
-
-    def get_pose(self) -> np.ndarray:
-        return self._pose.copy()
-
-    def set_pose(self, pose: np.ndarray) -> None:
-        self._pose = np.array(pose, dtype=float)
-
-    def reference_grid(self) -> list[GridView]:
-        return list(self._grid)
-
-    def named_poses(self) -> dict[str, np.ndarray]:
-        return globe_scene.named_poses(self.cfg)
-
-    def random_pose(self, rng: np.random.Generator) -> np.ndarray:
-        return globe_scene.random_pose(self.cfg, rng)
-
-    def scene_description(self) -> dict:
-        return {"sphere_radius": self.cfg.radius}
 
     def render(self) -> Frame:
         if self._client < 0:

@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from framework.errors import ConfigError
 from framework.geometry import look_at, make_pose, random_perturbation
+from framework.simulator import Simulator
 from framework.types import GridView, Intrinsics
 
 
@@ -139,3 +140,41 @@ def validate(cfg: GlobeConfig) -> None:
         raise ConfigError("simulator.width and simulator.height must be at least 16 pixels")
     if not 1.0 < cfg.hfov_deg < 170.0:
         raise ConfigError(f"simulator.hfov_deg must be in (1, 170), got {cfg.hfov_deg}")
+
+
+class GlobeCamera(Simulator):
+    """What both globe backends share: the scene's geometry and a free camera; a backend adds
+    its renderer (:meth:`render`)."""
+
+    def __init__(self, cfg: GlobeConfig):
+        validate(cfg)
+        self.cfg = cfg
+        self._intrinsics = intrinsics(cfg)
+        self._grid = grid(cfg)
+        self._pose = self._grid[0].pose.copy()
+
+    @property
+    def intrinsics(self) -> Intrinsics:
+        return self._intrinsics
+
+    @property
+    def working_distance(self) -> float:
+        return (self.cfg.distance - 1.0) * self.cfg.radius
+
+    def get_pose(self) -> np.ndarray:
+        return self._pose.copy()
+
+    def set_pose(self, pose: np.ndarray) -> None:
+        self._pose = np.array(pose, dtype=float)
+
+    def reference_grid(self) -> list[GridView]:
+        return list(self._grid)
+
+    def named_poses(self) -> dict[str, np.ndarray]:
+        return named_poses(self.cfg)
+
+    def random_pose(self, rng: np.random.Generator) -> np.ndarray:
+        return random_pose(self.cfg, rng)
+
+    def scene_description(self) -> dict:
+        return {"sphere_radius": self.cfg.radius}
