@@ -24,6 +24,7 @@ matcher:
   ratio: 0.8
   ransac_px: 1.0
   ransac_min: 15
+  mutual: true              # mutual nearest neighbours only
   consistency_deg: 20.0     # matches must agree on the change of orientation (degrees) ...
   consistency_scale: 1.4    # ... and of scale (factor); 0 disables
 
@@ -47,6 +48,7 @@ training:
   spread_rotation_deg: 8.0
   max_iterations: 80
   convergence_ratio: 0.1
+  failure_cost: 200.0        # label of every sample of a run that does not converge
   validation_fraction: 0.15
   test_fraction: 0.25
 

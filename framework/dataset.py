@@ -5,9 +5,10 @@ servos to a reference view that shares at least ``n_min`` features with the star
 chosen at random among the views that do. Every control step is a sample: the raw
 feature error f(I) and the criteria c(I), labelled with the iterations still needed until the
 transition converged (:mod:`framework.transition`). A run that does not converge within the
-budget (lost, or timed out) is kept, its labels counting down from the budget and marked
-censored: without it the estimators would only ever see the transitions that work, and would
-call a hopeless one cheap. Scores (Table II) use the converged runs only. Runs execute in
+budget (lost, or timed out) is kept, marked censored, and labelled with a failure cost when
+the data is used (``training.failure_cost``, as the oracle prices a failing transition):
+without it the estimators would only ever see the transitions that work, and would call a
+hopeless one cheap. Scores (Table II) use the converged runs only. Runs execute in
 worker processes, reproducibly from their seed, and the dataset is cached under
 ``runs/cache/datasets/``, keyed by every setting that changes it.
 """
@@ -37,8 +38,9 @@ FORMAT = 2
 class TrainingPlan:
     runs: int = 150
     seed: int = 0
-    #: nearest reference views (by camera position) tried as targets of a run
-    candidates: int = 6
+    #: nearest reference views (by camera position) tried as targets of a run; 0: every
+    #: view, so that the data covers every transition the view graph may ask about
+    candidates: int = 0
     attempts: int = 20
     #: "scene": anywhere in the task space (Simulator.random_pose); "views": a random
     #: reference view displaced by up to ``spread_translation`` (x working distance) and
@@ -315,9 +317,12 @@ def training_data(
     split: tuple[float, float],
     cache: Cache,
     workers: int,
+    failure_cost: float,
 ) -> TrainingData:
     """The dataset of ``plan``, split by run into train / validation / test with the
-    ``split`` fractions (validation, test)."""
+    ``split`` fractions (validation, test); every sample of a run that failed is labelled
+    ``failure_cost``: from that state, the transition does not converge."""
     dataset, key, tau = collect(rig, view_paths, plan, cache, workers)
+    dataset.label = np.where(dataset.censored, failure_cost, dataset.label)
     train, validation, test = dataset.split(split[0], split[1], plan.seed)
-    return TrainingData(train, validation, test, key, tau)
+    return TrainingData(train, validation, test, digest(key, failure_cost), tau)

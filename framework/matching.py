@@ -17,6 +17,8 @@ class MatcherSettings:
     ratio: float = 0.8
     ransac_px: float = 1.0
     ransac_min: int = 15
+    #: keep only mutual nearest neighbours
+    mutual: bool = True
     #: keep the largest group of matches agreeing on the change of keypoint orientation
     #: (within this many degrees) and of scale (within this factor); 0 disables
     consistency_deg: float = 20.0
@@ -46,16 +48,22 @@ class Matcher:
         if len(reference) < 2 or len(current) < 2:
             return _to_set(reference, current, np.zeros(0, int), np.zeros(0, int), self._intrinsics)
         knn = self._bf.knnMatch(current.descriptors, reference.descriptors, k=2)
-        cur_idx, ref_idx = [], []
+        cur_idx, ref_idx, dist = [], [], []
         for pair in knn:
             if len(pair) == 2 and pair[0].distance < s.ratio * pair[1].distance:
                 cur_idx.append(pair[0].queryIdx)
                 ref_idx.append(pair[0].trainIdx)
-        cur_idx, ref_idx = np.array(cur_idx, int), np.array(ref_idx, int)
+                dist.append(pair[0].distance)
+        cur_idx, ref_idx, dist = np.array(cur_idx, int), np.array(ref_idx, int), np.array(dist)
+        # One match per reference keypoint: the closest descriptor.
+        order = np.lexsort((dist, ref_idx))
+        first = np.ones(len(order), bool)
+        first[1:] = ref_idx[order][1:] != ref_idx[order][:-1]
+        cur_idx, ref_idx = cur_idx[order[first]], ref_idx[order[first]]
         # Mutual nearest neighbours only: the reference keypoint's best match must be this
-        # current keypoint. This also keeps one match per reference keypoint, and removes most
-        # chance matches between unrelated views, which the ratio test alone lets through.
-        if len(ref_idx):
+        # current keypoint. This removes many chance matches between unrelated views, which
+        # the ratio test alone lets through.
+        if s.mutual and len(ref_idx):
             back = self._bf.match(reference.descriptors, current.descriptors)
             best_current = np.full(len(reference), -1)
             best_current[[m.queryIdx for m in back]] = [m.trainIdx for m in back]

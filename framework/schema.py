@@ -45,6 +45,7 @@ class MatcherConfig:
     ratio: float = 0.8
     ransac_px: float = 1.0
     ransac_min: int = 15
+    mutual: bool = True
     consistency_deg: float = 20.0
     consistency_scale: float = 1.4
 
@@ -101,6 +102,8 @@ class TrainingConfig:
     max_iterations: int = 80
     #: a transition has converged when every feature error is within this ratio of its start
     convergence_ratio: float = 0.1
+    #: the cost (iterations) a transition that does not converge is labelled with
+    failure_cost: float = 200.0
     validation_fraction: float = 0.15
     test_fraction: float = 0.25
 

@@ -48,14 +48,18 @@ def test_split_is_by_run(small):
     assert not (parts[0] & parts[1] or parts[0] & parts[2] or parts[1] & parts[2])
 
 
-def test_labels_count_down_to_convergence(small):
-    _, _, data = small
+def test_labels_count_down_to_convergence_and_failures_cost_the_failure_cost(small):
+    cfg, _, data = small
     for d in (data.train, data.test):
         for run in np.unique(d.run):
-            labels = d.label[d.run == run]
-            steps = d.step[d.run == run]
-            np.testing.assert_array_equal(labels, labels[0] - steps)
-            assert labels[-1] == 0
+            mine = d.run == run
+            labels, steps = d.label[mine], d.step[mine]
+            if d.censored[mine].all():
+                assert np.all(labels == cfg.training.failure_cost)
+            else:
+                np.testing.assert_array_equal(labels, labels[0] - steps)
+                assert labels[-1] == 0
+    assert (~data.train.censored).any()
 
 
 def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
@@ -71,13 +75,15 @@ def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
     assert again.key == data.key
     np.testing.assert_array_equal(again.train.label, data.train.label)
     paths = {v.id: None for v in rig.sim.reference_grid()}
-    assert dataset_module.dataset_key(rig, paths, training_plan(cfg)) == data.key
+    # the training data's key: the dataset's, and the failure cost its labels were given
+    dataset_key = dataset_module.dataset_key(rig, paths, training_plan(cfg))
+    assert dataset_module.digest(dataset_key, cfg.training.failure_cost) == data.key
     for change in ("training.seed=7", "training.runs=17", "training.convergence_ratio=0.2"):
         other = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", change]))
-        assert dataset_module.dataset_key(rig, paths, training_plan(other)) != data.key, change
+        assert dataset_module.dataset_key(rig, paths, training_plan(other)) != dataset_key, change
     slower = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", "controller.gain=0.2"]))
     with Rig.build(slower) as other_rig:
-        assert dataset_module.dataset_key(other_rig, paths, training_plan(cfg)) != data.key
+        assert dataset_module.dataset_key(other_rig, paths, training_plan(cfg)) != dataset_key
 
 
 def test_mlp_beats_a_constant_predictor_on_held_out_runs(small, cache_dir):

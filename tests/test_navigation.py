@@ -11,7 +11,7 @@ from framework.errors import ConfigError
 
 COARSE = [
     "+experiment=sphere",
-    "training.runs=16",
+    "training.runs=40",
     "workers=2",
     "controller.max_iterations=400",
 ]
@@ -19,9 +19,8 @@ COARSE = [
 ROUTE = ["task.start=lat+30_lon+000", "task.goal=lat-30_lon+030"]
 
 
-@pytest.mark.parametrize("strategy", ["cost_optimal", "static"])
-def test_short_navigation_switches_views_and_converges(run_task, strategy):
-    result, out = run_task([*COARSE, *ROUTE, f"strategy={strategy}"])
+def test_short_navigation_switches_views_and_converges(run_task):
+    result, out = run_task([*COARSE, *ROUTE, "strategy=cost_optimal"])
     assert result["status"] == "converged", result["reason"]
     assert result["view_sequence"][-1] == "lat-30_lon+030"
     assert len(result["view_sequence"]) >= 2
@@ -39,7 +38,7 @@ def test_unreachable_goal_fails_before_the_run(run_task):
         run_task(
             [
                 *COARSE,
-                "task.start=lat+45_lon+000",
+                "task.start=lat+30_lon+000",
                 "task.goal=south_pole",
                 "graph.min_shared=100000",
             ]

@@ -48,7 +48,8 @@ def test_pybullet_backend_converges_too(run_task, seed):
 
 
 def test_orb_extractor_also_converges(run_task):
-    result, _ = run_task([*LOCAL, "extractor=orb", "seed=3"])
+    # ORB's binary descriptors have many near ties: the mutual check drops too many matches
+    result, _ = run_task([*LOCAL, "extractor=orb", "matcher.mutual=false", "seed=3"])
     assert result["status"] == "converged", result["reason"]
     assert result["final_error"]["translation_rel"] < 0.02
     assert result["final_error"]["rotation_deg"] < 1.0

@@ -21,7 +21,7 @@ from framework.transition import TransitionSettings, run_transition
 @dataclass
 class OracleConfig:
     #: cost given to a transition that does not converge within the iteration budget
-    failure_cost: float = 1000.0
+    failure_cost: float = 200.0
 
 
 class OracleEstimator(Estimator):
