@@ -8,7 +8,7 @@ own rig from the same (picklable) config.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -22,30 +22,20 @@ from framework.schema import Config
 from framework.simulator import Simulator
 
 
+def _fields_of(target: type, source: object):
+    """``target`` built from the attributes of ``source`` that it has fields for."""
+    return target(**{f.name: getattr(source, f.name) for f in fields(target)})
+
+
 def control_settings(cfg: Config) -> ControlSettings:
     c = cfg.controller
     if c.interaction not in ("full", "diagonal"):
         raise ConfigError(f"controller.interaction: '{c.interaction}'; allowed: full, diagonal")
-    return ControlSettings(
-        gain=c.gain,
-        interaction=c.interaction,
-        probe_translation=c.probe_translation,
-        probe_rotation_deg=c.probe_rotation_deg,
-        max_translation=c.max_translation,
-        max_rotation_deg=c.max_rotation_deg,
-    )
+    return _fields_of(ControlSettings, c)
 
 
 def stop_rule(cfg: Config) -> StopRule:
-    c = cfg.controller
-    return StopRule(
-        tolerance_translation=c.tolerance_translation,
-        tolerance_rotation_deg=c.tolerance_rotation_deg,
-        settle_steps=c.settle_steps,
-        max_iterations=c.max_iterations,
-        lost_below=c.lost_below,
-        diverge_ratio=c.diverge_ratio,
-    )
+    return _fields_of(StopRule, cfg.controller)
 
 
 @dataclass
