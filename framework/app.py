@@ -177,15 +177,19 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
         pm = registry.pm
         recorder = None
         if cfg.recording.enabled:
-            from framework.recording import RerunRecorder
+            from framework.recording import RerunRecorder, recording_id_for
 
+            overrides = header["overrides"]
             recorder = RerunRecorder(
                 output_dir / "run.rrd",
                 cfg.recording,
+                recording_id=recording_id_for(output_dir, info.config),
                 properties={
-                    "overrides": " ".join(header["overrides"]) or "(none)",
+                    "overrides": " ".join(overrides) or "(none)",
                     **{k: str(header[k]) for k in ("simulator", "extractor", "strategy")},
                 },
+                overrides=overrides,
+                name=" ".join([output_dir.name, *overrides]),
             )
             pm.register(recorder)
         try:
@@ -205,6 +209,8 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
                 pm.unregister(recorder)
     result["start"] = cfg.task.start or f"{cfg.task.goal} perturbed (seed {cfg.seed})"
     result["goal"] = cfg.task.goal
+    if recorder is not None:
+        result["recording_id"] = recorder.recording_id
     return result
 
 

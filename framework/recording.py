@@ -51,9 +51,16 @@ colours and radii of the 2D overlays and the trajectory are static, only positio
 View ids are escaped with :func:`rerun.escape_entity_path_part` (``lat+30_lon+015`` becomes
 ``world/views/lat\\+30_lon\\+015``).
 
-Recording properties: ``run`` holds the ``properties`` given to the recorder (overrides and the
-like), ``task`` the goal, the number of views, the simulator and its working distance. The
-recording name is the name of the run's output directory.
+Recording: application id :data:`APPLICATION_ID` for every run, so a sweep's recordings opened
+together share one blueprint and can be compared; the recording id is
+:func:`recording_id_for` the run directory and config (deterministic, distinct per job; the run
+writes it to ``result.json`` as ``recording_id``). The default blueprint of
+:mod:`framework.blueprint` goes with every file. Recording properties: ``overrides`` holds the
+job's command-line overrides, one value per key (``strategy=static`` -> ``strategy: static``;
+see :func:`override_properties`), ``run`` the ``properties`` given to the recorder (the
+overrides as one string, plugin names and the like), ``task`` the goal, the number of views,
+the simulator and its working distance. The recording name is the ``name`` given to the
+recorder, or else the name of the run's output directory.
 
 Camera frames follow :mod:`framework.types`: ``T_wc`` maps camera to world coordinates and the
 camera is OpenCV's RDF frame, which is also the Pinhole's default ``camera_xyz``. Matched
@@ -63,8 +70,10 @@ pixels (``u = x fx + cx``).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import uuid
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +81,7 @@ import cv2
 import numpy as np
 import rerun as rr
 
+from framework.blueprint import default_blueprint
 from framework.hookspecs import hookimpl
 from framework.moments import NAMES
 from framework.runner import RunInfo, StepRecord
@@ -79,6 +89,8 @@ from framework.schema import RecordingConfig
 from framework.types import Intrinsics
 
 APPLICATION_ID = "large_view_servoing"
+#: Namespace of the recording ids (:func:`recording_id_for`).
+_RECORDING_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "urn:large_view_servoing:recording")
 TIMELINE = "iteration"
 #: Scalars are buffered and sent column-wise every this many steps (and at run end): one
 #: ``rr.log`` per scalar would cost ~60 us each, a third of the per-step budget.
@@ -132,15 +144,51 @@ def _text(value: Any) -> str:
     return json.dumps(value, indent=2, sort_keys=True, default=str)
 
 
+def recording_id_for(output_dir: Path | str, config: Any) -> str:
+    """The recording id of a run: a UUID (version 5) of the resolved run directory and a
+    digest of the composed config.
+
+    Deterministic, so it can be recomputed from a run directory and a test can predict it;
+    distinct for the jobs of a sweep (each has its own directory) and for two sweeps (their
+    directories differ), so their recordings never merge in the Viewer, which pools data by
+    recording id. Writing a different config into the same directory gives a new id too.
+    """
+    digest = hashlib.sha256(
+        json.dumps(config, sort_keys=True, default=str).encode("utf-8")
+    ).hexdigest()
+    return str(uuid.uuid5(_RECORDING_NAMESPACE, f"{Path(output_dir).resolve()}\n{digest}"))
+
+
+def override_properties(overrides: Sequence[str]) -> dict[str, str]:
+    """Command-line overrides as recording-property values, one per key: ``strategy=static``
+    -> ``{"strategy": "static"}``, ``+experiment=sphere`` -> ``{"experiment": "sphere"}``
+    (Hydra's ``+``/``++`` prefixes dropped), ``~key`` -> ``{"key": "(deleted)"}``. A later
+    override of the same key wins, as on the command line."""
+    values: dict[str, str] = {}
+    for text in overrides:
+        key, sep, value = str(text).strip().partition("=")
+        if key.startswith("~"):
+            key, value = key.lstrip("~"), "(deleted)" if not sep else f"(deleted: {value})"
+        else:
+            key = key.lstrip("+")
+        if key:  # a property needs a name
+            values[key] = value
+    return values
+
+
 class RerunRecorder:
     """Writes one ``.rrd`` per run from the lifecycle hooks.
 
     ``path`` is the file to write (e.g. ``run_dir / "run.rrd"``), created with its parent
     directory at construction; ``settings`` the run's :class:`RecordingConfig` (with
     ``enabled=False`` the recorder writes nothing); ``recording_id`` the recording's id (a
-    fresh UUID when ``None``); ``properties`` recording properties such as the command-line
-    overrides. One recorder serves one run: after :meth:`on_run_end` (or :meth:`close`) the
-    stream is closed and further hook calls are ignored.
+    fresh UUID when ``None``; runs pass :func:`recording_id_for`); ``properties`` values of the
+    ``run`` property (plugin names and the like); ``overrides`` the job's command-line
+    overrides, sent as the ``overrides`` property (:func:`override_properties`); ``name`` the
+    recording name shown in the Viewer (default: the run directory's name). The default
+    blueprint (:func:`framework.blueprint.default_blueprint`) is written at the start of the
+    file. One recorder serves one run: after :meth:`on_run_end` (or :meth:`close`) the stream
+    is closed and further hook calls are ignored.
     """
 
     def __init__(
@@ -149,10 +197,14 @@ class RerunRecorder:
         settings: RecordingConfig,
         recording_id: str | None = None,
         properties: dict[str, str] | None = None,
+        overrides: Sequence[str] = (),
+        name: str | None = None,
     ):
         self.path = Path(path)
         self.settings = settings
         self.properties = dict(properties or {})
+        self.overrides = override_properties(overrides)
+        self.name = name
         self.recording_id = recording_id or str(uuid.uuid4())
         self._every = max(1, int(settings.image_every))
         self._quality = int(np.clip(settings.jpeg_quality, 1, 100))
@@ -167,7 +219,7 @@ class RerunRecorder:
         if settings.enabled:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             stream = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id)
-            stream.save(self.path)
+            stream.save(self.path, default_blueprint=default_blueprint(TIMELINE))
             self._stream = stream
 
     @property
@@ -188,7 +240,9 @@ class RerunRecorder:
         self._intrinsics = K
         self._view_index = {view_id: i for i, view_id in enumerate(run.views)}
 
-        rec.send_recording_name(Path(run.output_dir).name or str(run.output_dir))
+        rec.send_recording_name(self.name or Path(run.output_dir).name or str(run.output_dir))
+        if self.overrides:
+            rec.send_property("overrides", rr.AnyValues(**self.overrides))
         if self.properties:
             values = {k: str(v) for k, v in self.properties.items()}
             rec.send_property("run", rr.AnyValues(**values))

@@ -1,11 +1,17 @@
-"""The Rerun recorder: a fake run driven through every lifecycle hook into a valid ``run.rrd``.
+"""The Rerun recorder: a fake run driven through every lifecycle hook into a valid ``run.rrd``,
+and short real runs whose recordings are read back.
 
-No viewer, no network, no rendering simulator: the frames are random images. The file is
-checked with ``rerun rrd verify`` and read back with :class:`rerun.chunk.RrdReader`.
+No viewer, no network; the fake run has no rendering simulator (the frames are random images).
+Files are checked with ``rerun rrd verify`` and read back with :class:`rerun.chunk.RrdReader`
+(rerun-sdk 0.41): ``recordings()`` / ``blueprints()`` give the stores with their application
+and recording ids, ``store().schema().entity_paths()`` the entity paths, and the chunks of
+``/__properties/<name>`` the recording properties.
 """
 
 from __future__ import annotations
 
+import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -19,13 +25,23 @@ from rerun.chunk import RrdReader
 
 from framework import hookspecs
 from framework.moments import NAMES
-from framework.recording import RerunRecorder
+from framework.recording import (
+    APPLICATION_ID,
+    RerunRecorder,
+    override_properties,
+    recording_id_for,
+)
 from framework.runner import STAGES, RunInfo, StepRecord
 from framework.schema import RecordingConfig
 from framework.simulator import Simulator
 from framework.types import Features, Frame, GridView, Intrinsics, MatchedSet, ReferenceView
 
 RERUN_CLI = Path(sys.executable).parent / "rerun"
+#: The Rerun CLI sends no analytics when ``CI`` is set (re_analytics' pipeline checks it), on
+#: top of ``rerun analytics disable`` done by the set-up.
+RERUN_ENV = {**os.environ, "CI": "1"}
+RECORDING_ID = "test-recording-0"
+OVERRIDES = ["+experiment=sphere_local", "strategy=static", "seed=0"]
 W, H = 64, 48
 GOAL = "lat+30_lon+015"  # a grid id: "+" must be escaped in entity paths
 
@@ -122,6 +138,7 @@ def _step(i: int, view_id: str, sim: Simulator) -> StepRecord:
         twist=np.zeros(6),
         task_error=(0.1 / i, 5.0 / i),
         timings_ms={stage: 1.0 for stage in STAGES},
+        diagnostics={"estimated_cost": 10.0 - i},
     )
 
 
@@ -144,22 +161,33 @@ def recorded(tmp_path: Path) -> Iterator[Path]:
     sim = FakeSimulator()
     path = tmp_path / "run" / "run.rrd"
     recorder = RerunRecorder(
-        path, RecordingConfig(jpeg_quality=70, image_every=3), properties={"seed": "0"}
+        path,
+        RecordingConfig(jpeg_quality=70, image_every=3),
+        recording_id=RECORDING_ID,
+        properties={"seed": "0"},
+        overrides=OVERRIDES,
+        name="job 0",
     )
     _drive(recorder, _run(tmp_path, sim), sim)
     assert not recorder.is_open
     yield path  # the recorder is still alive: the file must be complete without its teardown
 
 
-def test_file_verifies(recorded: Path) -> None:
-    assert recorded.is_file() and recorded.stat().st_size > 0
+def _verify(path: Path) -> None:
+    """``rerun rrd verify``: the file loads and every chunk is interpreted correctly."""
+    assert path.is_file() and path.stat().st_size > 0
     proc = subprocess.run(
-        [str(RERUN_CLI), "rrd", "verify", str(recorded)],
+        [str(RERUN_CLI), "rrd", "verify", str(path)],
         capture_output=True,
         text=True,
         timeout=60,
+        env=RERUN_ENV,
     )
     assert proc.returncode == 0, proc.stderr
+
+
+def test_file_verifies(recorded: Path) -> None:
+    _verify(recorded)
 
 
 def test_entity_paths(recorded: Path) -> None:
@@ -178,6 +206,9 @@ def test_entity_paths(recorded: Path) -> None:
         "/world/camera/image/matches",
         "/world/camera/image/flow",
         "/world/trajectory",
+        "/world/reference",
+        "/reference/image",
+        "/strategy/estimated_cost",
         "/matches/count",
         "/task_error/translation_m",
         "/task_error/rotation_deg",
@@ -215,3 +246,109 @@ def test_disabled_writes_nothing(tmp_path: Path) -> None:
     recorder = RerunRecorder(path, RecordingConfig(enabled=False))
     _drive(recorder, _run(tmp_path, sim), sim)
     assert not path.exists()
+
+
+def _property(path: Path, name: str) -> dict[str, list]:
+    """The values of the recording property ``name`` (entity ``/__properties/<name>``)."""
+    values: dict[str, list] = {}
+    for chunk in RrdReader(path).store().stream().to_chunks():
+        if chunk.entity_path == f"/__properties/{name}":
+            for row in chunk.to_record_batch().to_pylist():
+                values.update({k: v for k, v in row.items() if not k.startswith("rerun.")})
+    return values
+
+
+def test_recording_id_application_and_properties(recorded: Path) -> None:
+    (store,) = RrdReader(recorded).recordings()
+    assert (store.application_id, store.recording_id) == (APPLICATION_ID, RECORDING_ID)
+    overrides = _property(recorded, "overrides")
+    assert overrides == {"experiment": ["sphere_local"], "strategy": ["static"], "seed": ["0"]}
+    assert _property(recorded, "run") == {"seed": ["0"]}
+    assert _property(recorded, "task")["goal"] == [GOAL]
+
+
+def _blueprint_views(path: Path) -> list[tuple[str, str, str]]:
+    """(view class, name, origin) of every view of the blueprint stored in ``path``."""
+    reader = RrdReader(path)
+    (blueprint,) = reader.blueprints()
+    assert blueprint.application_id == APPLICATION_ID
+    views = []
+    for chunk in reader.stream(store=blueprint).to_chunks():
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:space_origin" in batch.schema.names:
+            columns = ("class_identifier", "display_name", "space_origin")
+            lists = [batch.column(f"ViewBlueprint:{c}").to_pylist() for c in columns]
+            views += [tuple(v[0] for v in row) for row in zip(*lists, strict=True)]
+    return views
+
+
+def test_default_blueprint_is_sent_and_shows_logged_entities(recorded: Path) -> None:
+    views = _blueprint_views(recorded)
+    origins = {origin for _, _, origin in views}
+    assert {"/world", "/world/camera", "/reference", "/errors", "/strategy", "/matches"} <= origins
+    assert {"3D", "2D", "TimeSeries", "TextLog", "TextDocument"} <= {cls for cls, _, _ in views}
+    logged = set(RrdReader(recorded).store().schema().entity_paths())
+    for cls, name, origin in views:
+        if cls == "TextLog":
+            continue  # origin "/", its contents are /events and /view/id (checked above)
+        shown = {p for p in logged if p == origin or p.startswith(origin + "/")}
+        assert shown, f"view {name!r} shows nothing: no entity under {origin}"
+
+
+def test_override_properties_one_value_per_key() -> None:
+    assert override_properties(["+experiment=sphere", "strategy=static", "~task.start"]) == {
+        "experiment": "sphere",
+        "strategy": "static",
+        "task.start": "(deleted)",
+    }
+    # a later override wins; a value may hold "="; a nameless one is dropped
+    assert override_properties(["seed=1", "seed=2", "simulator.texture=/a=b", "=x"]) == {
+        "seed": "2",
+        "simulator.texture": "/a=b",
+    }
+
+
+def test_recording_ids_are_deterministic_and_distinct_per_job(tmp_path: Path) -> None:
+    config = {"seed": 0, "strategy": {"name": "static"}}
+    first = recording_id_for(tmp_path / "0", config)
+    assert first == recording_id_for(tmp_path / "0", dict(config))
+    assert first != recording_id_for(tmp_path / "1", config)  # another job of the sweep
+    assert first != recording_id_for(tmp_path / "0", {**config, "seed": 1})
+
+
+# -- real runs ----------------------------------------------------------------------------------
+
+#: A short run on the rendered globe: one taught view, a few servo steps (a timeout is fine).
+SHORT = ["+experiment=sphere_local", "controller.max_iterations=4", "recording.image_every=2"]
+
+
+def test_recordings_of_real_jobs_verify_and_read_back(run_task) -> None:
+    """Two jobs as in a sweep: each recording verifies, has its own recording id (the one in
+    result.json), the job's overrides as properties, the default blueprint and the entities."""
+    ids = []
+    for job in (0, 1):
+        result, out = run_task([*SHORT, f"seed={job}"], name=str(job))
+        rrd = out / "run.rrd"
+        _verify(rrd)
+        (store,) = RrdReader(rrd).recordings()
+        assert store.application_id == APPLICATION_ID
+        assert store.recording_id == result["recording_id"]
+        assert json.loads((out / "result.json").read_text())["recording_id"] == store.recording_id
+        props = _property(rrd, "overrides")
+        assert props["experiment"] == ["sphere_local"] and props["seed"] == [str(job)]
+        assert props["controller.max_iterations"] == ["4"]
+        assert _property(rrd, "run")["strategy"] == ["fixed"]
+        paths = set(RrdReader(rrd).store().schema().entity_paths())
+        assert {
+            "/world/camera",
+            "/world/camera/image",
+            "/world/camera/image/matches",
+            "/world/trajectory",
+            "/reference/image",
+            "/errors/x",
+            "/matches/count",
+            "/events",
+        } <= paths
+        assert len(RrdReader(rrd).blueprints()) == 1
+        ids.append(store.recording_id)
+    assert len(set(ids)) == 2
