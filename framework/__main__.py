@@ -2,6 +2,8 @@
 
 run [overrides]        one run (Hydra; add -m for a sweep)
 plugins                every registered plugin: kind, name, where it comes from
+view PATH...           open the recordings of runs / sweeps / .rrd files in one Rerun Viewer
+                       (--print: print the viewer command instead)
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ import sys
 
 from framework.errors import UserError
 
-USAGE = "usage: python -m framework {run [hydra overrides] | plugins}"
+USAGE = "usage: python -m framework {run [hydra overrides] | plugins | view [--print] PATH...}"
 
 
 def _plugins() -> int:
@@ -49,6 +51,10 @@ def main(argv: list[str] | None = None) -> int:
         except UserError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
+    if verb == "view":
+        from framework.viewer import main as view
+
+        return view(rest)
     print(f"error: unknown verb '{verb}'; {USAGE}", file=sys.stderr)
     return 2
 

@@ -1,0 +1,103 @@
+"""``python -m framework view PATH...``: open the recordings of runs and sweeps in one Rerun Viewer.
+
+A PATH is a run directory (its ``run.rrd``), a sweep directory (every ``.rrd`` below it, found
+recursively: one per job) or an ``.rrd`` file. All of them open in a single Viewer, where they
+share the project's default blueprint (:mod:`framework.blueprint`; the same application id)
+and can be switched between in the recordings panel, each named by its job directory and
+overrides. The Viewer is the ``rerun`` executable installed next to this Python (the venv's
+``bin/``), started with the files as arguments; ``--print`` prints that command instead.
+"""
+
+from __future__ import annotations
+
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+
+from framework.errors import UserError
+
+USAGE = "usage: python -m framework view [--print] RUN_OR_SWEEP_DIR_OR_RRD..."
+
+
+def _natural_key(path: Path) -> list:
+    """Sort job directories 0, 1, 2, ..., 10 by number, not as text."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", str(path))]
+
+
+def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
+    """The ``.rrd`` files of ``paths`` (files as given, directories searched recursively), in
+    natural order and without duplicates. Raises :class:`UserError` for a path that does not
+    exist, is not an ``.rrd`` file or holds none."""
+    found: list[Path] = []
+    for raw in paths:
+        path = Path(raw)
+        if not path.exists():
+            raise UserError(f"no such file or directory: {raw}")
+        if path.is_file():
+            if path.suffix != ".rrd":
+                raise UserError(f"not a Rerun recording (.rrd): {raw}")
+            files = [path]
+        else:
+            files = sorted((p for p in path.rglob("*.rrd") if p.is_file()), key=_natural_key)
+            if not files:
+                raise UserError(f"no .rrd recording found in {raw}")
+        found.extend(f for f in files if f not in found)
+    return found
+
+
+def rerun_executable() -> list[str]:
+    """The command that starts the Rerun CLI of this installation: ``rerun`` next to
+    ``sys.executable``, else the one on PATH, else ``python -m rerun``."""
+    local = Path(sys.executable).parent / "rerun"
+    if local.is_file():
+        return [str(local)]
+    on_path = shutil.which("rerun")
+    if on_path:
+        return [on_path]
+    return [sys.executable, "-m", "rerun"]
+
+
+def viewer_command(recordings: Iterable[str | Path]) -> list[str]:
+    """The command that opens every recording in one Viewer: ``rerun FILE...``."""
+    return [*rerun_executable(), *(str(p) for p in recordings)]
+
+
+def main(argv: list[str]) -> int:
+    """The ``view`` verb; returns the exit code (the Viewer's, 2 for bad arguments)."""
+    args = list(argv)
+    if any(a in ("-h", "--help") for a in args):
+        print(USAGE)
+        return 0
+    dry_run = "--print" in args
+    paths = [a for a in args if a != "--print"]
+    unknown = [a for a in paths if a.startswith("-")]
+    if unknown:
+        print(f"error: unknown option {unknown[0]}; {USAGE}", file=sys.stderr)
+        return 2
+    if not paths:
+        print(
+            f"error: 'view' needs a run directory, sweep directory or .rrd; {USAGE}",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        recordings = find_recordings(paths)
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    command = viewer_command(recordings)
+    if dry_run:
+        print(shlex.join(command))
+        return 0
+    print(f"opening {len(recordings)} recording(s) in the Rerun Viewer", file=sys.stderr)
+    try:
+        return subprocess.call(command)
+    except FileNotFoundError:
+        print(f"error: cannot start the Rerun Viewer ({command[0]})", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
