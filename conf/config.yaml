@@ -62,6 +62,11 @@ recording:
   image_every: 1
 
 hydra:
+  # After every multirun: summary.csv, summary.md and the figures in the sweep directory
+  # (framework/callbacks.py; rebuild with `python -m framework report SWEEP_DIR`).
+  callbacks:
+    sweep_report:
+      _target_: framework.callbacks.SweepReport
   job:
     name: run
     chdir: false

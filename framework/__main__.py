@@ -2,6 +2,7 @@
 
 run [overrides]        one run (Hydra; add -m for a sweep)
 plugins                every registered plugin: kind, name, where it comes from
+report SWEEP_DIR       rebuild a sweep's summary.csv, summary.md and figures from its jobs
 view PATH...           open the recordings of runs / sweeps / .rrd files in one Rerun Viewer
                        (--print: print the viewer command instead)
 """
@@ -12,7 +13,10 @@ import sys
 
 from framework.errors import UserError
 
-USAGE = "usage: python -m framework {run [hydra overrides] | plugins | view [--print] PATH...}"
+USAGE = (
+    "usage: python -m framework {run [hydra overrides] | plugins | report SWEEP_DIR"
+    " | view [--print] PATH...}"
+)
 
 
 def _plugins() -> int:
@@ -51,6 +55,10 @@ def main(argv: list[str] | None = None) -> int:
         except UserError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
+    if verb == "report":
+        from framework.report import main as report
+
+        return report(rest)
     if verb == "view":
         from framework.viewer import main as view
 

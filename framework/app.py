@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from framework.cache import Cache, atomic_write_json
+from framework.cache import Cache, atomic_write, atomic_write_json
 from framework.errors import ConfigError, UserError
 from framework.geometry import random_perturbation
 from framework.graph import ViewGraph
@@ -30,6 +30,8 @@ from framework.runner import RunInfo, Servo
 from framework.schema import Config, validate
 from framework.strategy import Navigation
 from framework.study import parse_model, run_study
+from framework.tasks import random_pair
+from framework.trace import Tracer
 from framework.training import criteria_settings, load_training
 from framework.types import Features, GridView
 from framework.views import teach
@@ -119,6 +121,10 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
         sim = rig.sim
         grid = {gv.id: gv for gv in sim.reference_grid()}
         named = sim.named_poses()
+        if cfg.task.pairs:  # a random pair of distinct views replaces task.start / task.goal
+            cfg.task.start, cfg.task.goal = random_pair(
+                list(grid), cfg.task.pairs, cfg.task.pair, cfg.task.pair_seed
+            )
         goal_pose = _resolve(cfg.task.goal, grid, named, "task.goal")
         if cfg.task.goal not in grid:
             grid[cfg.task.goal] = GridView(cfg.task.goal, goal_pose)
@@ -175,6 +181,8 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             rig.max_points,
         )
         pm = registry.pm
+        tracer = Tracer()
+        pm.register(tracer)
         recorder = None
         if cfg.recording.enabled:
             from framework.recording import RerunRecorder, recording_id_for
@@ -205,10 +213,16 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             )
             result = servo.run(info, nav)
         finally:
+            pm.unregister(tracer)
             if recorder is not None:
                 pm.unregister(recorder)
+    result["switches"] = tracer.switches
+    result["path_length_m"] = tracer.path_length()
+    _write_trace(output_dir / "trace.json", tracer.trace)
     result["start"] = cfg.task.start or f"{cfg.task.goal} perturbed (seed {cfg.seed})"
     result["goal"] = cfg.task.goal
+    if cfg.task.pairs:
+        result["pair"] = cfg.task.pair
     if recorder is not None:
         result["recording_id"] = recorder.recording_id
     return result
@@ -257,6 +271,11 @@ def _print_report(report: dict[str, Any]) -> None:
     console.print(t2)
 
 
+def _write_trace(path: Path, trace: dict) -> None:
+    """``trace.json`` (see :mod:`framework.trace`), compact: one line, written atomically."""
+    atomic_write(path, lambda tmp: tmp.write_text(json.dumps(trace, separators=(",", ":"))))
+
+
 def _write_views_json(path: Path, views: dict, graph: ViewGraph | None) -> None:
     atomic_write_json(
         path,
@@ -289,16 +308,27 @@ def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
     import hydra
     from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
 
     @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
     def _task(cfg: DictConfig) -> None:
         hc = HydraConfig.get()
         out = Path(hc.runtime.output_dir)
+        sweep = hc.mode == RunMode.MULTIRUN
         try:
             result = execute(cfg, out, list(hc.overrides.task))
         except UserError as exc:
             print(f"error: {exc}", file=sys.stderr)
+            if sweep:  # this job's result.json says so; the other jobs go on
+                return
             sys.exit(2)
+        except Exception:
+            if not sweep:
+                raise
+            # A bug, not a user mistake: the traceback goes to this job's log, the sweep goes on.
+            log.exception("job failed; its result.json has status error")
+            print(f"error: job {hc.job.num} failed; see {out}", file=sys.stderr)
+            return
         except KeyboardInterrupt:
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
             sys.exit(130)

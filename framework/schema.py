@@ -58,12 +58,19 @@ class TaskConfig:
     ``start``, the camera starts at the goal displaced by ``perturb_translation`` (fraction of
     the working distance) and ``perturb_rotation_deg`` in random directions drawn from
     ``seed``.
+
+    With ``pairs`` > 0 the task is instead pair number ``pair`` of ``pairs`` random
+    (start, goal) pairs of distinct reference views drawn from ``pair_seed``
+    (:func:`framework.tasks.random_pair`); ``start`` and ``goal`` are then ignored.
     """
 
     goal: str = "lat+30_lon+015"
     start: str = ""
     perturb_translation: float = 0.1
     perturb_rotation_deg: float = 10.0
+    pairs: int = 0
+    pair: int = 0
+    pair_seed: int = 0
 
 
 @dataclass

@@ -1,0 +1,46 @@
+"""Hydra callbacks (registered in ``conf/config.yaml`` under ``hydra.callbacks``).
+
+:class:`SweepReport` writes the sweep's report (:func:`framework.report.build_report`) once
+every job of a multirun has returned, whichever launcher ran them; with a remote launcher
+(Slurm) it runs on the submitting machine, after the jobs.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from framework.errors import UserError
+
+log = logging.getLogger(__name__)
+
+
+class SweepReport(Callback):
+    """``summary.csv``, ``summary.md`` and the figures in the sweep directory."""
+
+    def __init__(self, plots: bool = True) -> None:
+        self.plots = plots
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        from framework.report import build_report
+
+        sweep_dir = Path(str(config.hydra.sweep.dir))
+        try:
+            report = build_report(sweep_dir, plots=self.plots)
+        except UserError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return
+        except Exception:  # a bug in the report must not hide the jobs' results
+            log.exception(
+                "the sweep report failed; rebuild it with: python -m framework report %s", sweep_dir
+            )
+            return
+        for warning in report.warnings:
+            print(f"warning: {warning}", file=sys.stderr)
+        statuses = ", ".join(f"{n} {s}" for s, n in sorted(report.statuses.items()))
+        print(f"sweep: {report.jobs} jobs ({statuses}); summary in {sweep_dir / 'summary.md'}")

@@ -1,0 +1,311 @@
+"""Figures of a sweep, like the paper's and beyond (matplotlib, no pyplot: Agg canvases only).
+
+* ``routes.png`` (Fig. 5 and 8): the reference-view grid and each job's camera path and
+  servoed views, one panel per task.
+* ``error.png`` (Fig. 6 and 9): task-space error (translation, rotation) against iteration,
+  switches marked.
+* ``matches.png``: the match count along the route, switches marked.
+* ``statistics.png`` (sweeps over several tasks): success rate and mean iterations per method
+  with their 95% intervals.
+
+Scene-agnostic: the views come from each job's ``views.json``, the camera path from its
+``trace.json``. Positions are drawn as spherical angles about the point the reference views
+look at (the least-squares meeting point of their optical axes): azimuth about the world z
+axis and elevation, which for the globe are longitude and latitude.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from framework.cache import atomic_write
+from framework.summary import Job, MethodStats
+
+MAX_PANELS = 20
+COLUMNS = 5
+
+
+def load_json(path: Path) -> Any:
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def job_views(job: Job) -> dict[str, np.ndarray]:
+    data = load_json(job.path / "views.json") or {}
+    out = {}
+    for v in data.get("views", []):
+        try:
+            out[str(v["id"])] = np.asarray(v["pose"], float).reshape(4, 4)
+        except (KeyError, TypeError, ValueError):
+            continue
+    return out
+
+
+def job_trace(job: Job) -> dict[str, list] | None:
+    data = load_json(job.path / "trace.json")
+    return data if isinstance(data, dict) and data.get("iteration") else None
+
+
+def scene_centre(poses: Sequence[np.ndarray]) -> np.ndarray:
+    """The point nearest to every optical axis (least squares); the origin if the axes do not
+    pin one down (fewer than two directions)."""
+    a, b = np.zeros((3, 3)), np.zeros(3)
+    for pose in poses:
+        d = pose[:3, 2] / np.linalg.norm(pose[:3, 2])
+        m = np.eye(3) - np.outer(d, d)
+        a += m
+        b += m @ pose[:3, 3]
+    if len(poses) < 2 or np.linalg.cond(a) > 1e6:
+        return np.zeros(3)
+    return np.linalg.solve(a, b)
+
+
+def angles(points: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """(n, 3) positions -> (n, 2) azimuth, elevation in degrees about ``centre``."""
+    v = np.atleast_2d(np.asarray(points, float)) - centre
+    r = np.maximum(np.linalg.norm(v, axis=1), 1e-12)
+    return np.column_stack(
+        (
+            np.degrees(np.arctan2(v[:, 1], v[:, 0])),
+            np.degrees(np.arcsin(np.clip(v[:, 2] / r, -1, 1))),
+        )
+    )
+
+
+def _unwrapped_line(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Break the line where the azimuth wraps around +-180 degrees."""
+    if len(xy) < 2:
+        return xy[:, 0], xy[:, 1]
+    jumps = np.where(np.abs(np.diff(xy[:, 0])) > 180.0)[0] + 1
+    x = np.insert(xy[:, 0].astype(float), jumps, np.nan)
+    y = np.insert(xy[:, 1].astype(float), jumps, np.nan)
+    return x, y
+
+
+def _grid(n: int, width: float = 3.6, height: float = 3.0, rows_per: int = 1):
+    cols = min(n, COLUMNS)
+    rows = math.ceil(n / cols)
+    fig = Figure(figsize=(width * cols, height * rows * rows_per + 0.6), layout="constrained")
+    axes = fig.subplots(rows * rows_per, cols, squeeze=False)
+    return fig, axes, cols
+
+
+def _save(fig: Figure, path: Path) -> None:
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+
+
+def _tasks(jobs: Sequence[Job]) -> list[tuple[tuple, list[Job]]]:
+    tasks: dict[tuple, list[Job]] = {}
+    for j in jobs:
+        tasks.setdefault(j.task, []).append(j)
+    return list(tasks.items())[:MAX_PANELS]
+
+
+def _task_title(task: tuple, jobs: Sequence[Job]) -> str:
+    first = jobs[0].result
+    start, goal = first.get("start"), first.get("goal")
+    head = " ".join(task) if task else "task"
+    if start and goal:
+        return f"{head}\n{start} -> {goal}"
+    return head
+
+
+class Palette:
+    """One colour per method, the same in every figure."""
+
+    def __init__(self, labels: Sequence[str]):
+        from matplotlib import colormaps
+
+        cmap = colormaps["tab10"]
+        self.colours = {label: cmap(i % 10) for i, label in enumerate(dict.fromkeys(labels))}
+
+    def __call__(self, label: str):
+        return self.colours[label]
+
+
+def _switch_iterations(job: Job) -> list[int]:
+    return [int(s["iteration"]) for s in job.result.get("switches") or []]
+
+
+def _mark_switches(ax, trace: dict, key: str, switches: list[int], colour) -> None:
+    its = np.asarray(trace["iteration"])
+    vals = np.asarray(trace[key], float)
+    for s in switches:
+        i = int(np.searchsorted(its, s))
+        if i < len(its):
+            ax.plot(its[i], vals[i], marker="v", ms=7, color=colour, mec="black", mew=0.6, ls="")
+
+
+def plot_routes(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, path: Path) -> bool:
+    views: dict[str, np.ndarray] = {}
+    for j in jobs:
+        views.update(job_views(j))
+    if not views:
+        return False
+    centre = scene_centre(list(views.values()))
+    ids = list(views)
+    grid_xy = angles(np.array([views[v][:3, 3] for v in ids]), centre)
+    where = dict(zip(ids, grid_xy, strict=True))
+    tasks = _tasks(jobs)
+    fig, axes, cols = _grid(len(tasks), 4.4, 2.9)
+    for k, (task, tjobs) in enumerate(tasks):
+        ax = axes[k // cols][k % cols]
+        ax.scatter(grid_xy[:, 0], grid_xy[:, 1], s=9, c="0.7", zorder=1)
+        for j in tjobs:
+            colour = palette(labels[j.name])
+            trace = job_trace(j)
+            if trace is not None:
+                x, y = _unwrapped_line(angles(np.array(trace["position"]), centre))
+                ax.plot(x, y, color=colour, lw=1.6, zorder=3, label=labels[j.name])
+                ax.plot(x[0], y[0], marker="o", ms=6, color=colour, mec="black", zorder=4)
+            seq = [where[v] for v in j.result.get("view_sequence") or [] if v in where]
+            if seq:
+                sx, sy = np.array(seq).T
+                ax.plot(sx, sy, ls=":", lw=0.9, marker="s", ms=4, color=colour, zorder=2)
+        goal = tjobs[0].result.get("goal")
+        if goal in where:
+            ax.plot(*where[goal], marker="*", ms=13, color="gold", mec="black", zorder=5)
+        ax.set_title(_task_title(task, tjobs), fontsize=7)
+        ax.margins(0.08)
+        lo_x, hi_x = ax.get_xlim()
+        lo_y, hi_y = ax.get_ylim()
+        ax.set_xlim(max(lo_x, -185), min(hi_x, 185))
+        ax.set_ylim(max(lo_y, -95), min(hi_y, 95))
+        ax.tick_params(labelsize=7)
+        if k % cols == 0:
+            ax.set_ylabel("elevation (deg)", fontsize=8)
+        ax.set_xlabel("azimuth (deg)", fontsize=8)
+    _hide_unused(axes, len(tasks))
+    _legend(fig, axes, "o start, * goal, squares: the views servoed to, in order")
+    _save(fig, path)
+    return True
+
+
+def _hide_unused(axes, used: int, rows_per: int = 1) -> None:
+    cols = len(axes[0])
+    for k in range(used, len(axes) // rows_per * cols):
+        for r in range(rows_per):
+            axes[(k // cols) * rows_per + r][k % cols].set_visible(False)
+
+
+def _legend(fig: Figure, axes, note: str = "") -> None:
+    handles, names = {}, []
+    for row in axes:
+        for ax in row:
+            for h, n in zip(*ax.get_legend_handles_labels(), strict=True):
+                if n not in handles:
+                    handles[n] = h
+                    names.append(n)
+    if handles:
+        fig.legend(
+            [handles[n] for n in names],
+            names,
+            loc="outside lower center",
+            ncols=min(len(names), 4),
+            fontsize=8,
+            title=note or None,
+            title_fontsize=7,
+        )
+
+
+def plot_errors(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, path: Path) -> bool:
+    tasks = [(t, js) for t, js in _tasks(jobs) if any(job_trace(j) for j in js)]
+    if not tasks:
+        return False
+    fig, axes, cols = _grid(len(tasks), 3.8, 2.2, rows_per=2)
+    for k, (task, tjobs) in enumerate(tasks):
+        top = axes[(k // cols) * 2][k % cols]
+        bottom = axes[(k // cols) * 2 + 1][k % cols]
+        for j in tjobs:
+            trace = job_trace(j)
+            if trace is None:
+                continue
+            colour = palette(labels[j.name])
+            for ax, key in ((top, "translation_m"), (bottom, "rotation_deg")):
+                vals = np.maximum(np.asarray(trace[key], float), 1e-6)
+                ax.plot(trace["iteration"], vals, color=colour, lw=1.3, label=labels[j.name])
+                _mark_switches(ax, {**trace, key: vals}, key, _switch_iterations(j), colour)
+        top.set_title(_task_title(task, tjobs), fontsize=7)
+        top.set_yscale("log")
+        bottom.set_yscale("log")
+        top.set_ylabel("translation (m)", fontsize=8)
+        bottom.set_ylabel("rotation (deg)", fontsize=8)
+        bottom.set_xlabel("iteration", fontsize=8)
+        for ax in (top, bottom):
+            ax.tick_params(labelsize=7)
+    _hide_unused(axes, len(tasks), rows_per=2)
+    _legend(fig, axes, "task-space error to the goal; triangles: switches")
+    _save(fig, path)
+    return True
+
+
+def plot_matches(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, path: Path) -> bool:
+    tasks = [(t, js) for t, js in _tasks(jobs) if any(job_trace(j) for j in js)]
+    if not tasks:
+        return False
+    fig, axes, cols = _grid(len(tasks), 3.8, 2.6)
+    for k, (task, tjobs) in enumerate(tasks):
+        ax = axes[k // cols][k % cols]
+        for j in tjobs:
+            trace = job_trace(j)
+            if trace is None:
+                continue
+            colour = palette(labels[j.name])
+            ax.plot(
+                trace["iteration"], trace["matches"], color=colour, lw=1.3, label=labels[j.name]
+            )
+            _mark_switches(ax, trace, "matches", _switch_iterations(j), colour)
+        ax.set_title(_task_title(task, tjobs), fontsize=7)
+        ax.set_xlabel("iteration", fontsize=8)
+        ax.set_ylabel("matches", fontsize=8)
+        ax.set_ylim(bottom=0)
+        ax.tick_params(labelsize=7)
+    _hide_unused(axes, len(tasks))
+    _legend(fig, axes, "matches with the current reference view; triangles: switches")
+    _save(fig, path)
+    return True
+
+
+def plot_statistics(methods: Sequence[MethodStats], palette: Palette, path: Path) -> bool:
+    if not methods:
+        return False
+    fig = Figure(figsize=(max(6.0, 1.6 * len(methods) + 2), 3.4), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    x = np.arange(len(methods))
+    colours = [palette(m.label) for m in methods]
+
+    def bars(ax, values, lows, highs, ylabel):
+        v = np.asarray(values, float)
+        err = np.array([v - np.asarray(lows, float), np.asarray(highs, float) - v])
+        err = np.where(np.isfinite(err), err, 0.0)
+        ax.bar(x, np.nan_to_num(v), color=colours, yerr=err, capsize=4)
+        ax.set_xticks(x, [m.label for m in methods], rotation=20, ha="right", fontsize=7)
+        ax.set_ylabel(ylabel, fontsize=8)
+        ax.tick_params(labelsize=7)
+
+    bars(
+        left,
+        [m.success.value for m in methods],
+        [m.success.low for m in methods],
+        [m.success.high for m in methods],
+        "success rate (95% Wilson)",
+    )
+    left.set_ylim(0, 1.05)
+    bars(
+        right,
+        [m.iterations.value for m in methods],
+        [m.iterations.low for m in methods],
+        [m.iterations.high for m in methods],
+        "iterations, converged (mean, 95% t)",
+    )
+    _save(fig, path)
+    return True

@@ -1,0 +1,111 @@
+"""A sweep's report: ``summary.csv``, ``summary.md``, ``statistics.csv`` and the figures, built
+from the jobs' ``result.json`` (and ``trace.json``, ``views.json``) files.
+
+Written at the end of every multirun by :class:`framework.callbacks.SweepReport`, and rebuilt
+at any time with ``python -m framework report SWEEP_DIR``. Every file is written atomically,
+so a report interrupted half-way leaves the previous one intact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from framework.cache import atomic_write
+from framework.errors import UserError
+from framework.summary import CSV_COLUMNS, csv_text, find_jobs, markdown, method_statistics
+
+
+@dataclass
+class Report:
+    sweep_dir: Path
+    jobs: int
+    written: list[Path] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    statuses: dict[str, int] = field(default_factory=dict)
+
+
+def _write_text(path: Path, text: str) -> None:
+    atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def build_report(sweep_dir: Path | str, plots: bool = True) -> Report:
+    """Summarise the jobs under ``sweep_dir``; :class:`UserError` if there are none."""
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise UserError(f"report: no such directory '{sweep_dir}'")
+    jobs, warnings = find_jobs(sweep_dir)
+    if not jobs:
+        raise UserError(
+            f"report: no result.json under '{sweep_dir}' (is it a run or sweep directory?)"
+        )
+    methods = method_statistics(jobs)
+    label_of = {(m.strategy, m.rest): m.label for m in methods}
+    labels = {j.name: label_of.get(j.method, j.strategy) for j in jobs}
+    report = Report(sweep_dir, len(jobs), warnings=warnings)
+    for j in jobs:
+        report.statuses[j.status] = report.statuses.get(j.status, 0) + 1
+
+    figures: list[str] = []
+    if plots:
+        from framework import plots as p
+
+        palette = p.Palette([m.label for m in methods] + list(labels.values()))
+        drawn = [
+            ("routes.png", p.plot_routes(jobs, labels, palette, sweep_dir / "routes.png")),
+            ("error.png", p.plot_errors(jobs, labels, palette, sweep_dir / "error.png")),
+            ("matches.png", p.plot_matches(jobs, labels, palette, sweep_dir / "matches.png")),
+        ]
+        if any(m.tasks > 1 for m in methods):
+            drawn.append(
+                (
+                    "statistics.png",
+                    p.plot_statistics(methods, palette, sweep_dir / "statistics.png"),
+                )
+            )
+        figures = [name for name, ok in drawn if ok]
+
+    _write_text(sweep_dir / "summary.csv", csv_text([j.row() for j in jobs], CSV_COLUMNS))
+    rows = [m.as_row() for m in methods]
+    if rows:
+        _write_text(sweep_dir / "statistics.csv", csv_text(rows, list(rows[0])))
+    title = sweep_dir.resolve().name
+    try:
+        title = str(sweep_dir.resolve().relative_to(Path.cwd()))
+    except ValueError:
+        pass
+    _write_text(sweep_dir / "summary.md", markdown(title, jobs, methods, figures, warnings))
+    report.written = [
+        sweep_dir / n for n in ("summary.csv", "summary.md", "statistics.csv", *figures)
+    ]
+    return report
+
+
+REPORT_USAGE = "usage: python -m framework report [--no-plots] SWEEP_DIR"
+
+
+def main(argv: list[str]) -> int:
+    """``python -m framework report [--no-plots] SWEEP_DIR``."""
+    import sys
+
+    if argv and argv[0] in ("-h", "--help"):
+        print(REPORT_USAGE)
+        return 0
+    plots = "--no-plots" not in argv
+    rest = [a for a in argv if a != "--no-plots"]
+    unknown = [a for a in rest if a.startswith("-")]
+    if unknown or len(rest) != 1:
+        what = f"unknown option {unknown[0]}" if unknown else "expects one directory"
+        print(f"error: report {what}; {REPORT_USAGE}", file=sys.stderr)
+        return 2
+    try:
+        report = build_report(rest[0], plots=plots)
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for warning in report.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    statuses = ", ".join(f"{n} {s}" for s, n in sorted(report.statuses.items()))
+    print(f"{report.jobs} jobs ({statuses}); wrote " + ", ".join(p.name for p in report.written))
+    print(f"summary: {report.sweep_dir / 'summary.md'}")
+    return 0

@@ -1,0 +1,56 @@
+"""The per-step trace of a run (``trace.json``) and its switches, for reports and plots.
+
+:class:`Tracer` is a lifecycle plugin like the Rerun recorder: it listens to ``on_step`` and
+``on_switch`` and keeps a few numbers per control cycle, so the servo loop knows nothing of
+it. ``trace.json`` holds parallel lists, one entry per cycle::
+
+    {"iteration": [...], "view": [...], "translation_m": [...], "rotation_deg": [...],
+     "matches": [...], "position": [[x, y, z], ...]}
+
+``position`` is the camera position in world coordinates; the task-space errors are those of
+``result.json`` (to the goal pose), measured before the cycle's twist is applied. The switches
+go into ``result.json`` (``switches``: ``iteration``, ``from``, ``to``) together with
+``path_length_m``, the length of the camera's path.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from framework.hookspecs import hookimpl
+from framework.runner import RunInfo, StepRecord
+
+TRACE_KEYS = ("iteration", "view", "translation_m", "rotation_deg", "matches", "position")
+
+
+class Tracer:
+    """Collects the trace of one run."""
+
+    def __init__(self) -> None:
+        self.trace: dict[str, list] = {k: [] for k in TRACE_KEYS}
+        self.switches: list[dict[str, Any]] = []
+
+    @hookimpl
+    def on_step(self, run: RunInfo, step: StepRecord) -> None:
+        t = self.trace
+        t["iteration"].append(int(step.iteration))
+        t["view"].append(step.view_id)
+        t["translation_m"].append(round(float(step.task_error[0]), 6))
+        t["rotation_deg"].append(round(float(step.task_error[1]), 4))
+        t["matches"].append(len(step.matched))
+        t["position"].append(np.round(np.asarray(step.pose)[:3, 3], 5).tolist())
+
+    @hookimpl
+    def on_switch(self, run: RunInfo, step: StepRecord, previous: str, chosen: str) -> None:
+        self.switches.append({"iteration": int(step.iteration), "from": previous, "to": chosen})
+
+    def path_length(self, end: np.ndarray | None = None) -> float:
+        """Length of the camera path through the traced positions (and ``end``)."""
+        points = [np.asarray(p, float) for p in self.trace["position"]]
+        if end is not None:
+            points.append(np.asarray(end, float)[:3, 3])
+        if len(points) < 2:
+            return 0.0
+        return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())
