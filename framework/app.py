@@ -199,6 +199,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
                 overrides=overrides,
                 name=" ".join([output_dir.name, *overrides]),
             )
+            header["recording_id"] = recorder.recording_id  # in result.json, also on failure
             pm.register(recorder)
         try:
             servo = Servo(
@@ -216,6 +217,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             pm.unregister(tracer)
             if recorder is not None:
                 pm.unregister(recorder)
+                recorder.close()  # complete the file also when the loop raised
     result["switches"] = tracer.switches
     result["path_length_m"] = tracer.path_length()
     _write_trace(output_dir / "trace.json", tracer.trace)
@@ -223,8 +225,6 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
     result["goal"] = cfg.task.goal
     if cfg.task.pairs:
         result["pair"] = cfg.task.pair
-    if recorder is not None:
-        result["recording_id"] = recorder.recording_id
     return result
 
 

@@ -31,6 +31,7 @@ from framework.recording import (
     override_properties,
     recording_id_for,
 )
+from framework.registry import load_registry
 from framework.runner import STAGES, RunInfo, StepRecord
 from framework.schema import RecordingConfig
 from framework.simulator import Simulator
@@ -352,3 +353,25 @@ def test_recordings_of_real_jobs_verify_and_read_back(run_task) -> None:
         assert len(RrdReader(rrd).blueprints()) == 1
         ids.append(store.recording_id)
     assert len(set(ids)) == 2
+
+
+class _FailingPlugin:
+    """A lifecycle plugin with a bug: it raises at the second step."""
+
+    @hookspecs.hookimpl
+    def on_step(self, run: RunInfo, step: StepRecord) -> None:
+        if step.iteration == 2:
+            raise ValueError("plugin bug")
+
+
+def test_recording_is_complete_when_the_loop_raises(run_task, tmp_path: Path) -> None:
+    registry = load_registry()
+    registry.pm.register(_FailingPlugin())
+    with pytest.raises(ValueError, match="plugin bug"):
+        run_task(SHORT, name="failed", registry=registry)
+    out = tmp_path / "failed"  # run_task's run directory
+    result = json.loads((out / "result.json").read_text())
+    assert result["status"] == "error" and "plugin bug" in result["reason"]
+    _verify(out / "run.rrd")
+    (store,) = RrdReader(out / "run.rrd").recordings()
+    assert store.recording_id == result["recording_id"]
