@@ -26,9 +26,17 @@ R = TypeVar("R")
 _RIGS: dict[str, Rig] = {}
 
 
+def available_cores() -> int:
+    """Cores this process may run on (a Slurm allocation or taskset, not the whole node)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def resolve_workers(workers: int) -> int:
-    """``workers`` from a config: 0 means one per core."""
-    return max(1, os.cpu_count() or 1) if workers <= 0 else workers
+    """``workers`` from a config: 0 means one per available core."""
+    return available_cores() if workers <= 0 else workers
 
 
 def _rig(cfg: Config) -> Rig:

@@ -1,0 +1,91 @@
+"""The artefact cache under parallel processes: an artefact is built once, and nobody reads
+it half-written."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from framework.cache import Cache
+
+CHUNKS = 25
+CONTENT = "".join(f"{i:04d}\n" for i in range(CHUNKS)) + "end\n"
+
+
+def _slow_build(log: Path):
+    def build(tmp: Path) -> None:
+        with open(log, "a") as fh:  # one line per build, from whichever process builds
+            fh.write(f"{os.getpid()}\n")
+        with open(tmp, "w") as fh:
+            for i in range(CHUNKS):
+                fh.write(f"{i:04d}\n")
+                fh.flush()
+                time.sleep(0.02)
+            fh.write("end\n")
+
+    return build
+
+
+def _builder(root: str, log: str, out: str, barrier) -> None:
+    barrier.wait()
+    text = Cache(root).get_or_build("things", "k", ".txt", _slow_build(Path(log)), Path.read_text)
+    Path(out).write_text(text)
+
+
+def _reader(root: str, out: str, barrier, seconds: float) -> None:
+    """Polls the artefact's path while it is built; records every incomplete read."""
+    path = Cache(root).path("things", "k", ".txt")
+    barrier.wait()
+    bad, reads, end = [], 0, time.time() + seconds
+    while time.time() < end:
+        if path.is_file():
+            text = path.read_text()
+            reads += 1
+            if text != CONTENT:
+                bad.append(len(text))
+        time.sleep(0.002)
+    Path(out).write_text(f"{reads} {bad}")
+
+
+def test_two_processes_build_an_artefact_once_and_never_read_it_half_written(tmp_path):
+    ctx = mp.get_context("spawn")
+    root, log = tmp_path / "cache", tmp_path / "builds.log"
+    barrier = ctx.Barrier(3)
+    procs = [
+        ctx.Process(target=_builder, args=(str(root), str(log), str(tmp_path / f"out{i}"), barrier))
+        for i in range(2)
+    ]
+    procs.append(
+        ctx.Process(target=_reader, args=(str(root), str(tmp_path / "reader"), barrier, 2.0))
+    )
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(60)
+        assert p.exitcode == 0
+    assert len(log.read_text().splitlines()) == 1  # built exactly once
+    for i in range(2):
+        assert (tmp_path / f"out{i}").read_text() == CONTENT  # both got the whole artefact
+    reads, bad = (tmp_path / "reader").read_text().split(" ", 1)
+    assert int(reads) > 0 and bad == "[]"  # the reader saw it, and never half of it
+    leftovers = [p.name for p in (root / "things").iterdir()]
+    assert sorted(leftovers) == ["k.txt", "k.txt.lock"]  # no temporary files remain
+
+
+def test_a_failed_build_leaves_nothing_and_the_next_call_builds(tmp_path):
+    cache = Cache(tmp_path)
+
+    def broken(tmp: Path) -> None:
+        tmp.write_text("half")
+        raise RuntimeError("interrupted build")
+
+    with pytest.raises(RuntimeError):
+        cache.get_or_build("things", "k", ".txt", broken, Path.read_text)
+    assert not cache.path("things", "k", ".txt").exists()
+    assert [p.name for p in (tmp_path / "things").iterdir()] == ["k.txt.lock"]
+    text = cache.get_or_build("things", "k", ".txt", lambda t: t.write_text("ok"), Path.read_text)
+    assert text == "ok"

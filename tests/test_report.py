@@ -1,0 +1,273 @@
+"""Sweep reports from a fixture sweep (result.json, trace.json, views.json written here, no
+simulation): the rows, the statistics per strategy, the figures, and bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from framework.cache import atomic_write_json
+from framework.errors import ConfigError, UserError
+from framework.geometry import look_at
+from framework.plots import angles, scene_centre
+from framework.report import build_report
+from framework.report import main as report_main
+from framework.tasks import random_pair
+
+PNG = b"\x89PNG\r\n\x1a\n"
+COMMON = ["+experiment=sphere", "task=random_pairs"]
+# (strategy, pair) -> (status, iterations)
+OUTCOMES = {
+    ("static", 0): ("converged", 200),
+    ("static", 1): ("converged", 100),
+    ("static", 2): ("lost", 40),
+    ("cost_optimal", 0): ("converged", 100),
+    ("cost_optimal", 1): ("converged", 80),
+    ("cost_optimal", 2): ("converged", 60),
+    ("distance", 0): ("diverged", 12),
+    ("distance", 1): ("converged", 150),
+    ("distance", 2): ("error", 0),
+}
+
+
+def globe_views(step: float = 45.0) -> list[dict]:
+    views = []
+    for lat in np.arange(90.0, -90.1, -step):
+        lons = [0.0] if abs(lat) == 90 else np.arange(-180.0, 180.0, step)
+        for lon in lons:
+            la, lo = np.radians(lat), np.radians(lon)
+            eye = 2.75 * np.array([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)])
+            up = np.array([1.0, 0, 0]) if abs(lat) == 90 else np.array([0, 0, 1.0])
+            views.append(
+                {"id": f"lat{lat:+03.0f}_lon{lon:+04.0f}", "pose": look_at(eye, np.zeros(3), up)}
+            )
+    return views
+
+
+def write_job(job_dir: Path, strategy: str, pair: int, views: list[dict]) -> None:
+    status, iterations = OUTCOMES[(strategy, pair)]
+    ids = [v["id"] for v in views]
+    start, goal = ids[3 + pair], ids[10 + pair]
+    overrides = [*COMMON, f"strategy={strategy}", f"task.pair={pair}"]
+    result = {"overrides": overrides, "seed": 0, "experiment": "sphere", "strategy": strategy}
+    if status == "error":
+        result.update(status="error", reason="task.goal: too few features", iterations=0)
+        result.update(view_sequence=[], final_error=None, matches={"min": 0, "median": 0.0})
+        atomic_write_json(job_dir / "result.json", {**result, "wall_time_s": 0.5})
+        return
+    route = [start, ids[8], goal]
+    switches = [
+        {"iteration": iterations // 3, "from": start, "to": ids[8]},
+        {"iteration": 2 * iterations // 3, "from": ids[8], "to": goal},
+    ]
+    n = iterations
+    pose = {v["id"]: v["pose"] for v in views}
+    a, b = pose[start][:3, 3], pose[goal][:3, 3]
+    positions = [(a + (b - a) * t).round(5).tolist() for t in np.linspace(0, 1, n)]
+    trace = {
+        "iteration": list(range(1, n + 1)),
+        "view": [route[min(2, 3 * i // n)] for i in range(n)],
+        "translation_m": np.geomspace(2.0, 0.005, n).tolist(),
+        "rotation_deg": np.geomspace(90.0, 0.2, n).tolist(),
+        "matches": (40 + 20 * np.sin(np.arange(n) / 5)).astype(int).tolist(),
+        "position": positions,
+    }
+    result.update(
+        status=status,
+        reason="",
+        iterations=iterations,
+        view_sequence=route,
+        final_error={"translation_m": 0.004, "rotation_deg": 0.1, "translation_rel": 0.0023},
+        timing_ms={"render": 7.0},
+        matches={"min": 12, "median": 50.0, "final": 60},
+        start=start,
+        goal=goal,
+        pair=pair,
+        switches=switches,
+        path_length_m=3.2,
+        wall_time_s=10.0 + pair,
+    )
+    atomic_write_json(job_dir / "result.json", result)
+    (job_dir / "trace.json").write_text(json.dumps(trace))
+    atomic_write_json(
+        job_dir / "views.json",
+        {"views": [{"id": v["id"], "pose": v["pose"].tolist(), "features": 100} for v in views]},
+    )
+
+
+def make_sweep(root: Path) -> Path:
+    views = globe_views()
+    num = 0
+    for strategy in ("cost_optimal", "distance", "static"):
+        for pair in range(3):
+            write_job(root / str(num), strategy, pair, views)
+            num += 1
+    return root
+
+
+@pytest.fixture
+def sweep(tmp_path) -> Path:
+    return make_sweep(tmp_path / "sweep")
+
+
+@pytest.fixture(scope="module")
+def reported(tmp_path_factory):
+    """A fixture sweep and its report, with figures (built once: drawing takes seconds)."""
+    root = make_sweep(tmp_path_factory.mktemp("reported") / "sweep")
+    return root, build_report(root)
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_report_writes_one_row_per_job_in_job_order(reported):
+    sweep, report = reported
+    assert report.jobs == 9 and not report.warnings
+    rows = read_csv(sweep / "summary.csv")
+    assert [r["job"] for r in rows] == [str(i) for i in range(9)]
+    first = rows[0]
+    assert first["strategy"] == "cost_optimal" and first["status"] == "converged"
+    assert first["iterations"] == "100" and first["route_views"] == "3"
+    assert (
+        first["overrides"]
+        == "+experiment=sphere task=random_pairs strategy=cost_optimal task.pair=0"
+    )
+    assert float(first["translation_m"]) == 0.004 and first["matches_min"] == "12"
+    assert float(first["wall_time_s"]) == 10.0
+    assert rows[5]["status"] == "error" and rows[5]["translation_m"] == ""
+    md = (sweep / "summary.md").read_text()
+    assert "9 jobs: 6 converged, 1 diverged, 1 error, 1 lost." in md
+    assert "Common overrides: `+experiment=sphere task=random_pairs`" in md
+    assert "| 0 | `strategy=cost_optimal task.pair=0` | converged | 100 |" in md
+
+
+def test_statistics_per_strategy_with_intervals_and_paired_ratios(reported):
+    sweep, _ = reported
+    stats_rows = {r["method"]: r for r in read_csv(sweep / "statistics.csv")}
+    assert list(stats_rows) == ["cost_optimal", "distance", "static"]
+    co, dist, static = stats_rows["cost_optimal"], stats_rows["distance"], stats_rows["static"]
+    assert (co["tasks"], co["converged"], float(co["success_rate"])) == ("3", "3", 1.0)
+    assert (dist["converged"], dist["errors"]) == ("1", "1")
+    # mean iterations over the converged tasks, Student-t 95%
+    its = np.array([100, 80, 60])
+    low, high = stats.t.interval(0.95, 2, loc=its.mean(), scale=stats.sem(its))
+    assert float(co["iterations_mean"]) == pytest.approx(80.0)
+    assert float(co["iterations_ci_low"]) == pytest.approx(low)
+    assert float(co["iterations_ci_high"]) == pytest.approx(high)
+    # one converged task: a mean but no interval
+    assert float(dist["iterations_mean"]) == 150.0 and dist["iterations_ci_low"] == ""
+    # paired against static on the tasks both converged on (pairs 0 and 1): 100/200, 80/100
+    ratios = np.log([0.5, 0.8])
+    assert co["ratio_pairs"] == "2"
+    assert float(co["ratio_vs_static"]) == pytest.approx(math.exp(ratios.mean()))
+    lo, hi = stats.t.interval(0.95, 1, loc=ratios.mean(), scale=stats.sem(ratios))
+    assert float(co["ratio_ci_low"]) == pytest.approx(math.exp(lo))
+    assert float(co["ratio_ci_high"]) == pytest.approx(math.exp(hi))
+    assert dist["ratio_pairs"] == "1" and float(dist["ratio_vs_static"]) == 1.5
+    assert static["ratio_vs_static"] == ""  # the baseline itself
+    # Wilson interval of 2 of 3
+    ci = stats.binomtest(2, 3).proportion_ci(0.95, method="wilson")
+    assert float(static["success_ci_low"]) == pytest.approx(ci.low)
+    md = (sweep / "summary.md").read_text()
+    assert "## Per strategy" in md
+    assert "| `cost_optimal` | 3 | 3 | 100% (44–100) | 80.0 (30.3–129.7) |" in md
+
+
+def test_report_draws_the_figures(reported):
+    sweep, report = reported
+    for name in ("routes.png", "error.png", "matches.png", "statistics.png"):
+        data = (sweep / name).read_bytes()
+        assert data.startswith(PNG) and len(data) > 10_000, name
+        assert sweep / name in report.written
+        assert f"![{name[:-4]}]({name})" in (sweep / "summary.md").read_text()
+    assert not list(sweep.glob(".*"))  # atomic writes leave no temporary files
+
+
+def test_report_without_plots_and_a_single_run_directory(sweep):
+    report = build_report(sweep / "0", plots=False)
+    assert report.jobs == 1
+    assert not (sweep / "0" / "routes.png").exists()
+    assert "## Per strategy" not in (sweep / "0" / "summary.md").read_text()
+
+
+def test_unreadable_result_is_listed_with_a_warning(sweep):
+    (sweep / "4" / "result.json").write_text("{not json")
+    report = build_report(sweep, plots=False)
+    assert len(report.warnings) == 1 and "4/result.json" in report.warnings[0]
+    rows = read_csv(sweep / "summary.csv")
+    assert rows[4]["status"] == "unreadable"
+
+
+def test_report_of_a_directory_without_results_is_a_user_error(tmp_path):
+    with pytest.raises(UserError, match="no result.json under"):
+        build_report(tmp_path)
+    with pytest.raises(UserError, match="no such directory"):
+        build_report(tmp_path / "missing")
+
+
+def test_cli_report_of_an_empty_directory_is_one_line_and_exit_2(cli, tmp_path):
+    proc = cli("report", str(tmp_path))
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"error: report: no result.json under '{tmp_path}' (is it a run or sweep directory?)"
+    ]
+    assert "Traceback" not in proc.stderr + proc.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["EMPTY/missing"], "error: report: no such directory"),
+        ([], "error: report expects one directory"),
+        (["--colour", "EMPTY"], "error: report unknown option --colour"),
+        (["EMPTY", "EMPTY"], "error: report expects one directory"),
+    ],
+)
+def test_report_bad_arguments_are_one_line_and_exit_2(capsys, tmp_path, args, expected):
+    args = [a.replace("EMPTY", str(tmp_path)) for a in args]
+    assert report_main(args) == 2
+    err = capsys.readouterr().err
+    assert err.splitlines() == [err.strip()] and err.startswith(expected)
+
+
+def test_cli_report_rebuilds_the_summary(cli, sweep):
+    proc = cli("report", "--no-plots", str(sweep))
+    assert proc.returncode == 0, proc.stderr
+    assert "9 jobs" in proc.stdout and (sweep / "summary.md").is_file()
+
+
+def test_projection_is_scene_agnostic():
+    globe = [v["pose"] for v in globe_views(30.0)]
+    assert np.allclose(scene_centre(globe), 0.0, atol=1e-9)
+    ids = [v["id"] for v in globe_views(30.0)]
+    lat_lon = angles(np.array([p[:3, 3] for p in globe]), np.zeros(3))
+    k = ids.index("lat+30_lon+060")
+    assert np.allclose(lat_lon[k], [60.0, 30.0])
+    # a cylinder scene: rings of cameras at two heights looking at the axis (ids like r0_c00)
+    ring = [
+        look_at(
+            np.array([2 * np.cos(a), 2 * np.sin(a), h]), np.array([0, 0, h]), np.array([0, 0, 1.0])
+        )
+        for h in (0.5, 1.5)
+        for a in np.radians(np.arange(0, 360, 45))
+    ]
+    assert np.allclose(scene_centre(ring), [0, 0, 1.0], atol=1e-9)
+
+
+def test_random_pairs_are_seeded_distinct_and_prefix_stable():
+    ids = [f"v{i}" for i in range(10)]
+    pairs = [random_pair(ids, 20, i, seed=0) for i in range(20)]
+    assert all(s != g for s, g in pairs)
+    assert len(set(pairs)) > 10
+    assert pairs[:5] == [random_pair(ids, 5, i, seed=0) for i in range(5)]
+    assert pairs != [random_pair(ids, 20, i, seed=1) for i in range(20)]
+    with pytest.raises(ConfigError, match=r"task.pair: 20 is not in 0..19"):
+        random_pair(ids, 20, 20, seed=0)

@@ -1,0 +1,125 @@
+"""Sweeps end to end through the CLI, on the globe with the fixed strategy and few iterations:
+the report written by the Hydra callback at the end of a multirun, a failing job that does not
+stop its sweep, the joblib and submitit_local launchers, and random start/goal pairs."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from conftest import compose_config
+
+TINY = [
+    "+experiment=sphere_local",
+    "strategy=fixed",
+    "recording.enabled=false",
+    "controller.max_iterations=6",
+    "workers=1",
+]
+NO_PLOTS = "hydra.callbacks.sweep_report.plots=false"
+
+
+def rows(sweep: Path) -> list[dict]:
+    with open(sweep / "summary.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def sweep_cli(cli, cache_dir, sweep: Path, *args: str):
+    proc = cli("run", "-m", *TINY, f"cache_dir={cache_dir}", f"hydra.sweep.dir={sweep}", *args)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def test_multirun_writes_the_report_and_a_failing_job_does_not_stop_the_sweep(
+    cli, cache_dir, tmp_path
+):
+    sweep = tmp_path / "sweep"
+    proc = sweep_cli(cli, cache_dir, sweep, "task.goal=atlantis,lat+30_lon+015")
+    assert "Traceback" not in proc.stderr
+    assert "error: task.goal: 'atlantis' is neither" in proc.stderr
+    got = rows(sweep)
+    assert [r["job"] for r in got] == ["0", "1"]
+    assert got[0]["status"] == "error" and "atlantis" in got[0]["reason"]
+    assert got[1]["status"] in ("converged", "timeout") and got[1]["iterations"] == "6"
+    assert "task.goal=lat+30_lon+015" in got[1]["overrides"]
+    md = (sweep / "summary.md").read_text()
+    assert "2 jobs: " in md and "| 1 | `task.goal=lat+30_lon+015` |" in md
+    for name in ("routes.png", "error.png", "matches.png"):
+        assert (sweep / name).stat().st_size > 5_000
+    trace = json.loads((sweep / "1" / "trace.json").read_text())
+    assert trace["iteration"] == list(range(1, 7)) and len(trace["position"]) == 6
+    assert "sweep: 2 jobs (1 error" in proc.stdout
+
+
+def test_joblib_launcher_reports(cli, cache_dir, tmp_path):
+    sweep = tmp_path / "joblib"
+    sweep_cli(
+        cli,
+        cache_dir,
+        sweep,
+        "seed=0,1",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        NO_PLOTS,
+    )
+    got = rows(sweep)
+    assert [r["status"] != "error" for r in got] == [True, True]
+    assert {r["start"] for r in got} == {
+        "lat+30_lon+015 perturbed (seed 0)",
+        "lat+30_lon+015 perturbed (seed 1)",
+    }
+
+
+def test_submitit_local_launcher_reports(cli, cache_dir, tmp_path):
+    sweep = tmp_path / "submitit"
+    sweep_cli(cli, cache_dir, sweep, "seed=0,1", "hydra/launcher=submitit_local", NO_PLOTS)
+    assert [r["status"] != "error" for r in rows(sweep)] == [True, True]
+
+
+def test_random_pairs_sweep_gives_statistics(cli, cache_dir, tmp_path):
+    sweep = tmp_path / "pairs"
+    sweep_cli(
+        cli,
+        cache_dir,
+        sweep,
+        "task=random_pairs",
+        "task.pairs=2",
+        "task.pair=range(2)",
+        "simulator.lat_step_deg=45",
+        "simulator.lon_step_deg=90",
+        "controller.max_iterations=3",
+        NO_PLOTS,
+    )
+    got = rows(sweep)
+    assert len(got) == 2
+    results = [json.loads((sweep / r["job"] / "result.json").read_text()) for r in got]
+    assert [r["pair"] for r in results] == [0, 1]
+    assert all(r["start"] != r["goal"] for r in results)
+    stats = list(csv.DictReader(open(sweep / "statistics.csv", newline="")))
+    assert [(s["method"], s["tasks"]) for s in stats] == [("fixed", "2")]
+    assert "## Per strategy" in (sweep / "summary.md").read_text()
+
+
+def test_slurm_launcher_config_composes():
+    cfg = compose_config_with_hydra(["hydra/launcher=slurm"])
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("SlurmLauncher")
+    assert launcher.cpus_per_task == 2 and launcher.timeout_min == 120
+    assert cfg.hydra.callbacks.sweep_report._target_ == "framework.callbacks.SweepReport"
+
+
+def compose_config_with_hydra(overrides: list[str]):
+    from hydra import compose, initialize_config_dir
+
+    from framework.app import CONF_DIR
+
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=overrides, return_hydra_config=True)
+
+
+def test_single_run_user_error_still_exits_2(cli, cache_dir, tmp_path):
+    proc = cli("run", *TINY, "task.goal=atlantis", f"hydra.run.dir={tmp_path / 'r'}")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert not (tmp_path / "r" / "summary.md").exists()  # a single run writes no sweep report
+    assert compose_config(["task=random_pairs"]).task.pairs == 20
