@@ -67,6 +67,7 @@ hydra:
   callbacks:
     sweep_report:
       _target_: framework.callbacks.SweepReport
+      plots: true   # false: summary.csv / summary.md only
   job:
     name: run
     chdir: false

@@ -91,11 +91,11 @@ def _unwrapped_line(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x, y
 
 
-def _grid(n: int, width: float = 3.6, height: float = 3.0, rows_per: int = 1):
+def _grid(n: int, width: float = 3.6, height: float = 3.0, rows_per: int = 1, **subplot_kw):
     cols = min(n, COLUMNS)
     rows = math.ceil(n / cols)
     fig = Figure(figsize=(width * cols, height * rows * rows_per + 0.6), layout="constrained")
-    axes = fig.subplots(rows * rows_per, cols, squeeze=False)
+    axes = fig.subplots(rows * rows_per, cols, squeeze=False, subplot_kw=subplot_kw or None)
     return fig, axes, cols
 
 
@@ -154,9 +154,17 @@ def plot_routes(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, p
     centre = scene_centre(list(views.values()))
     ids = list(views)
     grid_xy = angles(np.array([views[v][:3, 3] for v in ids]), centre)
+    # Views all around the scene: an equal-area world map (Hammer), on which the poles are
+    # points, so paths over them stay continuous; a local grid: plain angles, zoomed in.
+    world = np.ptp(grid_xy[:, 0]) > 90 or np.ptp(grid_xy[:, 1]) > 60
+    unit = np.radians if world else np.asarray
+    grid_xy = unit(grid_xy)
     where = dict(zip(ids, grid_xy, strict=True))
     tasks = _tasks(jobs)
-    fig, axes, cols = _grid(len(tasks), 4.4, 2.9)
+    if world:
+        fig, axes, cols = _grid(len(tasks), 4.6, 2.8, projection="hammer")
+    else:
+        fig, axes, cols = _grid(len(tasks), 4.4, 2.9)
     for k, (task, tjobs) in enumerate(tasks):
         ax = axes[k // cols][k % cols]
         ax.scatter(grid_xy[:, 0], grid_xy[:, 1], s=9, c="0.7", zorder=1)
@@ -165,22 +173,23 @@ def plot_routes(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, p
             trace = job_trace(j)
             if trace is not None:
                 x, y = _unwrapped_line(angles(np.array(trace["position"]), centre))
+                x, y = unit(x), unit(y)
                 ax.plot(x, y, color=colour, lw=1.6, zorder=3, label=labels[j.name])
                 ax.plot(x[0], y[0], marker="o", ms=6, color=colour, mec="black", zorder=4)
             seq = [where[v] for v in j.result.get("view_sequence") or [] if v in where]
             if seq:
-                sx, sy = np.array(seq).T
+                sx, sy = _unwrapped_line(np.degrees(seq) if world else np.array(seq))
+                sx, sy = unit(sx), unit(sy)
                 ax.plot(sx, sy, ls=":", lw=0.9, marker="s", ms=4, color=colour, zorder=2)
         goal = tjobs[0].result.get("goal")
         if goal in where:
             ax.plot(*where[goal], marker="*", ms=13, color="gold", mec="black", zorder=5)
-        ax.set_title(_task_title(task, tjobs), fontsize=7)
-        ax.margins(0.08)
-        lo_x, hi_x = ax.get_xlim()
-        lo_y, hi_y = ax.get_ylim()
-        ax.set_xlim(max(lo_x, -185), min(hi_x, 185))
-        ax.set_ylim(max(lo_y, -95), min(hi_y, 95))
-        ax.tick_params(labelsize=7)
+        ax.set_title(_task_title(task, tjobs), fontsize=7, pad=14 if world else 6)
+        if world:
+            ax.grid(True, lw=0.3)
+        else:
+            ax.margins(0.08)
+        ax.tick_params(labelsize=6)
         if k % cols == 0:
             ax.set_ylabel("elevation (deg)", fontsize=8)
         ax.set_xlabel("azimuth (deg)", fontsize=8)
@@ -307,5 +316,6 @@ def plot_statistics(methods: Sequence[MethodStats], palette: Palette, path: Path
         [m.iterations.high for m in methods],
         "iterations, converged (mean, 95% t)",
     )
+    right.set_ylim(bottom=0)
     _save(fig, path)
     return True

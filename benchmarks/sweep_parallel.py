@@ -1,0 +1,101 @@
+"""A two-job sweep run one job at a time and then with the joblib launcher, on this machine.
+
+Both sweeps are the same: two seeds of the foundation task on the globe (fixed strategy,
+recording off, ``workers=1``), with the tolerances at zero so that every job runs exactly
+``--iterations`` control cycles. A first sweep warms the cache (the prefiltered texture and
+the taught view), so the timed sweeps only servo. Each sweep is timed as a user sees it, the
+whole ``python -m framework run -m ...`` command, and the ratio of the two is printed:
+measured in one run, so a busy machine slows both sides (but a busy machine also has fewer
+free cores for the parallel side: the load averages are printed with the result).
+
+    .venv/bin/python benchmarks/sweep_parallel.py [--iterations 300] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def sweep(out: Path, args: argparse.Namespace, *extra: str) -> float:
+    seeds = ",".join(str(s) for s in range(args.jobs))
+    cmd = [
+        sys.executable,
+        "-m",
+        "framework",
+        "run",
+        "-m",
+        "+experiment=sphere_local",
+        "strategy=fixed",
+        "recording.enabled=false",
+        "workers=1",
+        f"seed={seeds}",
+        f"cache_dir={args.cache_dir}",
+        f"hydra.sweep.dir={out}",
+        "hydra.callbacks.sweep_report.plots=false",
+        *extra,
+    ]
+    started = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    elapsed = time.perf_counter() - started
+    if proc.returncode != 0:
+        sys.exit(f"sweep failed:\n{proc.stderr[-2000:]}")
+    return elapsed
+
+
+def job_times(out: Path) -> list[float]:
+    return [json.loads(p.read_text())["wall_time_s"] for p in sorted(out.glob("*/result.json"))]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=300)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
+    args = parser.parse_args()
+    timed = [
+        f"controller.max_iterations={args.iterations}",
+        "controller.tolerance_translation=0",
+        "controller.tolerance_rotation_deg=0",
+    ]
+    with tempfile.TemporaryDirectory(prefix="sweep_parallel_") as tmp:
+        tmp = Path(tmp)
+        sweep(tmp / "warm", args, "controller.max_iterations=1")
+        load_before = os.getloadavg()
+        sequential = sweep(tmp / "basic", args, *timed)
+        parallel = sweep(
+            tmp / "joblib",
+            args,
+            *timed,
+            "hydra/launcher=joblib",
+            f"hydra.launcher.n_jobs={args.jobs}",
+        )
+        load_after = os.getloadavg()
+        seq_jobs, par_jobs = job_times(tmp / "basic"), job_times(tmp / "joblib")
+    print(f"{args.jobs} jobs x {args.iterations} iterations, {os.cpu_count()} cores")
+    print(
+        f"one job at a time (basic launcher): {sequential:6.1f} s  (jobs: "
+        + ", ".join(f"{t:.1f}" for t in seq_jobs)
+        + " s)"
+    )
+    print(
+        f"joblib launcher, n_jobs={args.jobs}:      {parallel:6.1f} s  (jobs: "
+        + ", ".join(f"{t:.1f}" for t in par_jobs)
+        + " s)"
+    )
+    print(f"speed-up: {sequential / parallel:.2f}x")
+    print("load average (1, 5, 15 min) before: {:.2f} {:.2f} {:.2f}".format(*load_before))
+    print("load average (1, 5, 15 min) after:  {:.2f} {:.2f} {:.2f}".format(*load_after))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
