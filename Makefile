@@ -28,6 +28,7 @@ test: lint
 
 bench: setup
 	$(PY) benchmarks/loop_timing.py
+	$(PY) benchmarks/sweep_parallel.py
 
 clean:
 	rm -rf $(VENV) runs/cache
