@@ -55,7 +55,9 @@ class Rig:
         extractor = registry.create("extractor", cfg.extractor)
         sim = registry.create("simulator", cfg.simulator, cache_dir=Path(cfg.cache_dir))
         matcher = Matcher(extractor.norm, sim.intrinsics, MatcherSettings(**asdict(cfg.matcher)))
-        controller = Controller(control, sim.working_distance, sim.controllable)
+        controller = Controller(
+            control, sim.working_distance, sim.controllable, basis=sim.twist_basis
+        )
         return cls(cfg, sim, extractor, matcher, control, controller, stop_rule(cfg))
 
     @property

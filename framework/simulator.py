@@ -21,7 +21,8 @@ class Simulator(ABC):
     """Base class of every simulator plugin."""
 
     #: Which twist components the camera can actually produce (vx, vy, vz, wx, wy, wz).
-    #: A free camera has all six; a 5-DOF arm leaves one out.
+    #: A free camera has all six. A mask serves only when a missing motion is a camera axis;
+    #: a backend whose achievable motions are a general subspace overrides :meth:`twist_basis`.
     controllable: tuple[bool, ...] = (True,) * 6
 
     @property
@@ -57,6 +58,13 @@ class Simulator(ABC):
     def apply_twist(self, twist: np.ndarray, dt: float = 1.0) -> None:
         """Move the camera by a twist in its own frame for one control period ``dt``."""
         self.set_pose(apply_twist(self.get_pose(), twist, dt))
+
+    def twist_basis(self) -> np.ndarray:
+        """The camera twists the camera can produce at its current pose, as the columns of a
+        6 x k matrix (camera frame; any basis of the subspace). The controller and teach-in
+        work in these directions only. By default the axes :attr:`controllable` marks; a
+        robot arm returns its camera-frame Jacobian (a column per joint)."""
+        return np.eye(6)[:, np.asarray(self.controllable, dtype=bool)]
 
     def random_pose(self, rng: np.random.Generator) -> np.ndarray:
         """A random camera pose in the scene's task space, from which the object is in view

@@ -13,11 +13,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from framework.cache import Cache, digest
 from framework.control import ControlSettings, estimate_interaction
 from framework.extractor import Extractor
-from framework.geometry import apply_twist
 from framework.matching import Matcher
 from framework.moments import feature_error
 from framework.simulator import Simulator
@@ -30,6 +30,14 @@ if TYPE_CHECKING:
 FORMAT = 1
 
 
+def relative_twist(reference: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """The camera motion from ``reference`` to ``pose`` as a twist in the reference camera's
+    frame, the inverse of :func:`framework.geometry.twist_to_transform` (translation, rotation
+    vector)."""
+    rel = np.linalg.inv(reference) @ pose
+    return np.concatenate((rel[:3, 3], Rotation.from_matrix(rel[:3, :3]).as_rotvec()))
+
+
 def teach_view(
     sim: Simulator,
     extractor: Extractor,
@@ -38,25 +46,40 @@ def teach_view(
     control: ControlSettings,
     max_points: int,
 ) -> ReferenceView:
-    """Capture one reference view and estimate its interaction matrix."""
+    """Capture one reference view and estimate its interaction matrix.
+
+    The camera is placed at the view (a robot: the configuration nearest it) and probed, from
+    there, along the motions it can make (:meth:`Simulator.twist_basis`) with
+    :meth:`Simulator.apply_twist`, as a robot would move; the motion each probe really
+    produced is read back from the camera pose and goes into the fit. For a free camera the
+    probes are the six axes and the fit is the plain central difference.
+    """
     sim.set_pose(view.pose)
+    pose = sim.get_pose()
+    state = sim.save_state()
+    basis = sim.twist_basis()
     frame = sim.render()
     features = extractor.detect(frame)
 
-    def measure(twist: np.ndarray) -> np.ndarray | None:
-        sim.set_pose(apply_twist(view.pose, twist))
+    def measure(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        sim.restore_state(state)
+        sim.apply_twist(twist)
+        produced = relative_twist(pose, sim.get_pose())
         matched = matcher.match(features, extractor.detect(sim.render()))
-        return feature_error(matched, max_points) if len(matched) >= 3 else None
+        return (feature_error(matched, max_points), produced) if len(matched) >= 3 else None
 
     wd = sim.working_distance
     try:
         L = estimate_interaction(
-            measure, control.probe_translation * wd, np.radians(control.probe_rotation_deg)
+            measure,
+            control.probe_translation * wd,
+            np.radians(control.probe_rotation_deg),
+            basis,
         )
     except RuntimeError:
         L = np.full((6, 6), np.nan)  # too few features to servo to this view
-    sim.set_pose(view.pose)
-    return ReferenceView(view.id, view.pose.copy(), frame.image, features, L)
+    sim.restore_state(state)
+    return ReferenceView(view.id, pose, frame.image, features, L)
 
 
 def save_view(path: Path, view: ReferenceView) -> None:

@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from framework.control import Controller, ControlSettings, estimate_interaction, saturate
+from framework.control import (
+    Controller,
+    ControlSettings,
+    estimate_interaction,
+    probe_directions,
+    saturate,
+)
 
 
 def coupled_matrix() -> np.ndarray:
@@ -74,3 +80,68 @@ def test_uncontrollable_degree_of_freedom_gets_no_velocity():
     twist = c.twist(L, L @ np.array([0.02, 0.01, 0.03, 0.01, 0.02, 0.05]))
     assert twist[5] == 0.0
     assert np.linalg.norm(twist[:5]) > 0
+
+
+def arm_basis() -> np.ndarray:
+    """Five achievable twists like the 5-DOF arm's at a reference view: the base yaw couples a
+    sideways translation with a yaw about the vertical (camera -y); the pitch joints give
+    vy, vz and wx; the wrist roll gives wz."""
+    return np.array(
+        [
+            [-0.37, 0.0, 0.0, 0.0, 0.0],
+            [0.0, -0.37, -0.29, -0.18, 0.0],
+            [0.0, -0.08, 0.09, 0.0, 0.0],
+            [0.0, 1.0, 1.0, 1.0, 0.0],
+            [-1.0, 0.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def test_identity_basis_is_the_plain_law_exactly():
+    L = coupled_matrix()
+    e = L @ np.array([0.02, -0.01, 0.05, 0.01, 0.0, -0.02])
+    plain = Controller(ControlSettings(), working_distance=1.75)
+    same = Controller(ControlSettings(), working_distance=1.75, basis=lambda: np.eye(6))
+    np.testing.assert_array_equal(plain.twist(L, e), same.twist(L, e))
+    np.testing.assert_array_equal(plain.offset(L, e), -np.linalg.pinv(L) @ -e)
+
+
+def test_controller_stays_in_the_achievable_subspace_and_converges():
+    L, B = coupled_matrix(), arm_basis()
+    c = Controller(ControlSettings(gain=0.3), working_distance=0.2, basis=lambda: B)
+    reachable = B @ np.array([0.01, -0.02, 0.01, 0.03, 0.02])  # an offset the arm can undo
+    e0 = L @ reachable
+    np.testing.assert_allclose(c.offset(L, e0), reachable, atol=1e-12)
+    twist = c.twist(L, e0)
+    q = np.linalg.lstsq(B, twist, rcond=None)[0]
+    np.testing.assert_allclose(B @ q, twist, atol=1e-12)  # in the span of the basis
+    left = np.linalg.norm(simulate(c, L, e0, 20)) / np.linalg.norm(e0)
+    assert left == pytest.approx(0.7**20, rel=1e-6)
+    # The law does not depend on how the subspace is parametrised.
+    M = np.random.default_rng(0).normal(size=(5, 5))
+    other = Controller(ControlSettings(gain=0.3), working_distance=0.2, basis=lambda: B @ M)
+    np.testing.assert_allclose(other.twist(L, e0), twist, atol=1e-12)
+
+
+def test_probes_follow_the_basis_and_the_fit_uses_the_motions_produced():
+    L, B = coupled_matrix(), arm_basis()
+    P = probe_directions(B, 0.008, np.radians(3.0))
+    assert P.shape == (6, 5)
+    assert np.linalg.matrix_rank(np.column_stack((B, P))) == 5  # probes span the basis
+    distortion = np.random.default_rng(1).normal(scale=0.05, size=(5, 5))
+
+    def measure(twist):
+        # the arm does not produce the probe exactly, but something in its subspace
+        q = np.linalg.lstsq(B, twist, rcond=None)[0]
+        produced = B @ (q + distortion @ q)
+        return L @ produced, produced
+
+    estimate = estimate_interaction(measure, 0.008, np.radians(3.0), B)
+    np.testing.assert_allclose(estimate @ B, L @ B, atol=1e-10)
+    assert np.linalg.matrix_rank(estimate) == 5  # zero on the motion never made
+    # Produced motions equal to the commanded ones give the central differences exactly.
+    exact = estimate_interaction(lambda t: (L @ t, t.copy()), 0.07, np.radians(3.0))
+    np.testing.assert_array_equal(
+        exact, estimate_interaction(lambda t: L @ t, 0.07, np.radians(3.0))
+    )
