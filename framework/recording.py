@@ -16,6 +16,11 @@ Entity path                             Archetype                       When
 ``world``                               ViewCoordinates (RH, z up)      static
 ``world/scene``                         Ellipsoids3D (the sphere)       static, if the scene
                                                                         has ``sphere_radius``
+``world/scene/<name>``                  Mesh3D (e.g. the cylinder)      static, the scene's
+                                                                        ``meshes``
+``world/robot``                         LineStrips3D (+ ``joints``      every step, if the
+                                        Points3D): the arm's links      simulator has moving
+                                                                        parts (``scene_state``)
 ``world/views/<id>``                    Transform3D (T_wc) + Pinhole    static, every view
 ``world/views/<goal>/image``            EncodedImage (JPEG)             static, goal view only
 ``world/goal``                          Transform3D + TransformAxes3D   static
@@ -106,6 +111,8 @@ _TRAJECTORY_COLOR = (255, 140, 0)
 _SCENE_COLOR = (80, 120, 200)
 _GRAPH_COLOR = (120, 120, 120)
 _PLAN_COLOR = (60, 220, 120)
+_ROBOT_COLOR = (230, 230, 230)
+_ROBOT_JOINT_COLOR = (255, 120, 40)
 
 
 def encode_jpeg(image: np.ndarray, quality: int) -> rr.EncodedImage:
@@ -138,6 +145,60 @@ def to_pixels(K: Intrinsics, xy: np.ndarray) -> np.ndarray:
     """Normalised image coordinates (n, 2) -> pixels (n, 2)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     return np.column_stack((xy[:, 0] * K.fx + K.cx, xy[:, 1] * K.fy + K.cy))
+
+
+def log_scene(rec: rr.RecordingStream, scene: dict[str, Any], moving_parts: bool) -> None:
+    """The static scene of :meth:`Simulator.scene_description`: a sphere as a wireframe
+    ellipsoid, meshes as :class:`rerun.Mesh3D` under ``world/scene/<name>``, and, if the
+    simulator has ``moving_parts``, their style (``world/robot``)."""
+    if "sphere_radius" in scene:
+        r = float(scene["sphere_radius"])
+        center = np.asarray(scene.get("sphere_center", (0.0, 0.0, 0.0)), dtype=float)
+        rec.log(
+            "world/scene",
+            rr.Ellipsoids3D(
+                centers=[center],
+                half_sizes=[[r, r, r]],
+                colors=[_SCENE_COLOR],
+                fill_mode=rr.components.FillMode.MajorWireframe,
+                line_radii=[-0.75],
+            ),
+            static=True,
+        )
+    for mesh in scene.get("meshes", ()):
+        colors = mesh.get("vertex_colors")
+        rec.log(
+            f"world/scene/{rr.escape_entity_path_part(str(mesh['name']))}",
+            rr.Mesh3D(
+                vertex_positions=np.asarray(mesh["vertices"], dtype=np.float32),
+                triangle_indices=np.asarray(mesh["triangles"], dtype=np.uint32),
+                vertex_colors=None if colors is None else np.asarray(colors, dtype=np.uint8),
+                albedo_factor=None if colors is not None else _SCENE_COLOR,
+            ),
+            static=True,
+        )
+    if not moving_parts:
+        return
+    rec.log(
+        "world/robot",
+        rr.LineStrips3D.from_fields(colors=[_ROBOT_COLOR], radii=[0.012]),
+        static=True,
+    )
+    rec.log(
+        "world/robot/joints",
+        rr.Points3D.from_fields(colors=[_ROBOT_JOINT_COLOR], radii=[0.016]),
+        static=True,
+    )
+
+
+def log_moving_parts(rec: rr.RecordingStream, state: dict[str, np.ndarray]) -> None:
+    """The moving parts of :meth:`Simulator.scene_state` at the current time: the link frames'
+    origins as one line strip (the arm) and points (its joints)."""
+    if not state:
+        return
+    origins = np.array([np.asarray(T, dtype=float)[:3, 3] for T in state.values()], np.float32)
+    rec.log("world/robot", rr.LineStrips3D([origins]))
+    rec.log("world/robot/joints", rr.Points3D(origins))
 
 
 def _text(value: Any) -> str:
@@ -258,21 +319,7 @@ class RerunRecorder:
         rec.log("config", rr.TextDocument(_text(run.config)), static=True)
 
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        scene = sim.scene_description()
-        if "sphere_radius" in scene:
-            r = float(scene["sphere_radius"])
-            center = np.asarray(scene.get("sphere_center", (0.0, 0.0, 0.0)), dtype=float)
-            rec.log(
-                "world/scene",
-                rr.Ellipsoids3D(
-                    centers=[center],
-                    half_sizes=[[r, r, r]],
-                    colors=[_SCENE_COLOR],
-                    fill_mode=rr.components.FillMode.MajorWireframe,
-                    line_radii=[-0.75],
-                ),
-                static=True,
-            )
+        log_scene(rec, sim.scene_description(), bool(sim.scene_state()))
 
         for view_id, view in run.views.items():
             is_goal = view_id == run.goal
@@ -326,6 +373,7 @@ class RerunRecorder:
 
         pose = np.asarray(step.pose, dtype=float)
         rec.log("world/camera", transform(pose))
+        log_moving_parts(rec, run.simulator.scene_state())
         self._trajectory.append(pose[:3, 3].astype(np.float32))
         if len(self._trajectory) >= 2:
             rec.log("world/trajectory", rr.LineStrips3D([np.asarray(self._trajectory)]))

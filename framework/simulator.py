@@ -86,7 +86,15 @@ class Simulator(ABC):
         self.set_pose(np.asarray(state))
 
     def scene_description(self) -> dict[str, Any]:
-        """What a recorder needs to draw the scene in 3D (e.g. ``{"sphere_radius": 1.0}``)."""
+        """What a recorder needs to draw the static scene in 3D: ``{"sphere_radius": r}``
+        (optionally ``"sphere_center"``) and/or ``{"meshes": [{"name", "vertices" (n, 3),
+        "triangles" (m, 3), optional "vertex_colors" (n, 3) uint8}]}``."""
+        return {}
+
+    def scene_state(self) -> dict[str, np.ndarray]:
+        """The scene's moving parts now, e.g. a robot's link frames: ``{name: T_world_link}``
+        (4x4), in kinematic-chain order (a recorder draws them as a chain). Empty for a free
+        camera."""
         return {}
 
     def close(self) -> None:  # noqa: B027 (optional: most backends hold nothing)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
 
 from framework.errors import ConfigError
 from framework.geometry import apply_twist
@@ -216,7 +217,6 @@ def test_short_cylinder_run_converges(run_task):
             "simulator.rows=2",
             "task.goal=r0_c01",
             "extractor.n_features=300",
-            "recording.enabled=false",
             "workers=1",
             "seed=2",
         ]
@@ -224,6 +224,9 @@ def test_short_cylinder_run_converges(run_task):
     assert result["status"] == "converged", result["reason"]
     assert result["final_error"]["translation_rel"] < 0.02
     assert result["final_error"]["rotation_deg"] < 1.0
+    # the recording draws the cylinder and the arm
+    paths = set(RrdReader(out / "run.rrd").store().schema().entity_paths())
+    assert {"/world/scene/semi_cylinder", "/world/robot", "/world/robot/joints"} <= paths
 
 
 def test_teach_in_interaction_matrix_is_five_dimensional(sim):
