@@ -8,6 +8,7 @@ import json
 import pytest
 from conftest import compose_config
 
+from framework.__main__ import USAGE
 from framework.app import CONF_DIR
 from framework.errors import ConfigError, PluginNotFound
 from framework.registry import load_registry
@@ -108,6 +109,5 @@ def test_cli_unknown_group_option_fails_before_running(cli, tmp_path):
 def test_cli_unknown_verb(cli):
     proc = cli("fly")
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [
-        "error: unknown verb 'fly'; usage: python -m framework {run [hydra overrides] | plugins}"
-    ]
+    assert proc.stderr.strip().splitlines() == [f"error: unknown verb 'fly'; {USAGE}"]
+    assert USAGE.startswith("usage: python -m framework {run [hydra overrides] | plugins")
