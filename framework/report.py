@@ -13,7 +13,6 @@ from pathlib import Path
 
 from framework.cache import atomic_write
 from framework.errors import UserError
-from framework.summary import CSV_COLUMNS, csv_text, find_jobs, markdown, method_statistics
 
 
 @dataclass
@@ -34,6 +33,12 @@ def build_report(sweep_dir: Path | str, plots: bool = True) -> Report:
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise UserError(f"report: no such directory '{sweep_dir}'")
+    if next(sweep_dir.rglob("result.json"), None) is None:  # before the heavy imports
+        raise UserError(
+            f"report: no result.json under '{sweep_dir}' (is it a run or sweep directory?)"
+        )
+    from framework.summary import CSV_COLUMNS, csv_text, find_jobs, markdown, method_statistics
+
     jobs, warnings = find_jobs(sweep_dir)
     if not jobs:
         raise UserError(

@@ -8,7 +8,9 @@ every run, also a failed one). The statistics group the rows by *method* and pai
   ``task.goal``, ``task.pair_seed``, ``seed``): the same values are the same task.
 * The method is the strategy (from ``result.json``) and every other override that varies.
 
-Per method: the success rate (status ``converged``) with a 95% Wilson interval, the mean
+Per method: the success rate (status ``converged``, over the tasks that ran: a job with status
+``error`` never started servoing, e.g. a goal the view graph cannot reach, and is counted
+apart) with a 95% Wilson interval, the mean
 iterations over the converged tasks with a 95% Student-t interval, and the paired ratio of
 iterations against the ``static`` method with the same other overrides, over the tasks both
 converged on: the geometric mean of the per-task ratios, with a 95% t-interval of the mean
@@ -81,7 +83,11 @@ class Job:
 
     @property
     def strategy(self) -> str:
-        return str(self.result.get("strategy") or "?")
+        """From result.json; for a job that failed before naming it, from its overrides."""
+        if self.result.get("strategy"):
+            return str(self.result["strategy"])
+        named = [o.split("=", 1)[1] for o in self.overrides if override_key(o) in STRATEGY_KEYS]
+        return named[-1] if named else "?"
 
     @property
     def task(self) -> tuple[str, ...]:
@@ -276,7 +282,7 @@ def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
                 tasks=len(group),
                 converged=len(its),
                 errors=statuses.get("error", 0),
-                success=rate_interval(len(its), len(group)),
+                success=rate_interval(len(its), len(group) - statuses.get("error", 0)),
                 iterations=mean_interval(its),
                 median_iterations=float(np.median(its)) if its else math.nan,
                 wall_time_s=float(np.mean(walls)) if walls else math.nan,
@@ -386,7 +392,8 @@ def markdown(
     if methods and any(m.tasks > 1 for m in methods):
         lines += ["", "## Per strategy", ""]
         lines.append(
-            "Success: converged / tasks (95% Wilson interval). Iterations: mean over the "
+            "Success: converged / tasks that ran, i.e. without the errors (95% Wilson "
+            "interval). Iterations: mean over the "
             "converged tasks (95% t-interval). Ratio: geometric mean of iterations / static's "
             "on the tasks both converged on (95% t-interval of the mean log-ratio)."
         )

@@ -155,7 +155,8 @@ def test_statistics_per_strategy_with_intervals_and_paired_ratios(reported):
     assert list(stats_rows) == ["cost_optimal", "distance", "static"]
     co, dist, static = stats_rows["cost_optimal"], stats_rows["distance"], stats_rows["static"]
     assert (co["tasks"], co["converged"], float(co["success_rate"])) == ("3", "3", 1.0)
-    assert (dist["converged"], dist["errors"]) == ("1", "1")
+    # an error (never servoed) is counted apart: 1 of the 2 tasks that ran
+    assert (dist["converged"], dist["errors"], float(dist["success_rate"])) == ("1", "1", 0.5)
     # mean iterations over the converged tasks, Student-t 95%
     its = np.array([100, 80, 60])
     low, high = stats.t.interval(0.95, 2, loc=its.mean(), scale=stats.sem(its))
@@ -196,6 +197,14 @@ def test_report_without_plots_and_a_single_run_directory(sweep):
     assert report.jobs == 1
     assert not (sweep / "0" / "routes.png").exists()
     assert "## Per strategy" not in (sweep / "0" / "summary.md").read_text()
+
+
+def test_a_job_that_failed_validation_still_counts_for_its_strategy(sweep):
+    result = json.loads((sweep / "5" / "result.json").read_text())
+    del result["strategy"]  # validation failed before the plugin names were read
+    atomic_write_json(sweep / "5" / "result.json", result)
+    build_report(sweep, plots=False)
+    assert read_csv(sweep / "summary.csv")[5]["strategy"] == "distance"
 
 
 def test_unreadable_result_is_listed_with_a_warning(sweep):
