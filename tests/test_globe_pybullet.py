@@ -122,7 +122,7 @@ def test_apply_twist(sims):
 def test_cache_and_close(tmp_path):
     assert sphere_obj(16, 8) == sphere_obj(16, 8)
     sim = GlobePyBulletSimulator(GlobeConfig(width=64, height=48), tmp_path)
-    meshes = sorted(f.name for f in (tmp_path / "meshes").iterdir())
+    meshes = sorted(f.name for f in (tmp_path / "meshes").iterdir() if f.suffix != ".lock")
     assert len(meshes) == 2 and meshes[0].endswith(".png") and meshes[1].endswith(".obj")
 
     client = sim.client_id

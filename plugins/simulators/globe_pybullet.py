@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from framework import hookimpl
-from framework.cache import atomic_write
+from framework.cache import Cache
 from framework.types import Frame, Intrinsics
 from plugins.simulators import globe_scene
 from plugins.simulators.globe_scene import GlobeCamera, GlobeConfig
@@ -83,9 +83,11 @@ def sphere_obj(n_lon: int = N_LON, n_lat: int = N_LAT) -> str:
 
 
 def _write_once(path: Path, write) -> None:
-    """Create ``path`` atomically through ``write(tmp_path)``, unless it already exists."""
-    if not path.is_file():
-        atomic_write(path, write)
+    """Create ``path`` atomically through ``write(tmp_path)``, unless it already exists (once,
+    under the cache's lock, also when parallel jobs ask for it at the same time)."""
+    Cache(path.parent.parent).get_or_build(
+        path.parent.name, path.stem, path.suffix, write, lambda p: p
+    )
 
 
 def mesh_file(cache_dir: Path, n_lon: int = N_LON, n_lat: int = N_LAT) -> Path:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.resources
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from framework.cache import Cache
 from framework.errors import ConfigError
 from framework.geometry import look_at, make_pose, random_perturbation
 from framework.simulator import Simulator
@@ -56,21 +56,24 @@ def load_texture(cfg: GlobeConfig, cache_dir: Path) -> np.ndarray:
     key = hashlib.sha256(
         f"{src.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{cfg.texture_width}".encode()
     ).hexdigest()[:16]
-    cached = cache_dir / "textures" / f"globe-{key}.png"
-    if cached.is_file():
-        image = cv2.imread(str(cached), cv2.IMREAD_COLOR)
-        if image is not None:
-            return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
-    image = cv2.imread(str(src), cv2.IMREAD_COLOR)
-    if image is None:
-        raise ConfigError(f"simulator.texture: '{src}' is not an image OpenCV can read")
-    width = int(cfg.texture_width)
-    resized = cv2.resize(image, (width, width // 2), interpolation=cv2.INTER_AREA)
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cached.with_name(f".{cached.name}.{os.getpid()}.png")
-    cv2.imwrite(str(tmp), resized)
-    os.replace(tmp, cached)
-    return cv2.cvtColor(resized, cv2.COLOR_BGR2RGB)
+
+    def build(tmp: Path) -> None:
+        image = cv2.imread(str(src), cv2.IMREAD_COLOR)
+        if image is None:
+            raise ConfigError(f"simulator.texture: '{src}' is not an image OpenCV can read")
+        width = int(cfg.texture_width)
+        resized = cv2.resize(image, (width, width // 2), interpolation=cv2.INTER_AREA)
+        if not cv2.imwrite(str(tmp), resized):
+            raise OSError(f"could not write the prefiltered texture {tmp}")
+
+    def load(path: Path) -> np.ndarray:
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if image is None:
+            raise OSError(f"unreadable cached texture {path}; delete it to rebuild")
+        return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+    # built once under the cache's lock, even by parallel jobs; never read half-written
+    return Cache(cache_dir).get_or_build("textures", f"globe-{key}", ".png", build, load)
 
 
 def intrinsics(cfg: GlobeConfig) -> Intrinsics:
