@@ -52,6 +52,27 @@ def test_multirun_writes_the_report_and_a_failing_job_does_not_stop_the_sweep(
     assert "sweep: 2 jobs (1 error" in proc.stdout
 
 
+def test_a_bug_in_one_job_is_logged_and_the_sweep_goes_on(cli, cache_dir, tmp_path):
+    sweep = tmp_path / "bug"
+    proc = cli(
+        "run",
+        "-m",
+        *TINY,
+        "plugins=[plugin_buggy]",
+        "strategy.name=buggy,fixed",
+        f"cache_dir={cache_dir}",
+        f"hydra.sweep.dir={sweep}",
+        NO_PLOTS,
+        env={"PYTHONPATH": str(Path(__file__).parent)},
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "error: job 0 failed; see" in proc.stderr
+    got = rows(sweep)
+    assert got[0]["status"] == "error" and "ZeroDivisionError" in got[0]["reason"]
+    assert got[0]["strategy"] == "buggy" and got[1]["status"] != "error"
+    assert "Traceback" in (sweep / "0" / "run.log").read_text()  # for whoever fixes the bug
+
+
 def test_joblib_launcher_reports(cli, cache_dir, tmp_path):
     sweep = tmp_path / "joblib"
     sweep_cli(
