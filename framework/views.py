@@ -8,6 +8,8 @@ about the pose (:func:`framework.control.estimate_interaction`). Views are cache
 
 from __future__ import annotations
 
+import os
+import random
 from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -132,6 +134,10 @@ def teach_paths(
         for gv in grid_views
     ]
     missing = [job for job in jobs if not job[0].is_file()]
+    # Parallel jobs teaching the same grid take the missing views in different orders, so
+    # they share the work instead of queueing on the same view's lock (each view is still
+    # built once, under its lock).
+    random.Random(os.getpid()).shuffle(missing)
     if missing:
         saved = rig.sim.save_state()
         parallel_map(rig.cfg, _teach_into_cache, missing, workers, "teach-in", rig=rig)

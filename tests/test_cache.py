@@ -89,3 +89,47 @@ def test_a_failed_build_leaves_nothing_and_the_next_call_builds(tmp_path):
     assert [p.name for p in (tmp_path / "things").iterdir()] == ["k.txt.lock"]
     text = cache.get_or_build("things", "k", ".txt", lambda t: t.write_text("ok"), Path.read_text)
     assert text == "ok"
+
+
+def _teach_worker(root: str, log: str, out: str, barrier) -> None:
+    import framework.views as views
+    from framework.rig import Rig
+    from framework.schema import validate
+
+    simulator = {"name": "globe", "lat_step_deg": 90.0, "lon_step_deg": 90.0, "width": 160}
+    simulator["height"] = 120
+    cfg = validate({"simulator": simulator, "cache_dir": root, "workers": 1})
+    original = views.teach_view
+
+    def counted(sim, extractor, matcher, view, *args, **kwargs):
+        with open(log, "a") as fh:
+            fh.write(f"{view.id}\n")
+        return original(sim, extractor, matcher, view, *args, **kwargs)
+
+    views.teach_view = counted
+    with Rig.build(cfg) as rig:
+        grid = rig.sim.reference_grid()
+        barrier.wait()
+        paths = views.teach_paths(rig, grid, Cache(root), workers=1)
+        loaded = [views.load_view(p).id for p in paths.values()]
+    Path(out).write_text(" ".join(loaded))
+
+
+def test_two_jobs_teaching_the_same_grid_teach_each_view_once(tmp_path):
+    ctx = mp.get_context("spawn")
+    root, log = tmp_path / "cache", tmp_path / "taught.log"
+    barrier = ctx.Barrier(2)
+    outs = [tmp_path / f"views{i}" for i in range(2)]
+    procs = [
+        ctx.Process(target=_teach_worker, args=(str(root), str(log), str(out), barrier))
+        for out in outs
+    ]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(120)
+        assert p.exitcode == 0
+    taught = log.read_text().split()
+    assert len(taught) == len(set(taught)) == 6  # 2 poles + 4 on the equator, each once
+    for out in outs:
+        assert sorted(out.read_text().split()) == sorted(taught)
