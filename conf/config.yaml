@@ -48,7 +48,6 @@ training:
   spread_rotation_deg: 8.0
   max_iterations: 80
   convergence_ratio: 0.1
-  failure_cost: 200.0        # label of every sample of a run that does not converge
   validation_fraction: 0.15
   test_fraction: 0.25
 

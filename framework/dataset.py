@@ -5,10 +5,10 @@ servos to a reference view that shares at least ``n_min`` features with the star
 chosen at random among the views that do. Every control step is a sample: the raw
 feature error f(I) and the criteria c(I), labelled with the iterations still needed until the
 transition converged (:mod:`framework.transition`). A run that does not converge within the
-budget (lost, or timed out) is kept, marked censored, and labelled with a failure cost when
-the data is used (``training.failure_cost``, as the oracle prices a failing transition):
-without it the estimators would only ever see the transitions that work, and would call a
-hopeless one cheap. Scores (Table II) use the converged runs only. Runs execute in
+budget (lost, or timed out) is kept and marked censored: the time models learn from the
+converged runs (exact labels), the success models from all of them, so that a hopeless
+transition is not called cheap (see :mod:`framework.estimator`). Scores (Table II) use the
+converged runs only. Runs execute in
 worker processes, reproducibly from their seed, and the dataset is cached under
 ``runs/cache/datasets/``, keyed by every setting that changes it.
 """
@@ -97,14 +97,23 @@ class Dataset:
         return cls(*arrays, parts[0].runs, censored)
 
     def split(self, validation: float, test: float, seed: int) -> tuple[Dataset, ...]:
-        """(train, validation, test), split by run, never by sample."""
-        ids = np.unique(self.run)
-        ids = ids[np.random.default_rng(seed).permutation(len(ids))]
-        n_test = max(1, round(test * len(ids)))
-        n_val = max(1, round(validation * len(ids)))
-        if n_test + n_val >= len(ids):
-            raise ValueError(f"{len(ids)} converged runs are too few to split")
-        parts = (ids[n_test + n_val :], ids[n_test : n_test + n_val], ids[:n_test])
+        """(train, validation, test), split by run, never by sample; converged and failed runs
+        are split separately, so every part has both in the same proportion."""
+        rng = np.random.default_rng(seed)
+        parts: tuple[list, list, list] = ([], [], [])
+        for failed in (False, True):
+            ids = np.unique(self.run[self.censored == failed])
+            ids = ids[rng.permutation(len(ids))]
+            n_test = round(test * len(ids))
+            n_val = round(validation * len(ids))
+            if not failed and (n_test < 1 or n_val < 1 or n_test + n_val >= len(ids)):
+                raise ValueError(f"{len(ids)} converged runs are too few to split")
+            for part, chosen in zip(
+                parts,
+                (ids[n_test + n_val :], ids[n_test : n_test + n_val], ids[:n_test]),
+                strict=True,
+            ):
+                part.extend(chosen.tolist())
         return tuple(self.subset(np.isin(self.run, p)) for p in parts)
 
     def save(self, path: Path) -> None:
@@ -186,6 +195,8 @@ class TrainingData:
     key: str
     #: convergence thresholds of the labels (see :func:`thresholds`)
     thresholds: np.ndarray
+    #: iteration budget of a training run: what a failed transition is known to waste
+    budget: int = 0
 
     @property
     def ranges(self) -> np.ndarray:
@@ -317,12 +328,9 @@ def training_data(
     split: tuple[float, float],
     cache: Cache,
     workers: int,
-    failure_cost: float,
 ) -> TrainingData:
     """The dataset of ``plan``, split by run into train / validation / test with the
-    ``split`` fractions (validation, test); every sample of a run that failed is labelled
-    ``failure_cost``: from that state, the transition does not converge."""
+    ``split`` fractions (validation, test)."""
     dataset, key, tau = collect(rig, view_paths, plan, cache, workers)
-    dataset.label = np.where(dataset.censored, failure_cost, dataset.label)
     train, validation, test = dataset.split(split[0], split[1], plan.seed)
-    return TrainingData(train, validation, test, digest(key, failure_cost), tau)
+    return TrainingData(train, validation, test, key, tau, plan.transition.max_iterations)

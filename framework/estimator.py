@@ -1,10 +1,21 @@
 """The time-to-convergence estimator interface (paper, section III).
 
 An estimator predicts how many control cycles a transition to a reference view will take.
-Batched: ``predict(f, c)`` takes the raw feature errors f(I) (m, 6) and the control criteria
-c(I) (m, 7) of m candidate transitions and returns (m,) iterations. Learned estimators use only
-those; an estimator that needs the transitions themselves (the oracle, which simulates them)
-also receives ``starts``: the simulator state each transition starts from and its target view.
+Batched: ``estimate(f, c)`` takes the raw feature errors f(I) (m, 6) and the control criteria
+c(I) (m, 7) of m candidate transitions and returns an :class:`Estimate`: the iterations each
+takes when it converges (the paper's network, trained on converged runs) and the probability
+that it converges at all. Learned estimators use only those inputs; an estimator that needs the
+transitions themselves (the oracle, which simulates them) also receives ``starts``: the
+simulator state each transition starts from and its target view.
+
+The paper's training runs all converge, so its network only ever says how long. Between views
+two grid steps apart, or over the feature-poor ocean, transitions also fail (features are
+lost); an estimate that only says how long would call such a transition cheap. The cost a
+planner uses, :meth:`Estimator.predict`, is therefore the expected number of iterations when a
+failed attempt wastes the iteration budget of the training runs and is then repeated:
+``time + budget * (1 - success) / success`` (the mean number of failures before a success of a
+geometric trial is ``(1 - p) / p``). A transition that surely fails costs ``inf``, and the
+view graph has no edge there.
 
 Learned estimators are built from :class:`TrainingData` (split by run) and read their inputs
 through :func:`design_matrix`, so ``estimator.inputs=f`` or ``f+c`` means the same everywhere.
@@ -33,6 +44,28 @@ class Start:
     target: str
 
 
+@dataclass(frozen=True)
+class Estimate:
+    """Per transition: ``time``, the iterations to convergence if it converges, and
+    ``success``, the probability that it converges within the budget; ``failure_cost``, the
+    iterations a failed attempt wastes (the training runs' budget)."""
+
+    time: np.ndarray
+    success: np.ndarray
+    failure_cost: float = 0.0
+
+    @property
+    def expected(self) -> np.ndarray:
+        """Expected iterations when every failed attempt costs ``failure_cost`` and is
+        repeated: ``time + failure_cost * (1 - success) / success`` (``inf`` where success
+        is 0)."""
+        time = np.asarray(self.time, dtype=float)
+        p = np.asarray(self.success, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            waste = self.failure_cost * (1.0 - p) / np.maximum(p, 1e-300)
+        return np.where(p > 0.0, time + waste, np.inf)
+
+
 def check_inputs(inputs: str) -> str:
     if inputs not in INPUTS:
         raise ConfigError(f"estimator.inputs: '{inputs}'; allowed: {', '.join(INPUTS)}")
@@ -54,7 +87,13 @@ class Estimator(ABC):
     inputs: str = "f+c"
 
     @abstractmethod
+    def estimate(
+        self, f: np.ndarray, c: np.ndarray, starts: Sequence[Start] | None = None
+    ) -> Estimate:
+        """Time to convergence and probability of convergence of each transition."""
+
     def predict(
         self, f: np.ndarray, c: np.ndarray, starts: Sequence[Start] | None = None
     ) -> np.ndarray:
-        """Predicted iterations of each transition, (m,)."""
+        """The cost of each transition for planning, (m,): :attr:`Estimate.expected`."""
+        return self.estimate(f, c, starts).expected

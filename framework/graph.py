@@ -3,8 +3,10 @@
 The number of shared features is computed for every pair of reference views; an edge joins two
 views sharing at least ``min_shared`` (five). Each direction of an edge carries the estimated
 time to converge from one view to the other, from the matched set between them (eq. 1-9 through
-the configured estimator). Dijkstra (networkx) gives every view's cost-to-go to the goal, the
-number of nodes on that path and the next view on it. The pairwise matches are cached; costs are
+the configured estimator); a direction the estimator says does not converge (infinite expected
+cost, see :mod:`framework.estimator`) has no edge. Dijkstra (networkx) gives every view's
+cost-to-go to the goal, the number of nodes on that path and the next view on it. The pairwise
+matches are cached; costs are
 recomputed for the estimator at hand.
 """
 
@@ -124,6 +126,8 @@ class ViewGraph:
         g = nx.DiGraph()
         g.add_nodes_from(self.ids)
         for (i, j), cost in zip(overlaps.edges, costs, strict=True):
+            if not np.isfinite(cost):
+                continue  # the estimator says this transition does not converge
             a, b = self.ids[i], self.ids[j]
             g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=int(overlaps.shared[i, j]))
         self.g = g

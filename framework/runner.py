@@ -45,7 +45,12 @@ class StopRule:
     settle_steps: int = 3
     max_iterations: int = 300
     lost_below: int = 3
+    #: diverged: the offset stays above ``diverge_ratio`` x its baseline at the current view
+    #: for ``diverge_steps`` consecutive cycles; the baseline is the largest offset of the
+    #: first ``diverge_steps`` cycles there (new features entering a dynamic set make the
+    #: first estimates jump while the camera moves the right way)
     diverge_ratio: float = 4.0
+    diverge_steps: int = 5
 
 
 @dataclass
@@ -119,7 +124,8 @@ class Servo:
         nav.start_features = self.extractor.detect(sim.render())
         timings: dict[str, list[float]] = {s: [] for s in STAGES}
         match_counts: list[int] = []
-        status, reason, settled_for, first_offset = "timeout", "", 0, None
+        status, reason, settled_for = "timeout", "", 0
+        at_view: list[float] = []  # offsets since the last switch, for the divergence test
         iteration = 0
         try:
             current = self.strategy.start(nav)
@@ -152,7 +158,7 @@ class Servo:
                 twist = self.controller.twist(view.interaction, error)
                 t4 = time.perf_counter()
                 size = _normalised(offset, wd)
-                first_offset = size if first_offset is None else first_offset
+                at_view.append(size)
                 within = (
                     np.linalg.norm(offset[:3]) < stop.tolerance_translation * wd
                     and np.degrees(np.linalg.norm(offset[3:])) < stop.tolerance_rotation_deg
@@ -186,15 +192,19 @@ class Servo:
                 t5 = time.perf_counter()
                 self._record_timings(record, timings, (t0, t1, t2, t3, t4, t5))
                 self._emit("on_step", run=info, step=record)
-                if size > stop.diverge_ratio * max(first_offset, 0.05):
+                growth = _growth(at_view, stop.diverge_steps)
+                if growth > stop.diverge_ratio:
                     status = "diverged"
-                    reason = f"offset grew {size / first_offset:.1f}x at view {current}"
+                    reason = (
+                        f"offset grew {growth:.1f}x over {stop.diverge_steps} cycles "
+                        f"at view {current}"
+                    )
                     break
                 if chosen != current:
                     if chosen not in views:
                         raise KeyError(f"strategy chose unknown view '{chosen}'")
                     self._emit("on_switch", run=info, step=record, previous=current, chosen=chosen)
-                    current, settled_for, first_offset = chosen, 0, None
+                    current, settled_for, at_view = chosen, 0, []
                     sequence.append(current)
                 sim.apply_twist(twist)
         except KeyboardInterrupt:
@@ -227,3 +237,14 @@ class Servo:
             ms = (b - a) * 1e3
             record.timings_ms[stage] = ms
             timings[stage].append(ms)
+
+
+def _growth(offsets: list[float], steps: int) -> float:
+    """How many times the offset has grown over its baseline at this view, held for ``steps``
+    cycles: the smallest of the last ``steps`` offsets over the largest of the first
+    ``steps`` (at least 0.05, so that a settled camera's noise is no growth). 0 until there
+    are ``2 * steps`` cycles at the view."""
+    steps = max(int(steps), 1)
+    if len(offsets) < 2 * steps:
+        return 0.0
+    return min(offsets[-steps:]) / max(max(offsets[:steps]), 0.05)

@@ -34,6 +34,7 @@ class ControllerConfig:
     max_iterations: int = 300
     lost_below: int = 3
     diverge_ratio: float = 4.0
+    diverge_steps: int = 5
     #: f_alpha/f_beta are O(n^2): larger matched sets are subsampled to this many features.
     max_points: int = 200
 
@@ -109,8 +110,6 @@ class TrainingConfig:
     max_iterations: int = 80
     #: a transition has converged when every feature error is within this ratio of its start
     convergence_ratio: float = 0.1
-    #: the cost (iterations) a transition that does not converge is labelled with
-    failure_cost: float = 200.0
     validation_fraction: float = 0.15
     test_fraction: float = 0.25
 

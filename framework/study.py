@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.stats import pearsonr
+from scipy.stats import mannwhitneyu, pearsonr
 
 from framework.cache import atomic_write, atomic_write_json
 from framework.criteria import NAMES as CRITERIA
@@ -43,6 +43,14 @@ def _r(x: np.ndarray, y: np.ndarray) -> float:
     return float(pearsonr(x, y).statistic)
 
 
+def roc_auc_score(positive: np.ndarray, score: np.ndarray) -> float:
+    """Area under the ROC curve: the probability that a positive sample scores above a
+    negative one (the Mann-Whitney U statistic, normalised)."""
+    positive = np.asarray(positive, dtype=bool)
+    u = mannwhitneyu(score[positive], score[~positive]).statistic
+    return float(u / (positive.sum() * (~positive).sum()))
+
+
 def correlation_table(data: Dataset, ranges: np.ndarray) -> dict[str, float]:
     """Table I: Pearson r (eq. 10) of each normalised feature error, of f_hat (eq. 4), of the
     raw match count C(I) and of each criterion c(I) with the time to convergence."""
@@ -56,18 +64,24 @@ def correlation_table(data: Dataset, ranges: np.ndarray) -> dict[str, float]:
 
 
 def evaluate(model: Any, data: TrainingData) -> dict[str, Any]:
-    """Table II row of one model: RMSE on training and test runs, r on test runs."""
+    """Table II row of one model: RMSE of the time to convergence on training and test runs,
+    r on test runs (the converged runs: exact labels); and how well its success model tells
+    the test runs that converge from those that do not (accuracy at 0.5, ROC AUC)."""
     scale = max(float(data.train.converged().label.max()), 1.0)
     row: dict[str, Any] = {}
-    # scored on the runs that converged (exact labels); censored runs only train the models
     for part, ds in (("train", data.train.converged()), ("test", data.test.converged())):
-        pred = model.predict(ds.f, ds.c)
+        pred = model.estimate(ds.f, ds.c).time
         rmse = float(np.sqrt(np.mean((pred - ds.label) ** 2)))
         row[f"rmse_{part}"] = rmse / scale
         row[f"rmse_{part}_iterations"] = rmse
         if part == "test":
             row["r_test"] = _r(pred, ds.label.astype(float))
             row["_test_prediction"] = pred
+    success = model.estimate(data.test.f, data.test.c).success
+    converged = ~data.test.censored
+    row["success_accuracy"] = float(np.mean((success >= 0.5) == converged))
+    both = converged.any() and (~converged).any()
+    row["success_auc"] = float(roc_auc_score(converged, success)) if both else float("nan")
     return row
 
 
@@ -138,7 +152,7 @@ def run_study(
             "validation": int(len(np.unique(data.validation.run))),
             "test": int(len(np.unique(data.test.run))),
         },
-        "cost_scale_iterations": max(float(data.train.label.max()), 1.0),
+        "cost_scale_iterations": max(float(data.train.converged().label.max()), 1.0),
         "censored_samples": int(
             sum(d.censored.sum() for d in (data.train, data.validation, data.test))
         ),

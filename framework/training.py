@@ -37,9 +37,7 @@ def load_training(cfg: Config, rig: Rig, cache: Cache) -> TrainingData:
     """Teach every view of the scene's grid and collect (or reuse) the training runs."""
     paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
     split = (cfg.training.validation_fraction, cfg.training.test_fraction)
-    return training_data(
-        rig, paths, training_plan(cfg), split, cache, cfg.workers, cfg.training.failure_cost
-    )
+    return training_data(rig, paths, training_plan(cfg), split, cache, cfg.workers)
 
 
 def trained_transition(cfg: Config, rig: Rig, cache: Cache) -> TransitionSettings:

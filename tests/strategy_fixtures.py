@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from framework.criteria import CriteriaSettings
-from framework.estimator import Estimator
+from framework.estimator import Estimate, Estimator
 from framework.geometry import make_pose
 from framework.graph import Overlaps, ViewGraph
 from framework.strategy import Navigation, Observation
@@ -37,13 +37,14 @@ def chain_graph(ids: list[str], costs: dict[tuple[str, str], float], goal: str) 
 
 
 class TableEstimator(Estimator):
-    """Costs per target view, set by the test."""
+    """Costs per target view, set by the test (``inf``: predicted not to converge)."""
 
     def __init__(self):
         self.costs: dict[str, float] = {}
 
-    def predict(self, f, c, starts=None):
-        return np.array([self.costs[s.target] for s in starts])
+    def estimate(self, f, c, starts=None):
+        costs = np.array([self.costs[s.target] for s in starts], dtype=float)
+        return Estimate(np.where(np.isfinite(costs), costs, 0.0), np.isfinite(costs) * 1.0)
 
 
 class Scene:

@@ -48,18 +48,40 @@ def test_split_is_by_run(small):
     assert not (parts[0] & parts[1] or parts[0] & parts[2] or parts[1] & parts[2])
 
 
-def test_labels_count_down_to_convergence_and_failures_cost_the_failure_cost(small):
+def test_labels_count_down_to_convergence_or_to_the_end_of_the_budget(small):
     cfg, _, data = small
+    budget = cfg.training.max_iterations + 1
     for d in (data.train, data.test):
         for run in np.unique(d.run):
             mine = d.run == run
             labels, steps = d.label[mine], d.step[mine]
             if d.censored[mine].all():
-                assert np.all(labels == cfg.training.failure_cost)
+                np.testing.assert_array_equal(labels, budget - steps)  # a lower bound
             else:
                 np.testing.assert_array_equal(labels, labels[0] - steps)
                 assert labels[-1] == 0
     assert (~data.train.censored).any()
+
+
+def test_split_keeps_the_share_of_failed_runs():
+    from framework.dataset import Dataset
+
+    runs = np.repeat(np.arange(40), 3)
+    failed = np.repeat(np.arange(40) % 4 == 0, 3)  # 10 of 40 runs fail
+    ds = Dataset(
+        runs,
+        np.tile(np.arange(3), 40),
+        np.zeros((120, 6)),
+        np.zeros((120, 7)),
+        np.full(120, 9),
+        np.ones(120),
+        [],
+        failed,
+    )
+    train, validation, test = ds.split(0.2, 0.2, seed=1)
+    for part, n_runs, n_failed in ((train, 24, 6), (validation, 8, 2), (test, 8, 2)):
+        assert len(np.unique(part.run)) == n_runs
+        assert len(np.unique(part.run[part.censored])) == n_failed
 
 
 def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
@@ -75,9 +97,8 @@ def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
     assert again.key == data.key
     np.testing.assert_array_equal(again.train.label, data.train.label)
     paths = {v.id: None for v in rig.sim.reference_grid()}
-    # the training data's key: the dataset's, and the failure cost its labels were given
     dataset_key = dataset_module.dataset_key(rig, paths, training_plan(cfg))
-    assert dataset_module.digest(dataset_key, cfg.training.failure_cost) == data.key
+    assert dataset_key == data.key
     for change in ("training.seed=7", "training.runs=17", "training.convergence_ratio=0.2"):
         other = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", change]))
         assert dataset_module.dataset_key(rig, paths, training_plan(other)) != dataset_key, change
@@ -92,10 +113,53 @@ def test_mlp_beats_a_constant_predictor_on_held_out_runs(small, cache_dir):
     mlp = registry.create(
         "estimator", {"name": "mlp", "inputs": "f+c"}, training=lambda: data, cache=None
     )
-    constant = data.train.label.mean()
-    rmse_mlp = np.sqrt(np.mean((mlp.predict(data.test.f, data.test.c) - data.test.label) ** 2))
-    rmse_constant = np.sqrt(np.mean((constant - data.test.label) ** 2))
+    train, test = data.train.converged(), data.test.converged()
+    constant = train.label.mean()
+    rmse_mlp = np.sqrt(np.mean((mlp.estimate(test.f, test.c).time - test.label) ** 2))
+    rmse_constant = np.sqrt(np.mean((constant - test.label) ** 2))
     assert rmse_mlp < 0.9 * rmse_constant
+
+
+def synthetic_data(seed: int = 0, runs: int = 100):
+    """Runs whose time is set by f_x and whose success by the match-count criterion C_n:
+    runs with C_n below 0.3 are lost."""
+    from framework.dataset import Dataset, TrainingData
+
+    rng = np.random.default_rng(seed)
+    parts = []
+    for run in range(runs):
+        steps = np.arange(10)
+        fx = rng.uniform(0.2, 1.0) * 0.8**steps
+        c = np.tile(rng.uniform(0, 1, size=7), (10, 1))
+        f = np.zeros((10, 6))
+        f[:, 0] = fx
+        label = np.ceil(np.log(fx / 0.02) / -np.log(0.8))
+        failed = np.full(10, c[0, 0] < 0.3)
+        parts.append(Dataset(np.full(10, run), steps, f, c, np.full(10, 20), label, [], failed))
+    ds = Dataset.concat(parts)
+    return TrainingData(*ds.split(0.15, 0.25, seed), "synthetic", np.full(6, 0.02), 30)
+
+
+@pytest.mark.parametrize("name", ["mlp", "linear"])
+def test_success_model_tells_failing_transitions_and_makes_them_expensive(name):
+    data = synthetic_data()
+    model = load_registry().create(
+        "estimator", {"name": name, "inputs": "f+c"}, training=lambda: data, cache=None
+    )
+    test = data.test
+    est = model.estimate(test.f, test.c)
+    assert np.mean((est.success >= 0.5) == ~test.censored) > 0.85  # 72% converge
+    cost = model.predict(test.f, test.c)
+    # a transition predicted to fail costs more than one predicted to converge, at equal time
+    assert np.median(cost[test.censored]) > 2 * np.median(cost[~test.censored])
+
+
+def test_expected_cost_counts_the_failed_attempts():
+    from framework.estimator import Estimate
+
+    est = Estimate(np.array([10.0, 10.0, 10.0]), np.array([1.0, 0.5, 0.0]), failure_cost=80.0)
+    # p = 0.5: one failed attempt (80 iterations) expected before the success (10)
+    np.testing.assert_array_equal(est.expected, [10.0, 90.0, np.inf])
 
 
 def test_model_file_round_trip_and_safe_loading(small, tmp_path):
@@ -104,14 +168,14 @@ def test_model_file_round_trip_and_safe_loading(small, tmp_path):
     path = tmp_path / "model.pt"
     model.save(path)
     loaded = MLPEstimator.load(path)
-    np.testing.assert_allclose(
-        loaded.predict(data.test.f, data.test.c), model.predict(data.test.f, data.test.c)
-    )
+    a, b = loaded.estimate(data.test.f, data.test.c), model.estimate(data.test.f, data.test.c)
+    np.testing.assert_allclose(a.time, b.time)
+    np.testing.assert_allclose(a.success, b.success)
     # another format version: a clear error, not a crash
     state = torch.load(path, weights_only=True)
     state["format"] = 99
     torch.save(state, tmp_path / "future.pt")
-    with pytest.raises(UserError, match=r"has format 99, this version reads format 1"):
+    with pytest.raises(UserError, match=r"has format 99, this version reads format 4"):
         MLPEstimator.load(tmp_path / "future.pt")
     # a file that would run code when unpickled is refused
     (tmp_path / "evil.pt").write_bytes(pickle.dumps(Evil()))
@@ -140,11 +204,22 @@ def test_oracle_equals_the_iterations_of_running_the_transition(small, cache_dir
     state = rig.sim.save_state()
     rig.sim.set_pose(views[start["target"]].pose)  # somewhere else: the oracle must restore it
     before = rig.sim.get_pose()
-    estimate = oracle.predict(np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])])
+    estimate = oracle.estimate(np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])])
     np.testing.assert_array_equal(rig.sim.get_pose(), before)
     actual = run_transition(rig, views[start["target"]], state, transition)
     assert actual.converged_at is not None
-    assert estimate[0] == actual.converged_at
+    assert estimate.time[0] == actual.converged_at and estimate.success[0] == 1.0
+    # a transition that fails (here: within a budget of one iteration) costs inf
+    short = load_registry().create(
+        "estimator",
+        {"name": "oracle", "max_iterations": 1},
+        rig=rig,
+        views=views,
+        transition=transition,
+    )
+    if actual.converged_at > 1:
+        cost = short.predict(np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])])
+        assert cost[0] == np.inf
 
 
 def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp_path, small):
@@ -157,6 +232,6 @@ def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp
     rows = {(r["model"], r["inputs"]): r for r in report["table2"]}
     assert set(rows) == {("mlp", "f"), ("mlp", "f+c"), ("linear", "f"), ("linear", "f+c")}
     for row in rows.values():
-        assert {"rmse_train", "rmse_test", "r_test"} <= set(row)
+        assert {"rmse_train", "rmse_test", "r_test", "success_accuracy", "success_auc"} <= set(row)
     assert (out / "fig3_estimates.png").stat().st_size > 10_000
     assert json.loads((out / "result.json").read_text())["status"] == "completed"

@@ -71,3 +71,14 @@ def test_neighbourhood_radius():
     g = grid_graph(3, 3)
     assert set(g.neighbourhood("r1c1", 1)) == {"r1c1", "r0c1", "r2c1", "r1c0", "r1c2"}
     assert len(g.neighbourhood("r0c0", 0)) == 9
+
+
+def test_a_direction_predicted_not_to_converge_has_no_edge():
+    ids = ["a", "b", "c"]
+    shared = np.array([[0, 30, 30], [30, 0, 30], [30, 30, 0]])
+    edges = np.array([[0, 2], [0, 1], [1, 2]])
+    o = Overlaps(ids, shared, edges, np.zeros((3, 6)), np.zeros((3, 7)))
+    # a -> c is short but the estimator says it does not converge: the route goes through b
+    g = ViewGraph(o, np.array([np.inf, 10.0, 10.0]), goal="c")
+    assert not g.g.has_edge("a", "c")
+    assert g.path("a") == ["a", "b", "c"] and g.cost_to_go["a"] == 20.0

@@ -127,3 +127,15 @@ def test_cli_multirun_lands_each_job_in_its_own_directory(cli, tmp_path, cache_d
     assert proc.returncode == 0, proc.stderr
     statuses = [json.loads((sweep / j / "result.json").read_text())["status"] for j in "01"]
     assert statuses == ["converged", "converged"]
+
+
+def test_divergence_needs_a_growth_that_lasts():
+    from framework.runner import _growth
+
+    # new features enter the set: the first estimates jump, then the offset falls
+    transient = [0.2, 0.25, 0.3, 1.4, 1.2, 0.9, 0.8, 0.6, 0.5, 0.4, 0.3]
+    assert _growth(transient, 5) < 4.0
+    # the camera runs away: the offset keeps growing
+    runaway = [0.2, 0.22, 0.25, 0.3, 0.3, 0.5, 0.9, 1.3, 1.6, 2.0, 2.4]
+    assert _growth(runaway, 5) > 4.0
+    assert _growth(runaway[:9], 5) == 0.0  # too early to tell

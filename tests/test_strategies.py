@@ -61,10 +61,25 @@ def test_cost_to_go_weighted_by_hops_prefers_views_nearer_the_goal():
     scene.counts.update(s=40, a=40, b=0)
     scene.estimator.costs.update(s=1.0, a=12.0)
     hops = CostOptimalStrategy(CostOptimalConfig(weighting="hops", neighbourhood=0))
+    relative = CostOptimalStrategy(CostOptimalConfig(weighting="relative", neighbourhood=0))
     flat = CostOptimalStrategy(CostOptimalConfig(weighting="none", neighbourhood=0))
-    # s: 1 + 2 x 20 = 41 against a: 12 + 1 x 10 = 22 (hops); s: 1 + 20 = 21 < 22 (none)
+    # s: 1 + 2 x 20 = 41 against a: 12 + 1 x 10 = 22 (hops); s: 1 + 20 = 21 < 22 (none);
+    # relative to s, where the camera is: s: 1 + 20 = 21 against a: 12 + 10 / 2 = 17
     assert hops.start(scene.nav) == "a"
+    assert relative.start(scene.nav) == "a"
     assert flat.start(scene.nav) == "s"
+
+
+def test_relative_weighting_does_not_trade_a_poor_transition_for_a_node():
+    # from s (2 nodes to the goal), a is one node nearer but its transition is dear (25):
+    # hops takes it anyway (25 + 1 x 10 < 1 + 2 x 20), relative stays (25 + 5 > 1 + 20)
+    scene = diamond(cost_a=10.0, cost_b=10.0)
+    scene.counts.update(s=40, a=40, b=0)
+    scene.estimator.costs.update(s=1.0, a=25.0)
+    hops = CostOptimalStrategy(CostOptimalConfig(weighting="hops", neighbourhood=0))
+    relative = CostOptimalStrategy(CostOptimalConfig(weighting="relative", neighbourhood=0))
+    assert hops.start(scene.nav) == "a"
+    assert relative.start(scene.nav) == "s"
 
 
 def test_views_with_fewer_than_n_min_matches_are_not_candidates():
@@ -73,6 +88,20 @@ def test_views_with_fewer_than_n_min_matches_are_not_candidates():
     scene.estimator.costs.update(s=50.0, a=0.0, b=6.0, g=0.0)
     strategy = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0))
     assert strategy.start(scene.nav) == "b"
+
+
+def test_views_predicted_not_to_converge_are_not_candidates():
+    scene = diamond()
+    scene.counts.update(s=40, a=30, b=30)
+    scene.estimator.costs.update(s=50.0, a=float("inf"), b=float("inf"))
+    strategy = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0))
+    current = strategy.start(scene.nav)
+    assert current == "s"
+    # a and b are nearer the goal but their transitions are predicted to fail: no switch
+    for it in range(5, 40, 5):
+        assert strategy.select(scene.observe(it, current)) == "s"
+    scene.estimator.costs.update(b=6.0)
+    assert [strategy.select(scene.observe(it, current)) for it in (40, 45)] == ["s", "b"]
 
 
 def test_static_follows_its_path_and_waits_for_convergence():

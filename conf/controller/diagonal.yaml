@@ -11,5 +11,6 @@ tolerance_rotation_deg: 0.3
 settle_steps: 3
 max_iterations: 300
 lost_below: 3
-diverge_ratio: 4.0
+diverge_ratio: 4.0            # diverged: the offset grew this much ...
+diverge_steps: 5             # ... for this many cycles (over the first ones at the view)
 max_points: 200

@@ -1,3 +1,3 @@
-# The true cost: each transition is run in the simulator and its iterations counted.
+# The true cost, by simulating each transition with the run's own rig (exact, slow).
 name: oracle
-failure_cost: 200.0  # as training.failure_cost
+max_iterations: 0    # iteration budget of a simulated transition (0: the training runs')

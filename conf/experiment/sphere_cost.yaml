@@ -17,7 +17,14 @@ extractor:
   n_features: 300
 graph:
   min_shared: 15
+# Training runs as a navigation meets its transitions: from near a reference view (up to 25% of
+# the working distance and 5 degrees off) to one of the 15 views nearest the start that share
+# n_min features with it (neighbours, and some two grid steps away that mostly fail).
 training:
-  max_iterations: 60
+  runs: 200
+  candidates: 15
+  spread_translation: 0.25
+  spread_rotation_deg: 5.0
+  max_iterations: 80
 recording:
   enabled: false

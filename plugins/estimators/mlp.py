@@ -1,10 +1,18 @@
 """``mlp``: the paper's network, a multilayer perceptron with 16 hidden neurons (section III-B).
 
 Trained with back-propagation (Adam, full batch) on standardised inputs — the normalised feature
-errors, and with ``inputs=f+c`` the control criteria too — to predict the iterations still
-needed, with early stopping on the validation runs. Trained models are cached under
-``runs/cache/models/`` as a plain state dict with the normalisation constants and a format
-version, and loaded with ``torch.load(weights_only=True)``: a model file never runs code.
+errors (eq. 4), and with ``inputs=f+c`` the control criteria (eq. 5-9) too — to predict the
+iterations still needed, on the converged training runs, with early stopping on the
+validation runs. The target is ``log(1 + iterations)``: the spread of the time to convergence
+grows with the time itself (an exponential decay to a threshold, with SIFT noise on the way),
+and on the log scale the squared error weighs short and long transitions alike (on the globe:
+r on held-out runs 0.82 against 0.81 on the plain scale). A second network of the same shape,
+trained with the cross-entropy loss on every training run, predicts whether a transition
+converges at all; the planner's cost combines both (:class:`framework.estimator.Estimate`).
+
+Trained models are cached under ``runs/cache/models/`` as plain state dicts with the
+normalisation constants and a format version, and loaded with ``torch.load(weights_only=True)``:
+a model file never runs code.
 """
 
 from __future__ import annotations
@@ -20,9 +28,9 @@ from framework import hookimpl
 from framework.cache import Cache, digest
 from framework.dataset import TrainingData
 from framework.errors import UserError
-from framework.estimator import Estimator, check_inputs, design_matrix
+from framework.estimator import Estimate, Estimator, check_inputs, design_matrix
 
-FORMAT = 1
+FORMAT = 4
 
 
 @dataclass
@@ -41,60 +49,92 @@ def network(n_inputs: int, hidden: int) -> nn.Module:
     return nn.Sequential(nn.Linear(n_inputs, hidden), nn.Tanh(), nn.Linear(hidden, 1))
 
 
-class MLPEstimator(Estimator):
-    """A trained network and the constants that turn f(I), c(I) into its inputs."""
+def train(
+    cfg: MLPConfig,
+    x: torch.Tensor,
+    y: torch.Tensor,
+    xv: torch.Tensor,
+    yv: torch.Tensor,
+    loss_fn: nn.Module,
+) -> nn.Module:
+    """Back-propagation (Adam, full batch) with early stopping on the validation loss."""
+    torch.manual_seed(cfg.seed)
+    net = network(x.shape[1], cfg.hidden)
+    optimiser = torch.optim.Adam(
+        net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay
+    )
+    best, best_state, waited = np.inf, None, 0
+    for _ in range(cfg.max_epochs):
+        net.train()
+        optimiser.zero_grad()
+        loss = loss_fn(net(x), y)
+        loss.backward()
+        optimiser.step()
+        net.eval()
+        with torch.no_grad():
+            val = float(loss_fn(net(xv), yv))
+        if val < best - 1e-7:
+            best, waited = val, 0
+            best_state = {k: v.clone() for k, v in net.state_dict().items()}
+        else:
+            waited += 1
+            if waited >= cfg.patience:
+                break
+    net.load_state_dict(best_state)
+    return net.eval()
 
-    def __init__(self, inputs, net, x_mean, x_std, y_scale, ranges, hidden):
-        self.inputs, self.net, self.hidden = inputs, net.eval(), hidden
+
+class MLPEstimator(Estimator):
+    """The trained networks and the constants that turn f(I), c(I) into their inputs."""
+
+    def __init__(self, inputs, net, success_net, x_mean, x_std, y_scale, ranges, hidden, budget):
+        self.inputs, self.hidden, self.budget = inputs, hidden, float(budget)
+        self.net, self.success_net = net.eval(), success_net.eval()
         self.x_mean, self.x_std = np.asarray(x_mean), np.asarray(x_std)
         self.y_scale, self.ranges = float(y_scale), np.asarray(ranges)
 
     @classmethod
     def fit(cls, cfg: MLPConfig, data: TrainingData) -> MLPEstimator:
-        torch.manual_seed(cfg.seed)
         ranges = data.ranges
         X = design_matrix(data.train.f, data.train.c, ranges, cfg.inputs)
-        Xv = design_matrix(data.validation.f, data.validation.c, ranges, cfg.inputs)
         x_mean, x_std = X.mean(axis=0), np.maximum(X.std(axis=0), 1e-9)
-        y_scale = max(float(data.train.label.max()), 1.0)
 
-        def tensors(A, y):
-            a = torch.tensor((A - x_mean) / x_std, dtype=torch.float32)
-            return a, torch.tensor(y / y_scale, dtype=torch.float32)[:, None]
+        def inputs(ds):
+            A = design_matrix(ds.f, ds.c, ranges, cfg.inputs)
+            return torch.tensor((A - x_mean) / x_std, dtype=torch.float32)
 
-        xt, yt = tensors(X, data.train.label)
-        xv, yv = tensors(Xv, data.validation.label)
-        net = network(X.shape[1], cfg.hidden)
-        optimiser = torch.optim.Adam(
-            net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay
+        def column(y):
+            return torch.tensor(np.asarray(y, dtype=float), dtype=torch.float32)[:, None]
+
+        done, done_val = data.train.converged(), data.validation.converged()
+        y_scale = max(float(np.log1p(done.label).max()), 1.0)
+        net = train(
+            cfg,
+            inputs(done),
+            column(np.log1p(done.label) / y_scale),
+            inputs(done_val),
+            column(np.log1p(done_val.label) / y_scale),
+            nn.MSELoss(),
         )
-        loss_fn = nn.MSELoss()
-        best, best_state, waited = np.inf, None, 0
-        for _ in range(cfg.max_epochs):
-            net.train()
-            optimiser.zero_grad()
-            loss = loss_fn(net(xt), yt)
-            loss.backward()
-            optimiser.step()
-            net.eval()
-            with torch.no_grad():
-                val = float(loss_fn(net(xv), yv))
-            if val < best - 1e-7:
-                best, waited = val, 0
-                best_state = {k: v.clone() for k, v in net.state_dict().items()}
-            else:
-                waited += 1
-                if waited >= cfg.patience:
-                    break
-        net.load_state_dict(best_state)
-        return cls(cfg.inputs, net, x_mean, x_std, y_scale, ranges, cfg.hidden)
+        success_net = train(
+            cfg,
+            inputs(data.train),
+            column(~data.train.censored),
+            inputs(data.validation),
+            column(~data.validation.censored),
+            nn.BCEWithLogitsLoss(),
+        )
+        return cls(
+            cfg.inputs, net, success_net, x_mean, x_std, y_scale, ranges, cfg.hidden, data.budget
+        )
 
-    def predict(self, f, c, starts=None) -> np.ndarray:
+    def estimate(self, f, c, starts=None) -> Estimate:
         X = design_matrix(f, c, self.ranges, self.inputs)
         x = torch.tensor((X - self.x_mean) / self.x_std, dtype=torch.float32)
         with torch.no_grad():
-            y = self.net(x)[:, 0].numpy().astype(float)
-        return np.maximum(y * self.y_scale, 0.0)
+            time = np.expm1(self.net(x)[:, 0].numpy().astype(float) * self.y_scale)
+            success = torch.sigmoid(self.success_net(x)[:, 0]).numpy().astype(float)
+        return Estimate(np.maximum(time, 0.0), success, self.budget)
 
     def save(self, path: Path) -> None:
         torch.save(
@@ -103,10 +143,12 @@ class MLPEstimator(Estimator):
                 "inputs": self.inputs,
                 "hidden": self.hidden,
                 "state_dict": self.net.state_dict(),
+                "success_state_dict": self.success_net.state_dict(),
                 "x_mean": torch.tensor(self.x_mean),
                 "x_std": torch.tensor(self.x_std),
                 "y_scale": self.y_scale,
                 "ranges": torch.tensor(self.ranges),
+                "budget": self.budget,
             },
             path,
         )
@@ -124,16 +166,20 @@ class MLPEstimator(Estimator):
                 "delete the file to retrain it"
             )
         x_mean = state["x_mean"].numpy()
-        net = network(len(x_mean), int(state["hidden"]))
+        hidden = int(state["hidden"])
+        net, success_net = network(len(x_mean), hidden), network(len(x_mean), hidden)
         net.load_state_dict(state["state_dict"])
+        success_net.load_state_dict(state["success_state_dict"])
         return cls(
             state["inputs"],
             net,
+            success_net,
             x_mean,
             state["x_std"].numpy(),
             state["y_scale"],
             state["ranges"].numpy(),
-            int(state["hidden"]),
+            hidden,
+            state["budget"],
         )
 
 

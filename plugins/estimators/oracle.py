@@ -2,26 +2,28 @@
 
 The simulator's state is saved, the start state restored, the transition servoed with the
 run's own rig (same controller, extractor, matcher) until the convergence rule of
-:mod:`framework.transition` holds, and the state put back. Exact and expensive: an upper bound
+:mod:`framework.transition` holds, and the state put back. A transition that converges has
+success 1 and its iterations as time; one that does not (lost, or over the budget) success 0,
+so its planning cost is ``inf``. Exact and expensive: an upper bound
 on what any learned estimator can do, and the reference that tests hold them against.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from framework import hookimpl
 from framework.errors import ConfigError
-from framework.estimator import Estimator
+from framework.estimator import Estimate, Estimator
 from framework.transition import TransitionSettings, run_transition
 
 
 @dataclass
 class OracleConfig:
-    #: cost given to a transition that does not converge within the iteration budget
-    failure_cost: float = 200.0
+    #: iteration budget of a simulated transition (0: the training runs' budget)
+    max_iterations: int = 0
 
 
 class OracleEstimator(Estimator):
@@ -30,25 +32,29 @@ class OracleEstimator(Estimator):
     inputs = "f+c"
 
     def __init__(self, cfg: OracleConfig, rig, views, transition: TransitionSettings):
+        if cfg.max_iterations > 0:
+            transition = replace(transition, max_iterations=cfg.max_iterations)
         self.cfg, self.rig, self.views, self.transition = cfg, rig, views, transition
 
-    def predict(self, f, c, starts=None) -> np.ndarray:
+    def estimate(self, f, c, starts=None) -> Estimate:
         if starts is None:
             raise ValueError("the oracle needs the start state and target of each transition")
         sim = self.rig.sim
         saved = sim.save_state()
         try:
-            costs = []
-            for start in starts:
-                trace = run_transition(
-                    self.rig, self.views[start.target], start.state, self.transition
-                )
-                costs.append(
-                    self.cfg.failure_cost if trace.converged_at is None else trace.converged_at
-                )
+            traces = [
+                run_transition(self.rig, self.views[s.target], s.state, self.transition)
+                for s in starts
+            ]
         finally:
             sim.restore_state(saved)
-        return np.array(costs, dtype=float)
+        time = [len(t.f) if t.converged_at is None else t.converged_at for t in traces]
+        success = [t.converged_at is not None for t in traces]
+        return Estimate(
+            np.array(time, dtype=float),
+            np.array(success, dtype=float),
+            float(self.transition.max_iterations),
+        )
 
 
 def create(cfg: OracleConfig, rig=None, views=None, transition=None, **_: object):

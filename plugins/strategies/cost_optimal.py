@@ -2,11 +2,18 @@
 
 Every ``every``-th control cycle the current image is matched against the reference views
 around the current one in the view graph (at the start: around the view the start image shares
-most features with); each view sharing at least n_min features is a
-candidate, scored by the estimated cost of servoing to it plus its Dijkstra cost-to-go to the
-goal, the latter weighted by the number of nodes on its path to the goal (so views nearer the
-goal are more attractive and switching back is suppressed). A better view is taken only when it
-wins ``confirmations`` (two) consecutive evaluations: the hysteresis that keeps the controller
+most features with); each view sharing at least n_min features is a candidate, unless the
+estimator says the transition there does not converge. A candidate's score is the estimated
+cost of servoing to it plus its Dijkstra cost-to-go to the goal, the latter weighted by the
+number of nodes on its path to the goal (so views nearer the goal are more attractive and
+switching back is suppressed). The paper does not give the weight's scale; by default
+(``weighting=relative``) it is the candidate's nodes to the goal over the current view's, a
+discount for every node gained and a penalty for every node lost. The literal product
+(``weighting=hops``: cost-to-go x nodes) makes one node gained worth a whole cost-to-go, far
+more than any transition's estimated cost, so it jumps to any visible view nearer the goal
+however poor its features (measured on the globe: two grid steps from the pole, diverged).
+A better view is taken only when it wins ``confirmations``
+(two) consecutive evaluations: the hysteresis that keeps the controller
 out of a limit cycle around the switching point.
 """
 
@@ -15,7 +22,10 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 
+import numpy as np
+
 from framework import hookimpl
+from framework.errors import ConfigError
 from framework.strategy import Candidate, Navigation, Observation, Strategy
 
 log = logging.getLogger(__name__)
@@ -25,16 +35,25 @@ log = logging.getLogger(__name__)
 class CostOptimalConfig:
     every: int = 5
     confirmations: int = 2
-    #: hops: cost-to-go weighted by the nodes to the goal (the paper); none: unweighted
-    weighting: str = "hops"
+    #: relative: cost-to-go x the candidate's nodes to the goal / the current view's;
+    #: hops: cost-to-go x the candidate's nodes to the goal; none: unweighted
+    weighting: str = "relative"
     #: graph distance around the current view searched for candidates (0: every view)
     neighbourhood: int = 1
 
 
-def score(nav: Navigation, cand: Candidate, weighting: str) -> float:
-    """Estimated cost to the candidate + its (weighted) cost-to-go."""
+WEIGHTINGS = ("relative", "hops", "none")
+
+
+def score(nav: Navigation, cand: Candidate, weighting: str, current: str | None = None) -> float:
+    """Estimated cost to the candidate + its cost-to-go, weighted by its nodes to the goal."""
     graph = nav.graph
-    weight = max(graph.hops(cand.view), 1) if weighting == "hops" else 1
+    if weighting == "hops":
+        weight = max(graph.hops(cand.view), 1)
+    elif weighting == "relative" and current is not None and graph.reachable(current):
+        weight = max(graph.hops(cand.view), 1) / max(graph.hops(current), 1)
+    else:
+        weight = 1.0
     return cand.cost + weight * graph.cost_to_go[cand.view]
 
 
@@ -42,17 +61,19 @@ class CostOptimalStrategy(Strategy):
     """Switch to the view with the lowest estimated total cost, confirmed twice."""
 
     def __init__(self, cfg: CostOptimalConfig):
-        if cfg.weighting not in ("hops", "none"):
-            raise ValueError("strategy.weighting must be 'hops' or 'none'")
+        if cfg.weighting not in WEIGHTINGS:
+            raise ConfigError(
+                f"strategy.weighting: '{cfg.weighting}'; allowed: {', '.join(WEIGHTINGS)}"
+            )
         self.cfg = cfg
         self.diagnostics: dict[str, float] = {}
 
-    def _best(self, features, views) -> tuple[str | None, float, int]:
+    def _best(self, features, views, current=None) -> tuple[str | None, float, int]:
         nav = self.nav
         scored = [
-            (score(nav, c, self.cfg.weighting), c)
+            (score(nav, c, self.cfg.weighting, current), c)
             for c in nav.candidates(features, views)
-            if nav.graph.reachable(c.view)
+            if nav.graph.reachable(c.view) and np.isfinite(c.cost)
         ]
         if not scored:
             return None, float("nan"), 0
@@ -71,8 +92,9 @@ class CostOptimalStrategy(Strategy):
     def start(self, nav: Navigation) -> str:
         self.nav, self._pending, self._wins = nav, None, 0
         # Candidates around the view the start image shares most with, as during the run.
-        area = nav.around(nav.locate(nav.start_features), self.cfg.neighbourhood)
-        view, best_score, n = self._best(nav.start_features, area)
+        here = nav.locate(nav.start_features)
+        area = nav.around(here, self.cfg.neighbourhood)
+        view, best_score, n = self._best(nav.start_features, area, here)
         if view is None:
             raise RuntimeError("no reference view shares enough features with the start image")
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
@@ -82,7 +104,7 @@ class CostOptimalStrategy(Strategy):
         if obs.iteration % self.cfg.every != 0:
             return obs.current_view
         area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
-        best, best_score, n = self._best(obs.features, area)
+        best, best_score, n = self._best(obs.features, area, obs.current_view)
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
         if best is None or best == obs.current_view:
             self._pending, self._wins = None, 0
