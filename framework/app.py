@@ -125,6 +125,8 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             cfg.task.start, cfg.task.goal = random_pair(
                 list(grid), cfg.task.pairs, cfg.task.pair, cfg.task.pair_seed
             )
+            # in result.json also when the run fails (e.g. a goal the graph cannot reach)
+            header.update(start=cfg.task.start, goal=cfg.task.goal, pair=cfg.task.pair)
         goal_pose = _resolve(cfg.task.goal, grid, named, "task.goal")
         if cfg.task.goal not in grid:
             grid[cfg.task.goal] = GridView(cfg.task.goal, goal_pose)
@@ -223,8 +225,6 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
     _write_trace(output_dir / "trace.json", tracer.trace)
     result["start"] = cfg.task.start or f"{cfg.task.goal} perturbed (seed {cfg.seed})"
     result["goal"] = cfg.task.goal
-    if cfg.task.pairs:
-        result["pair"] = cfg.task.pair
     return result
 
 
