@@ -67,12 +67,16 @@ class Rig:
     def view_key(self) -> dict[str, Any]:
         """Every setting that changes a taught reference view."""
         c = self.cfg.controller
-        return {
+        key = {
             "simulator": self.cfg.simulator,
             "extractor": self.cfg.extractor,
             "matcher": asdict(self.cfg.matcher),
             "probe": [c.probe_translation, c.probe_rotation_deg, c.max_points],
         }
+        content = self.sim.content_key()
+        if content is not None:  # (absent otherwise: the keys of existing caches stay valid)
+            key["content"] = content
+        return key
 
     def close(self) -> None:
         self.sim.close()

@@ -85,6 +85,12 @@ class Simulator(ABC):
         """Return to a snapshot taken by :meth:`save_state`."""
         self.set_pose(np.asarray(state))
 
+    def content_key(self) -> Any:
+        """What changes the camera's images beyond the simulator's config (e.g. a digest of a
+        generated texture or of a robot model), JSON-able; part of the cache key of everything
+        taught or trained in the scene. ``None``: the config says it all."""
+        return None
+
     def scene_description(self) -> dict[str, Any]:
         """What a recorder needs to draw the static scene in 3D: ``{"sphere_radius": r}``
         (optionally ``"sphere_center"``) and/or ``{"meshes": [{"name", "vertices" (n, 3),

@@ -181,7 +181,7 @@ def test_panorama_band_thins_where_features_are_few():
     assert thin.sum() < 0.35 * full.sum()
     # sky and ground are smooth: no keypoints high in the sky or low on the ground
     ys = np.array([kp.pt[1] for kp in sift.detect(grey, None)]) / spec.height
-    assert np.all((ys > 0.08) & (ys < 0.92))
+    assert np.all((ys > 0.05) & (ys < 0.95))  # the skyline reaches up to 0.07
 
 
 def test_bad_settings_are_one_line_config_errors(tmp_path):

@@ -12,9 +12,11 @@ experiment: cylinder
 extractor:
   n_features: 300
 # The 300 strongest SIFT features per image. Measured on the 15 x 6 grid: views one column
-# apart share 30-160 features (10-30 across the thin stretch at columns 2-4, 1-2 in its top
-# and bottom rows), one row apart 45-190, two columns apart 1-70; an edge needs 15, so the
-# graph crosses the thin stretch only through its middle rows (2-4).
+# apart share 20-155 features, except across the thin stretch (columns 2-4: 20-40 in rows 1-3,
+# 1-20 in rows 0, 4, 5) and between columns 7 and 8 (the launch photo's night sky: 1-4 in
+# rows 0-3, 26-36 in rows 4-5); one row apart 60-210 (8-10 in the sky-only top views); two
+# columns apart 0-40. An edge needs 15: neighbours are joined, most views two columns apart
+# are not, and the graph crosses the sparse stretches only through the rows that see scenery.
 graph:
   min_shared: 15
 # Training runs in this scene (starts near random reference views); 100 runs keep the

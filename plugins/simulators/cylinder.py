@@ -36,6 +36,7 @@ lower-right one (named poses ``upper_left`` and ``lower_right``).
 
 from __future__ import annotations
 
+import hashlib
 import importlib.resources
 from dataclasses import dataclass
 from pathlib import Path
@@ -518,6 +519,15 @@ class CylinderSimulator(Simulator):
 
     def restore_state(self, state: Any) -> None:
         self._set_joints(np.asarray(state, dtype=float))
+
+    def content_key(self) -> dict[str, str]:
+        """Digests of the panorama's pixels and of the URDF: a rebuilt panorama or an edited
+        arm invalidates the taught views and the training runs."""
+        image = cv2.imread(str(self._texture_path), cv2.IMREAD_COLOR)
+        return {
+            "texture": digest(image.shape, hashlib.sha256(image.tobytes()).hexdigest()),
+            "urdf": digest(urdf_path().read_text()),
+        }
 
     def scene_description(self) -> dict[str, Any]:
         """The wall as a vertex-coloured mesh (colours sampled from the panorama) and the

@@ -4,11 +4,13 @@ The paper textures the inside of its semi-cylinder with a panoramic photo of the
 of buildings and trees between sky and ground, with one stretch "which mostly contains sky and
 ground and therefore few distinctive features". This module builds a stand-in from the real
 photographs and textures that scikit-image ships inside its wheel (read from the installed
-package, never downloaded): a band of photographs (astronaut, coffee, chelsea, rocket,
-motorcycle, camera, coins, brick), with a strip of lawn and gravel along its foot, between a
-smooth sky and smooth ground. The band has a wavy skyline and, centred about 30% of the way
-across (left to right), a stretch where it thins to a narrow strip: there the upper and lower
-reference views see mostly sky or ground, the middle rows a thin line of scenery.
+package, never downloaded): a band of photographs and textures (astronaut, coffee, chelsea,
+rocket, motorcycle, camera, coins, grass, gravel; each used once where the band is not
+wider than all of them side by side, since a repeated patch would match between views far
+apart), between a smooth sky and smooth ground. The band has a wavy skyline and, centred
+about 30% of the way across (left to right), a stretch where it thins to a narrow strip:
+there the upper and lower reference views see mostly sky or ground, the middle rows a thin
+line of scenery.
 
 The same ``seed`` and size give the same image, byte for byte (the order and crops of the
 photographs and the skyline come from the seed); the PNG is cached under
@@ -27,9 +29,10 @@ import numpy as np
 from framework.cache import atomic_write, digest
 
 #: Bumped whenever the construction changes (it is part of the cache key).
-VERSION = 1
+VERSION = 2
 
-#: Photographs (colour or grey) of the band, all bundled in the scikit-image wheel.
+#: Photographs and textures (colour or grey) of the band, all bundled in the scikit-image
+#: wheel. Not ``brick.png``: a periodic pattern matches itself shifted by a period.
 PHOTOS = (
     "astronaut.png",
     "coffee.png",
@@ -38,10 +41,9 @@ PHOTOS = (
     "motorcycle_left.png",
     "camera.png",
     "coins.png",
-    "brick.png",
+    "grass.png",
+    "gravel.png",
 )
-#: Textures of the strip of lawn and gravel along the foot of the band.
-GROUND_TEXTURES = ("grass.png", "gravel.png")
 
 
 @dataclass(frozen=True)
@@ -58,8 +60,6 @@ class PanoramaSpec:
     thin_centre: float = 0.30
     thin_width: float = 0.10
     taper: float = 0.05
-    #: Share of the band's height taken by the lawn-and-gravel strip at its foot.
-    strip: float = 0.2
 
 
 def skimage_image(name: str) -> np.ndarray:
@@ -119,28 +119,6 @@ def _band_row(rng: np.random.Generator, spec: PanoramaSpec, band_px: int) -> np.
     return row[:, x0 : x0 + spec.width]
 
 
-def _ground_strip(rng: np.random.Generator, width: int, height: int) -> np.ndarray:
-    """Lawn and gravel in seeded stretches along the foot of the band."""
-    colours = {"grass.png": (0.55, 0.85, 0.35), "gravel.png": (0.95, 0.9, 0.8)}
-    textures = {}
-    for name in GROUND_TEXTURES:
-        img = _tint(skimage_image(name), np.array(colours[name], dtype=np.float32))
-        scale = height / img.shape[0] * 1.5
-        img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-        textures[name] = np.tile(img, (1, width // img.shape[1] + 2, 1))[:height].astype(np.float32)
-    strip = np.empty((height, width, 3), np.float32)
-    x = 0
-    while x < width:
-        name = GROUND_TEXTURES[int(rng.integers(len(GROUND_TEXTURES)))]
-        run = int(rng.integers(width // 12, width // 5))
-        src = textures[name]
-        off = int(rng.integers(0, src.shape[1] - run - 1))
-        end = min(width, x + run)
-        strip[:, x:end] = src[:, off : off + end - x]
-        x = end
-    return strip
-
-
 def _thickness(spec: PanoramaSpec) -> np.ndarray:
     """Half-height of the band (pixels) at every column: full, tapering down to the thin
     stretch and back up (raised-cosine tapers)."""
@@ -165,10 +143,9 @@ def build(spec: PanoramaSpec) -> np.ndarray:
     )
     sky = np.broadcast_to(sky, (H, W, 3))
     ground = np.broadcast_to(ground, (H, W, 3))
-    # The band: photographs, lawn and gravel along the foot.
+    # The band: photographs and textures side by side, none repeated (a repeated patch would
+    # match between views far apart).
     band = _band_row(rng, spec, band_px)
-    strip_px = round(spec.strip * band_px)
-    band[-strip_px:] = _ground_strip(rng, W, strip_px)
     # Where each column of the band shows: centred on the horizon, with a wavy skyline.
     half = _thickness(spec)
     scale = half / (0.5 * spec.band * H)
