@@ -255,7 +255,8 @@ def _print_report(report: dict[str, Any]) -> None:
         t1.add_column(name)
     t1.add_row(*(f"{r:.2f}" for r in report["table1"].values()))
     t2 = Table(title="Table II: estimators on held-out runs (costs normalised / in iterations)")
-    for col in ("model", "inputs", "rmse_train", "rmse_test", "r_test", "rmse_test_iterations"):
+    cols = ("model", "inputs", "rmse_train", "rmse_test", "r_test", "rmse_test_iterations")
+    for col in (*cols, "success_accuracy", "success_auc"):
         t2.add_column(col)
     for row in report["table2"]:
         t2.add_row(
@@ -265,6 +266,8 @@ def _print_report(report: dict[str, Any]) -> None:
             f"{row['rmse_test']:.4f}",
             f"{row['r_test']:.3f}",
             f"{row['rmse_test_iterations']:.2f}",
+            f"{row['success_accuracy']:.3f}",
+            f"{row['success_auc']:.3f}",
         )
     console = Console(width=max(Console().width, 140))
     console.print(t1)
