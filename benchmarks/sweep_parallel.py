@@ -8,7 +8,11 @@ whole ``python -m framework run -m ...`` command, and the ratio of the two is pr
 measured in one run, so a busy machine slows both sides (but a busy machine also has fewer
 free cores for the parallel side: the load averages are printed with the result).
 
-    .venv/bin/python benchmarks/sweep_parallel.py [--iterations 300] [--jobs 2]
+Two settings of OpenCV's threads: its default (one per core: a job alone on the machine already
+runs SIFT on both cores, which bounds what a second job can add) and one thread per job
+(``OPENCV_FOR_THREADS_NUM=1``, for both sweeps: jobs that do not compete for the cores).
+
+    .venv/bin/python benchmarks/sweep_parallel.py [--iterations 300] [--jobs 2] [--threads both]
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def sweep(out: Path, args: argparse.Namespace, *extra: str) -> float:
+def sweep(out: Path, args: argparse.Namespace, *extra: str, env: dict | None = None) -> float:
     seeds = ",".join(str(s) for s in range(args.jobs))
     cmd = [
         sys.executable,
@@ -44,7 +48,7 @@ def sweep(out: Path, args: argparse.Namespace, *extra: str) -> float:
         *extra,
     ]
     started = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
     elapsed = time.perf_counter() - started
     if proc.returncode != 0:
         sys.exit(f"sweep failed:\n{proc.stderr[-2000:]}")
@@ -60,40 +64,52 @@ def main() -> int:
     parser.add_argument("--iterations", type=int, default=300)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
+    parser.add_argument("--threads", choices=["default", "one", "both"], default="both")
     args = parser.parse_args()
     timed = [
         f"controller.max_iterations={args.iterations}",
         "controller.tolerance_translation=0",
         "controller.tolerance_rotation_deg=0",
     ]
+    settings = {"default": None, "one": "1"}
+    chosen = list(settings) if args.threads == "both" else [args.threads]
+    print(f"{args.jobs} jobs x {args.iterations} iterations, {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory(prefix="sweep_parallel_") as tmp:
         tmp = Path(tmp)
         sweep(tmp / "warm", args, "controller.max_iterations=1")
-        load_before = os.getloadavg()
-        sequential = sweep(tmp / "basic", args, *timed)
-        parallel = sweep(
-            tmp / "joblib",
-            args,
-            *timed,
-            "hydra/launcher=joblib",
-            f"hydra.launcher.n_jobs={args.jobs}",
-        )
-        load_after = os.getloadavg()
-        seq_jobs, par_jobs = job_times(tmp / "basic"), job_times(tmp / "joblib")
-    print(f"{args.jobs} jobs x {args.iterations} iterations, {os.cpu_count()} cores")
-    print(
-        f"one job at a time (basic launcher): {sequential:6.1f} s  (jobs: "
-        + ", ".join(f"{t:.1f}" for t in seq_jobs)
-        + " s)"
-    )
-    print(
-        f"joblib launcher, n_jobs={args.jobs}:      {parallel:6.1f} s  (jobs: "
-        + ", ".join(f"{t:.1f}" for t in par_jobs)
-        + " s)"
-    )
-    print(f"speed-up: {sequential / parallel:.2f}x")
-    print("load average (1, 5, 15 min) before: {:.2f} {:.2f} {:.2f}".format(*load_before))
-    print("load average (1, 5, 15 min) after:  {:.2f} {:.2f} {:.2f}".format(*load_after))
+        for name in chosen:
+            env = dict(os.environ)
+            if settings[name]:
+                env["OPENCV_FOR_THREADS_NUM"] = settings[name]
+            load_before = os.getloadavg()
+            sequential = sweep(tmp / f"basic_{name}", args, *timed, env=env)
+            parallel = sweep(
+                tmp / f"joblib_{name}",
+                args,
+                *timed,
+                "hydra/launcher=joblib",
+                f"hydra.launcher.n_jobs={args.jobs}",
+                env=env,
+            )
+            load_after = os.getloadavg()
+            seq_jobs = job_times(tmp / f"basic_{name}")
+            par_jobs = job_times(tmp / f"joblib_{name}")
+            print(f"OpenCV threads: {'one per job' if settings[name] else 'default'}")
+            print(
+                f"  one job at a time (basic launcher): {sequential:6.1f} s  (jobs: "
+                + ", ".join(f"{t:.1f}" for t in seq_jobs)
+                + " s)"
+            )
+            print(
+                f"  joblib launcher, n_jobs={args.jobs}:      {parallel:6.1f} s  (jobs: "
+                + ", ".join(f"{t:.1f}" for t in par_jobs)
+                + " s)"
+            )
+            print(f"  speed-up: {sequential / parallel:.2f}x")
+            print(
+                "  load average (1, 5, 15 min) before {:.2f} {:.2f} {:.2f}".format(*load_before)
+                + ", after {:.2f} {:.2f} {:.2f}".format(*load_after)
+            )
     return 0
 
 
