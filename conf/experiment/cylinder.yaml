@@ -17,8 +17,11 @@ extractor:
 # rows 0-3, 26-36 in rows 4-5); one row apart 60-210 (8-10 in the sky-only top views); two
 # columns apart 0-40. An edge needs 15: neighbours are joined, most views two columns apart
 # are not, and the graph crosses the sparse stretches only through the rows that see scenery.
+# Of 100 training transitions (60 iterations, before the max_points change below) converged:
+# 2 of 12 starting with 5-10 shared features, 4 of 14 with 10-15, 3 of 9 with 15-20, 9 of 18
+# with 20-30, 9 of 14 with 30-50, 24 of 33 with more: an edge needs 20.
 graph:
-  min_shared: 15
+  min_shared: 20
 # Training runs in this scene (starts near random reference views); 100 runs keep the
 # training within about 15 minutes on two cores.
 training:
@@ -29,3 +32,7 @@ task:
   goal: r5_c14
 controller:
   max_iterations: 1500
+  # No subsampling of the matched set (at most 300 matches): a subset that shifts whenever one
+  # match comes or goes makes the error jump near the goal (cylinder_local, seeds 0-9: median
+  # 98 iterations with 200, 37 with all matches).
+  max_points: 300

@@ -13,7 +13,9 @@ defaults:
 extractor:
   n_features: 300
 graph:
-  min_shared: 15
+  min_shared: 20
+controller:
+  max_points: 300
 training:
   runs: 100
   max_iterations: 60
