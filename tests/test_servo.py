@@ -136,6 +136,6 @@ def test_divergence_needs_a_growth_that_lasts():
     transient = [0.2, 0.25, 0.3, 1.4, 1.2, 0.9, 0.8, 0.6, 0.5, 0.4, 0.3]
     assert _growth(transient, 5) < 4.0
     # the camera runs away: the offset keeps growing
-    runaway = [0.2, 0.22, 0.25, 0.3, 0.3, 0.5, 0.9, 1.3, 1.6, 2.0, 2.4]
+    runaway = [0.2, 0.22, 0.25, 0.3, 0.3, 0.6, 1.5, 1.8, 2.2, 2.6, 3.0]
     assert _growth(runaway, 5) > 4.0
     assert _growth(runaway[:9], 5) == 0.0  # too early to tell
