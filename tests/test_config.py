@@ -52,7 +52,7 @@ def test_unknown_plugin_names_kind_and_available_names():
     with pytest.raises(PluginNotFound) as info:
         load_registry().settings("simulator", cfg.simulator)
     assert str(info.value) == (
-        "unknown simulator 'moon'; available simulators: globe, globe_pybullet"
+        "unknown simulator 'moon'; available simulators: cylinder, globe, globe_pybullet"
     )
 
 

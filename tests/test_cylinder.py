@@ -213,9 +213,9 @@ def test_short_cylinder_run_converges(run_task):
     result, out = run_task(
         [
             "+experiment=cylinder_local",
-            "simulator.columns=3",
+            "simulator.columns=9",
             "simulator.rows=2",
-            "task.goal=r0_c01",
+            "task.goal=r0_c06",  # over the motorcycle (the middle, c04, is a night sky)
             "extractor.n_features=300",
             "workers=1",
             "seed=2",
