@@ -13,6 +13,7 @@ runs SIFT on both cores, which bounds what a second job can add) and one thread 
 (``OPENCV_FOR_THREADS_NUM=1``, for both sweeps: jobs that do not compete for the cores).
 
     .venv/bin/python benchmarks/sweep_parallel.py [--iterations 300] [--jobs 2] [--threads both]
+        [--repeats 1]
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -65,6 +67,9 @@ def main() -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
     parser.add_argument("--threads", choices=["default", "one", "both"], default="both")
+    parser.add_argument(
+        "--repeats", type=int, default=1, help="pairs of sweeps, in alternating order"
+    )
     args = parser.parse_args()
     timed = [
         f"controller.max_iterations={args.iterations}",
@@ -81,35 +86,42 @@ def main() -> int:
             env = dict(os.environ)
             if settings[name]:
                 env["OPENCV_FOR_THREADS_NUM"] = settings[name]
-            load_before = os.getloadavg()
-            sequential = sweep(tmp / f"basic_{name}", args, *timed, env=env)
-            parallel = sweep(
-                tmp / f"joblib_{name}",
-                args,
-                *timed,
-                "hydra/launcher=joblib",
-                f"hydra.launcher.n_jobs={args.jobs}",
-                env=env,
-            )
-            load_after = os.getloadavg()
-            seq_jobs = job_times(tmp / f"basic_{name}")
-            par_jobs = job_times(tmp / f"joblib_{name}")
             print(f"OpenCV threads: {'one per job' if settings[name] else 'default'}")
-            print(
-                f"  one job at a time (basic launcher): {sequential:6.1f} s  (jobs: "
-                + ", ".join(f"{t:.1f}" for t in seq_jobs)
-                + " s)"
-            )
-            print(
-                f"  joblib launcher, n_jobs={args.jobs}:      {parallel:6.1f} s  (jobs: "
-                + ", ".join(f"{t:.1f}" for t in par_jobs)
-                + " s)"
-            )
-            print(f"  speed-up: {sequential / parallel:.2f}x")
-            print(
-                "  load average (1, 5, 15 min) before {:.2f} {:.2f} {:.2f}".format(*load_before)
-                + ", after {:.2f} {:.2f} {:.2f}".format(*load_after)
-            )
+            ratios = []
+            for r in range(args.repeats):
+                load_before = os.getloadavg()
+                # alternate the order, so a load that rises or falls favours neither side
+                times = {}
+                for kind in ("basic", "joblib") if r % 2 == 0 else ("joblib", "basic"):
+                    extra = (
+                        ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={args.jobs}"]
+                        if kind == "joblib"
+                        else []
+                    )
+                    out = tmp / f"{kind}_{name}_{r}"
+                    times[kind] = (sweep(out, args, *timed, *extra, env=env), job_times(out))
+                load_after = os.getloadavg()
+                (sequential, seq_jobs), (parallel, par_jobs) = times["basic"], times["joblib"]
+                ratios.append(sequential / parallel)
+                print(
+                    f"  one job at a time (basic launcher): {sequential:6.1f} s  (jobs: "
+                    + ", ".join(f"{t:.1f}" for t in seq_jobs)
+                    + " s)"
+                )
+                print(
+                    f"  joblib launcher, n_jobs={args.jobs}:      {parallel:6.1f} s  (jobs: "
+                    + ", ".join(f"{t:.1f}" for t in par_jobs)
+                    + " s)"
+                )
+                print(
+                    f"  speed-up: {ratios[-1]:.2f}x; load average (1, 5, 15 min) before "
+                    + "{:.2f} {:.2f} {:.2f}".format(*load_before)
+                    + ", after {:.2f} {:.2f} {:.2f}".format(*load_after)
+                )
+            if len(ratios) > 1:
+                print(
+                    f"  median speed-up over {len(ratios)} pairs: {statistics.median(ratios):.2f}x"
+                )
     return 0
 
 
