@@ -82,6 +82,17 @@ def test_relative_weighting_does_not_trade_a_poor_transition_for_a_node():
     assert relative.start(scene.nav) == "s"
 
 
+def test_cost_optimal_stays_on_the_goal_once_there():
+    scene = diamond()
+    scene.counts.update(s=40, a=30, b=30, g=30)
+    scene.estimator.costs.update(s=50.0, a=5.0, b=6.0, g=3.0)
+    strategy = CostOptimalStrategy(CostOptimalConfig(every=5, neighbourhood=0))
+    assert strategy.start(scene.nav) == "g"
+    # the goal's estimate turns bad (a noisy settled image), a looks cheaper twice: stay
+    scene.estimator.costs.update(g=500.0, a=1.0)
+    assert [strategy.select(scene.observe(it, "g")) for it in (5, 10, 15)] == ["g"] * 3
+
+
 def test_views_with_fewer_than_n_min_matches_are_not_candidates():
     scene = diamond()
     scene.counts.update(s=40, a=4, b=30, g=4)

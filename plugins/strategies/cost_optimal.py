@@ -101,7 +101,9 @@ class CostOptimalStrategy(Strategy):
         return view
 
     def select(self, obs: Observation) -> str:
-        if obs.iteration % self.cfg.every != 0:
+        if obs.iteration % self.cfg.every != 0 or obs.current_view == self.nav.goal:
+            # once servoing to the goal, stay: its cost-to-go is zero, and any other view
+            # would add a route back (estimates of a settled camera's small errors are noise)
             return obs.current_view
         area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
         best, best_score, n = self._best(obs.features, area, obs.current_view)
