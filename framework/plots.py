@@ -156,7 +156,7 @@ def plot_routes(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, p
     grid_xy = angles(np.array([views[v][:3, 3] for v in ids]), centre)
     # Views all around the scene: an equal-area world map (Hammer), on which the poles are
     # points, so paths over them stay continuous; a local grid: plain angles, zoomed in.
-    world = np.ptp(grid_xy[:, 0]) > 90 or np.ptp(grid_xy[:, 1]) > 60
+    world = np.ptp(grid_xy[:, 0]) > 270 or np.ptp(grid_xy[:, 1]) > 120
     unit = np.radians if world else np.asarray
     grid_xy = unit(grid_xy)
     where = dict(zip(ids, grid_xy, strict=True))

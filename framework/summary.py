@@ -6,7 +6,9 @@ every run, also a failed one). The statistics group the rows by *method* and pai
 
 * The task of a job is given by its task overrides (``task.pair``, ``task.start``,
   ``task.goal``, ``task.pair_seed``, ``seed``): the same values are the same task.
-* The method is the strategy (from ``result.json``) and every other override that varies.
+* The method is the strategy (from ``result.json``) and every other override that varies,
+  except those that only change speed or recording (``workers``, ``cache_dir``,
+  ``recording.*``).
 
 Per method: the success rate (status ``converged``, over the tasks that ran: a job with status
 ``error`` never started servoing, e.g. a goal the view graph cannot reach, and is counted
@@ -37,6 +39,8 @@ TASK_KEYS = frozenset(
 )
 #: Overrides that choose the strategy (its name comes from result.json).
 STRATEGY_KEYS = frozenset({"strategy", "strategy.name"})
+#: Overrides that change how fast or what is recorded, not the result: not part of a method.
+NEUTRAL_KEYS = frozenset({"workers", "cache_dir", "recording"})
 BASELINE = "static"
 
 CSV_COLUMNS = (
@@ -95,8 +99,13 @@ class Job:
 
     @property
     def method_rest(self) -> tuple[str, ...]:
-        keys = TASK_KEYS | STRATEGY_KEYS
-        return tuple(sorted(o for o in self.overrides if override_key(o) not in keys))
+        keys = TASK_KEYS | STRATEGY_KEYS | NEUTRAL_KEYS
+
+        def part(o: str) -> bool:
+            key = override_key(o)
+            return key not in keys and key.split(".", 1)[0] not in NEUTRAL_KEYS
+
+        return tuple(sorted(o for o in self.overrides if part(o)))
 
     @property
     def method(self) -> tuple[str, tuple[str, ...]]:

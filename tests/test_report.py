@@ -207,6 +207,16 @@ def test_a_job_that_failed_validation_still_counts_for_its_strategy(sweep):
     assert read_csv(sweep / "summary.csv")[5]["strategy"] == "distance"
 
 
+def test_speed_and_recording_overrides_do_not_make_a_method(sweep):
+    for job, extra in (("0", "workers=2"), ("1", "recording.enabled=false")):
+        result = json.loads((sweep / job / "result.json").read_text())
+        result["overrides"].append(extra)
+        atomic_write_json(sweep / job / "result.json", result)
+    build_report(sweep, plots=False)
+    methods = [r["method"] for r in read_csv(sweep / "statistics.csv")]
+    assert methods == ["cost_optimal", "distance", "static"]
+
+
 def test_unreadable_result_is_listed_with_a_warning(sweep):
     (sweep / "4" / "result.json").write_text("{not json")
     report = build_report(sweep, plots=False)
