@@ -53,7 +53,7 @@ from framework.geometry import look_at, make_pose
 from framework.simulator import Simulator
 from framework.types import Frame, GridView, Intrinsics
 from plugins.simulators import panorama
-from plugins.simulators.globe_pybullet import projection_matrix, view_matrix
+from plugins.simulators.tiny_renderer import projection_matrix, render_unlit
 
 #: The arm's moving joints, base to wrist, and the links drawn as its kinematic chain.
 JOINTS = ("base_yaw", "shoulder", "elbow", "wrist_pitch", "wrist_roll")
@@ -474,24 +474,9 @@ class CylinderSimulator(Simulator):
     def render(self) -> Frame:
         if self._client < 0:
             raise RuntimeError("cylinder: render() after close()")
-        K = self._intrinsics
-        _, _, rgba, _, seg = self._p.getCameraImage(
-            K.width,
-            K.height,
-            viewMatrix=view_matrix(self._pose),
-            projectionMatrix=self._projection,
-            shadow=0,
-            lightAmbientCoeff=1.0,
-            lightDiffuseCoeff=0.0,
-            lightSpecularCoeff=0.0,
-            renderer=self._p.ER_TINY_RENDERER,
-            physicsClientId=self._client,
+        return render_unlit(
+            self._p, self._client, self._intrinsics, self._pose, self._projection, self._wall
         )
-        rgba = np.asarray(rgba, dtype=np.uint8).reshape(K.height, K.width, 4)
-        mask = np.asarray(seg).reshape(K.height, K.width) == self._wall
-        image = np.ascontiguousarray(rgba[..., :3])
-        image[~mask] = 0
-        return Frame(image, mask)
 
     def reference_grid(self) -> list[GridView]:
         return list(self._grid)

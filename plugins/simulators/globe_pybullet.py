@@ -25,9 +25,10 @@ import numpy as np
 
 from framework import hookimpl
 from framework.cache import Cache
-from framework.types import Frame, Intrinsics
+from framework.types import Frame
 from plugins.simulators import globe_scene
 from plugins.simulators.globe_scene import GlobeCamera, GlobeConfig
+from plugins.simulators.tiny_renderer import projection_matrix, render_unlit
 
 #: Mesh resolution: segments around a parallel and between the poles.
 N_LON = 128
@@ -35,9 +36,6 @@ N_LAT = 64
 
 #: Largest texture coordinate written (see :func:`sphere_obj`).
 _UV_MAX = 1.0 - 1e-6
-
-#: OpenCV camera frame (x right, y down, z forward) -> OpenGL camera frame (y up, -z forward).
-_CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 
 
 def sphere_obj(n_lon: int = N_LON, n_lat: int = N_LAT) -> str:
@@ -111,32 +109,6 @@ def texture_file(cfg: GlobeConfig, cache_dir: Path, mesh: Path) -> Path:
     return path
 
 
-def view_matrix(pose: np.ndarray) -> list[float]:
-    """PyBullet view matrix (world -> OpenGL camera, column-major) of a pose ``T_wc``."""
-    view = _CV_TO_GL @ np.linalg.inv(np.asarray(pose, dtype=float))
-    return view.flatten(order="F").tolist()
-
-
-def projection_matrix(K: Intrinsics, near: float, far: float) -> list[float]:
-    """PyBullet projection matrix (column-major) of pinhole intrinsics.
-
-    TinyRenderer maps NDC [-1, 1] onto [0, width] x [0, height] window units (y up) and
-    samples image column u at window x = u and image row v at window y = height - 1 - v (the
-    rows come back top first). The principal point is placed for that sampling, so the optical
-    axis lands exactly on pixel (cx, cy) as in :meth:`Intrinsics.project`.
-    """
-    w, h = K.width, K.height
-    P = np.zeros((4, 4))
-    P[0, 0] = 2.0 * K.fx / w
-    P[0, 2] = 1.0 - 2.0 * K.cx / w
-    P[1, 1] = 2.0 * K.fy / h
-    P[1, 2] = 2.0 * (K.cy + 1.0) / h - 1.0
-    P[2, 2] = -(far + near) / (far - near)
-    P[2, 3] = -2.0 * far * near / (far - near)
-    P[3, 2] = -1.0
-    return P.flatten(order="F").tolist()
-
-
 class GlobePyBulletSimulator(GlobeCamera):
     """Free 6-DOF camera around a textured sphere mesh rendered by PyBullet's TinyRenderer."""
 
@@ -179,24 +151,9 @@ class GlobePyBulletSimulator(GlobeCamera):
     def render(self) -> Frame:
         if self._client < 0:
             raise RuntimeError("globe_pybullet: render() after close()")
-        K = self._intrinsics
-        _, _, rgba, _, seg = self._p.getCameraImage(
-            K.width,
-            K.height,
-            viewMatrix=view_matrix(self._pose),
-            projectionMatrix=self._projection,
-            shadow=0,
-            lightAmbientCoeff=1.0,
-            lightDiffuseCoeff=0.0,
-            lightSpecularCoeff=0.0,
-            renderer=self._p.ER_TINY_RENDERER,
-            physicsClientId=self._client,
+        return render_unlit(
+            self._p, self._client, self._intrinsics, self._pose, self._projection, self._body
         )
-        rgba = np.asarray(rgba, dtype=np.uint8).reshape(K.height, K.width, 4)
-        mask = np.asarray(seg).reshape(K.height, K.width) == self._body
-        image = np.ascontiguousarray(rgba[..., :3])
-        image[~mask] = 0
-        return Frame(image, mask)
 
     def close(self) -> None:
         if self._client >= 0:
