@@ -29,7 +29,6 @@ from framework.rig import Rig
 from framework.runner import RunInfo, Servo
 from framework.schema import Config, validate
 from framework.strategy import Navigation
-from framework.study import parse_model, run_study
 from framework.tasks import random_pair
 from framework.trace import Tracer
 from framework.training import criteria_settings, load_training
@@ -229,6 +228,8 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
 
 
 def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
+    from framework.study import parse_model, run_study  # scipy.stats: only for the study
+
     cache = Cache(cfg.cache_dir)
     for spec in cfg.study.models:
         registry.get("estimator", parse_model(spec)[0])

@@ -12,23 +12,27 @@ converges at all; the planner's cost combines both (:class:`framework.estimator.
 
 Trained models are cached under ``runs/cache/models/`` as plain state dicts with the
 normalisation constants and a format version, and loaded with ``torch.load(weights_only=True)``:
-a model file never runs code.
+a model file never runs code. torch is imported when a network is trained or used, not when the
+plugin is registered: runs that need no network (and every sweep worker) start faster.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
-from torch import nn
 
 from framework import hookimpl
 from framework.cache import Cache, digest
 from framework.dataset import TrainingData
 from framework.errors import UserError
 from framework.estimator import Estimate, Estimator, check_inputs, design_matrix
+
+if TYPE_CHECKING:
+    import torch
+    from torch import nn
 
 FORMAT = 4
 
@@ -46,6 +50,8 @@ class MLPConfig:
 
 
 def network(n_inputs: int, hidden: int) -> nn.Module:
+    from torch import nn
+
     return nn.Sequential(nn.Linear(n_inputs, hidden), nn.Tanh(), nn.Linear(hidden, 1))
 
 
@@ -58,6 +64,8 @@ def train(
     loss_fn: nn.Module,
 ) -> nn.Module:
     """Back-propagation (Adam, full batch) with early stopping on the validation loss."""
+    import torch
+
     torch.manual_seed(cfg.seed)
     net = network(x.shape[1], cfg.hidden)
     optimiser = torch.optim.Adam(
@@ -95,6 +103,9 @@ class MLPEstimator(Estimator):
 
     @classmethod
     def fit(cls, cfg: MLPConfig, data: TrainingData) -> MLPEstimator:
+        import torch
+        from torch import nn
+
         ranges = data.ranges
         X = design_matrix(data.train.f, data.train.c, ranges, cfg.inputs)
         x_mean, x_std = X.mean(axis=0), np.maximum(X.std(axis=0), 1e-9)
@@ -129,6 +140,8 @@ class MLPEstimator(Estimator):
         )
 
     def estimate(self, f, c, starts=None) -> Estimate:
+        import torch
+
         X = design_matrix(f, c, self.ranges, self.inputs)
         x = torch.tensor((X - self.x_mean) / self.x_std, dtype=torch.float32)
         with torch.no_grad():
@@ -137,6 +150,8 @@ class MLPEstimator(Estimator):
         return Estimate(np.maximum(time, 0.0), success, self.budget)
 
     def save(self, path: Path) -> None:
+        import torch
+
         torch.save(
             {
                 "format": FORMAT,
@@ -155,6 +170,8 @@ class MLPEstimator(Estimator):
 
     @classmethod
     def load(cls, path: Path) -> MLPEstimator:
+        import torch
+
         try:
             state = torch.load(path, weights_only=True)
         except Exception as exc:
