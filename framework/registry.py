@@ -34,19 +34,6 @@ _HOOKS = {
     "estimator": "register_estimators",
     "strategy": "register_strategies",
 }
-#: The in-tree plugins, by entry-point name (the same names as in pyproject.toml).
-BUILTIN = {
-    "globe": "plugins.simulators.globe",
-    "globe_pybullet": "plugins.simulators.globe_pybullet",
-    "opencv_features": "plugins.extractors.opencv_features",
-    "fixed": "plugins.strategies.fixed",
-    "cost_optimal": "plugins.strategies.cost_optimal",
-    "distance": "plugins.strategies.distance",
-    "static": "plugins.strategies.static",
-    "mlp": "plugins.estimators.mlp",
-    "linear": "plugins.estimators.linear",
-    "oracle": "plugins.estimators.oracle",
-}
 
 
 @dataclass(frozen=True)
@@ -152,8 +139,9 @@ def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> 
 
 
 def plugin_manager(extra: list[object] | None = None) -> pluggy.PluginManager:
-    """A plugin manager with the hook specs, every entry-point plugin, the in-tree plugins and
-    ``extra`` plugin objects (for tests and embedding).
+    """A plugin manager with the hook specs, every entry-point plugin (the in-tree plugins are
+    entry points of this project's own package, ``pyproject.toml``) and ``extra`` plugin
+    objects (for tests and embedding).
 
     A plugin that fails to import is a :class:`PluginNotFound` naming it and its package, not
     a traceback from deep inside the loader.
@@ -173,9 +161,6 @@ def plugin_manager(extra: list[object] | None = None) -> pluggy.PluginManager:
         pm.register(plugin, name=ep.name)
         if ep.dist is not None:
             _DISTS[id(plugin)] = f"{ep.dist.name} {ep.dist.version}"
-    for name, module in BUILTIN.items():
-        if pm.get_plugin(name) is None:
-            pm.register(importlib.import_module(module), name=name)
     for plugin in extra or []:
         pm.register(plugin)
     return pm
