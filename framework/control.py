@@ -26,6 +26,9 @@ class ControlSettings:
     probe_rotation_deg: float = 3.0
     max_translation: float = 0.05  # x wd per control period
     max_rotation_deg: float = 4.0  # per control period
+    #: weigh each moment's residual by the inverse norm of its row of L when fewer motions
+    #: than moments are achievable (see :meth:`Controller.offset`)
+    normalise_rows: bool = True
 
 
 def probe_directions(
@@ -120,11 +123,23 @@ class Controller:
         if self.settings.interaction == "diagonal":
             L = np.diag(np.diag(L))
         B = self.basis()
-        return B @ np.linalg.pinv(L @ B)
+        if not self.settings.normalise_rows or B.shape[1] == L.shape[0]:
+            return B @ np.linalg.pinv(L @ B)
+        w = 1.0 / np.maximum(np.linalg.norm(L, axis=1), 1e-12)
+        return B @ np.linalg.pinv(w[:, None] * (L @ B)) * w[None, :]
 
     def offset(self, L: np.ndarray, error: np.ndarray) -> np.ndarray:
         """First-order estimate of the camera displacement from the reference view,
-        ``B (L B)^+ e``, in metres and radians (used for the image-based stop rule)."""
+        ``B (L B)^+ e``, in metres and radians (used for the image-based stop rule).
+
+        With fewer achievable motions than moments (an arm, ``B`` 6 x k, k < 6) this is a
+        least-squares fit, and the moments come in different units: f_z, a mean SIFT scale,
+        moves about a hundredth as much as the centroid for the same motion, so an unweighted
+        fit spends the f_z residual for free (on the semi-cylinder it backed the camera away
+        from the wall to fit f_x instead of orbiting). With ``normalise_rows`` each row of
+        ``L B`` and of ``e`` is divided by the norm of that row of L, the moment's change per
+        unit of motion: ``B (W L B)^+ W e``. With all six motions the fit is exact and ``W``
+        changes nothing; it is then left out."""
         return self._pinv(L) @ error
 
     def twist(self, L: np.ndarray, error: np.ndarray) -> np.ndarray:

@@ -28,6 +28,9 @@ class ControllerConfig:
     probe_rotation_deg: float = 3.0
     max_translation: float = 0.05
     max_rotation_deg: float = 4.0
+    #: fewer achievable motions than moments (an arm): weigh each moment's residual by the
+    #: inverse norm of its row of L (framework.control.Controller.offset)
+    normalise_rows: bool = True
     tolerance_translation: float = 0.006
     tolerance_rotation_deg: float = 0.3
     settle_steps: int = 3

@@ -124,6 +124,19 @@ def test_controller_stays_in_the_achievable_subspace_and_converges():
     np.testing.assert_allclose(other.twist(L, e0), twist, atol=1e-12)
 
 
+def test_an_arm_law_does_not_depend_on_the_units_of_the_moments():
+    """With fewer motions than moments the law is a least-squares fit. Measuring one moment in
+    other units (f_z, a mean scale, in pixels instead of focal lengths) must not change the
+    twist: each row is weighed by its sensitivity. Unweighted, the fit changes."""
+    L, B = coupled_matrix(), arm_basis()
+    e = L @ (B @ np.array([0.01, -0.02, 0.01, 0.03, 0.02])) + np.array([0, 0, 2e-3, 0, 0, 1e-2])
+    units = np.diag([1.0, 1.0, 300.0, 1.0, 1.0, 1.0])
+    weighted = Controller(ControlSettings(), working_distance=0.2, basis=lambda: B)
+    np.testing.assert_allclose(weighted.offset(units @ L, units @ e), weighted.offset(L, e))
+    plain = Controller(ControlSettings(normalise_rows=False), working_distance=0.2, basis=lambda: B)
+    assert not np.allclose(plain.offset(units @ L, units @ e), plain.offset(L, e), atol=1e-4)
+
+
 def test_probes_follow_the_basis_and_the_fit_uses_the_motions_produced():
     L, B = coupled_matrix(), arm_basis()
     P = probe_directions(B, 0.008, np.radians(3.0))

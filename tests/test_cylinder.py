@@ -25,6 +25,20 @@ def sim(tmp_path_factory):
     s.close()
 
 
+@pytest.fixture(scope="module")
+def sim5(tmp_path_factory):
+    """The arm with all five joints in the control (``keep_level=False``)."""
+    cache = tmp_path_factory.mktemp("cylinder_cache5")
+    s = CylinderSimulator(CylinderConfig(keep_level=False), cache)
+    yield s
+    s.close()
+
+
+def elevation(pose: np.ndarray) -> float:
+    """Elevation of the optical axis, radians."""
+    return float(np.arcsin(np.clip(pose[2, 2], -1.0, 1.0)))
+
+
 def test_urdf_forward_kinematics_put_the_camera_where_the_grid_expects(sim):
     cfg = sim.cfg
     grid = sim.reference_grid()
@@ -57,15 +71,18 @@ def test_urdf_forward_kinematics_put_the_camera_where_the_grid_expects(sim):
     np.testing.assert_allclose(pose[:3, :3], [[0, 0, 1], [-1, 0, 0], [0, -1, 0]], atol=1e-6)
 
 
-def test_differential_kinematics_follow_a_commanded_twist(sim):
+@pytest.mark.parametrize("arm", ["sim", "sim5"])
+def test_differential_kinematics_follow_a_commanded_twist(arm, request):
+    sim = request.getfixturevalue(arm)
+    k = 4 if sim.cfg.keep_level else 5
     rng = np.random.default_rng(0)
     for view in sim.reference_grid()[::17]:
         sim.set_pose(view.pose)
         start = sim.get_pose()
         B = sim.twist_basis()
-        assert B.shape == (6, 5) and np.linalg.matrix_rank(B) == 5
+        assert B.shape == (6, k) and np.linalg.matrix_rank(B) == k
         # about the largest motion of one control period (1 cm, 4 degrees)
-        twist = B @ rng.normal(scale=0.01, size=5)
+        twist = B @ rng.normal(scale=0.01, size=k)
         sim.apply_twist(twist)
         produced = relative_twist(start, sim.get_pose())
         scale = np.hypot(
@@ -78,7 +95,25 @@ def test_differential_kinematics_follow_a_commanded_twist(sim):
         np.testing.assert_allclose(sim.get_pose(), apply_twist(start, twist), atol=5e-4)
 
 
-def test_the_missing_degree_of_freedom_is_left_out(sim):
+def test_the_level_arm_keeps_the_optical_axis_level(sim):
+    """With keep_level the four achievable motions leave the axis' elevation unchanged, and
+    any commanded twist, a pitch included, is produced only as far as it keeps the axis level."""
+    rng = np.random.default_rng(4)
+    sim.set_pose(sim.reference_grid()[20].pose)
+    for _ in range(30):
+        B = sim.twist_basis()
+        pose = sim.get_pose()
+        # d(elevation)/dt = omega_world . (z_c x z_world): zero along every basis twist
+        omega_world = pose[:3, :3] @ B[3:]
+        assert np.abs(np.cross(pose[:3, 2], [0.0, 0.0, 1.0]) @ omega_world).max() < 1e-6
+        sim.apply_twist(np.concatenate((rng.normal(scale=0.005, size=3), [0.05, 0.02, 0.03])))
+        assert elevation(sim.get_pose()) == pytest.approx(0.0, abs=1e-6)
+    pose = sim.random_pose(rng)
+    assert elevation(pose) == pytest.approx(0.0, abs=1e-6)
+
+
+def test_the_missing_degree_of_freedom_is_left_out(sim5):
+    sim = sim5
     """A sideways translation with no yaw is not a motion of the arm: it is produced only as
     far as the five joints allow (its least-squares part), never by tearing the camera off."""
     view = sim.reference_grid()[40]
@@ -229,9 +264,10 @@ def test_short_cylinder_run_converges(run_task):
     assert {"/world/scene/semi_cylinder", "/world/robot", "/world/robot/joints"} <= paths
 
 
-def test_teach_in_interaction_matrix_is_five_dimensional(sim):
+def test_teach_in_interaction_matrix_is_five_dimensional(sim5):
     """Teach-in probes the five motions the arm makes and fits L on the motions produced:
     L is zero on the sixth, and L B has full rank."""
+    sim = sim5
     from framework.control import ControlSettings
     from framework.matching import Matcher, MatcherSettings
     from framework.views import teach_view
@@ -246,3 +282,25 @@ def test_teach_in_interaction_matrix_is_five_dimensional(sim):
     assert s[-1] < 1e-9 * s[0]  # zero on the one motion the arm cannot make
     sim.set_pose(view.pose)
     assert np.linalg.matrix_rank(L @ sim.twist_basis()) == 5
+
+
+def test_one_row_down_converges_with_the_level_arm(run_task):
+    """One row (5 cm) down from the top-left view: the moments cannot tell a pitch from the
+    vertical shift it compensates, so an arm allowed to pitch drifts off; held level it
+    arrives."""
+    result, _ = run_task(
+        [
+            "+experiment=cylinder",
+            "strategy=fixed",
+            "simulator.columns=2",
+            "simulator.rows=2",
+            "task.start=r0_c00",
+            "task.goal=r1_c00",
+            "controller.max_iterations=150",
+            "recording.enabled=false",
+            "workers=1",
+        ]
+    )
+    assert result["status"] == "converged", result["reason"]
+    assert result["final_error"]["translation_m"] < 0.002
+    assert result["final_error"]["rotation_deg"] < 1.0

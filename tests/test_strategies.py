@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from strategy_fixtures import Scene, chain_graph
 
+from framework.errors import ConfigError
 from plugins.strategies.cost_optimal import CostOptimalConfig, CostOptimalStrategy
 from plugins.strategies.distance import DistanceConfig, DistanceStrategy
 from plugins.strategies.fixed import FixedStrategy
@@ -152,6 +153,42 @@ def test_distance_never_moves_away_from_the_goal():
     assert current in ("a", "b")
     scene.counts.update(a=0, b=0, s=300)
     assert strategy.select(scene.observe(1, current)) == current
+
+
+def dead_end() -> Scene:
+    """s - a - b - g along the top, and d below s and nearer the goal in a straight line, but
+    joined only to s (the bottom of the cylinder's feature-poor stretch)."""
+    ids = ["s", "a", "b", "g", "d"]
+    positions = [(0, 1, 0), (1, 1, 0), (2, 1, 0), (3, 0, 0), (1.5, 0, 0)]
+    pairs = {("s", "a"): 1.0, ("a", "b"): 1.0, ("b", "g"): 1.0, ("s", "d"): 1.0}
+    return Scene(ids, positions, chain_graph(ids, pairs, "g"), "g")
+
+
+@pytest.mark.parametrize("metric, first", [("path", "a"), ("straight", "d")])
+def test_distance_along_the_view_graph_avoids_a_dead_end(metric, first):
+    scene = dead_end()
+    scene.nav.estimator = None
+    scene.counts.update(s=200, a=50, d=50)
+    strategy = DistanceStrategy(DistanceConfig(every=1, neighbourhood=1, metric=metric))
+    assert strategy.start(scene.nav) == first
+    if metric == "straight":  # at d nothing nearer the goal is in sight: stuck for good
+        scene.counts.update(s=50, a=0, b=0, d=200)
+        assert strategy.select(scene.observe(1, "d", settled=True)) == "d"
+
+
+def test_distance_needs_the_minimal_number_of_matches():
+    scene = diamond()
+    scene.nav.estimator = None
+    scene.counts.update(s=200, a=12, b=30, g=0)
+    # a is nearer the goal but seen with 12 matches: below min_matches, b is taken
+    scene.nav.views["a"].pose[:3, 3] = (1.0, 0.99, 0.0)
+    strategy = DistanceStrategy(DistanceConfig(every=1, neighbourhood=0, min_matches=20))
+    assert strategy.start(scene.nav) == "b"
+
+
+def test_distance_rejects_an_unknown_metric():
+    with pytest.raises(ConfigError, match="strategy.metric: 'euclid'; allowed: path, straight"):
+        DistanceStrategy(DistanceConfig(metric="euclid"))
 
 
 def test_fixed_servoes_to_the_goal_only():

@@ -6,6 +6,7 @@ probe_translation: 0.04      # finite-difference step for L
 probe_rotation_deg: 3.0
 max_translation: 0.05        # twist saturation per control period (one common factor)
 max_rotation_deg: 4.0
+normalise_rows: true        # arms (fewer motions than moments): weigh each moment by its row of L
 tolerance_translation: 0.006 # arrival: |L^+ e| within these for settle_steps cycles
 tolerance_rotation_deg: 0.3
 settle_steps: 3

@@ -16,3 +16,4 @@ col_step_deg: 10.0
 row_step: 0.05       # metres
 damping: 0.01        # damped least squares (differential kinematics)
 substeps: 4          # integration steps of the joint velocities per control period
+keep_level: true     # hold the optical axis level (the moments cannot observe pitch here)

@@ -25,6 +25,14 @@ along the tool axis. The camera is wherever the arm's forward kinematics put it
   parallel pitch axes the arm cannot translate sideways and yaw about the vertical
   independently (the base yaw couples them), so the controller and teach-in work in these five
   directions (see :class:`framework.control.Controller`), as the paper's 5-DOF control does.
+  With ``keep_level`` (the default) the optical axis stays level, as at every reference view:
+  the sum of the three pitch joints, the axis' elevation, is held, and the control runs in the
+  remaining four directions. The moments of eq. 1-3 barely see a pitch combined with the
+  vertical shift that keeps the image centre on the same wall point (a rotation about that
+  point): with a 60 degree field of view its only trace is the perspective distortion in
+  f_alpha, about 1% of the shift's effect, below the noise of a changing matched set. Allowed
+  to pitch, the controller drifts along that direction (to 30-45 degrees) and loses the wall
+  even one row (5 cm) away; held level, the same transitions converge to below a millimetre.
 
 Reference views: a ``rows`` x ``columns`` grid (15 x 6 in the paper), ``col_step_deg`` (10)
 apart around the axis and ``row_step`` (5 cm) apart vertically, centred on the wall, each
@@ -97,6 +105,12 @@ class CylinderConfig:
     #: integration steps within one control period.
     damping: float = 0.01
     substeps: int = 4
+    #: Keep the optical axis level (the three pitch joints' sum fixed), as at every reference
+    #: view: the control then runs in the 4 camera motions that keep it level. The moments
+    #: cannot tell the fifth, a pitch with the matching vertical shift, from standing still
+    #: (measured at r1_c00: 4.3 cm and 11.5 degrees off left |f(I)| < 0.004), so a controller
+    #: allowed to pitch drifts along it and loses the wall; false: all five joints.
+    keep_level: bool = True
 
 
 def urdf_path() -> Path:
@@ -199,6 +213,19 @@ def validate(cfg: CylinderConfig) -> None:
         raise ConfigError("simulator.damping must be > 0 and simulator.substeps >= 1")
     if cfg.texture_width < 64:
         raise ConfigError("simulator.texture_width must be at least 64 pixels")
+
+
+def level(pose: np.ndarray) -> np.ndarray:
+    """``pose`` turned by the smallest rotation that makes its optical axis horizontal."""
+    z = pose[:3, 2]
+    horizontal = np.array([z[0], z[1], 0.0])
+    if np.linalg.norm(horizontal) < 1e-9:
+        raise ValueError("a camera looking straight up or down has no level pose")
+    horizontal /= np.linalg.norm(horizontal)
+    axis = np.cross(z, horizontal)
+    angle = np.arctan2(np.linalg.norm(axis), z @ horizontal)
+    turn = Rotation.from_rotvec(axis / max(np.linalg.norm(axis), 1e-300) * angle).as_matrix()
+    return make_pose(turn @ pose[:3, :3], pose[:3, 3])
 
 
 def view_id(row: int, col: int) -> str:
@@ -428,26 +455,46 @@ class CylinderSimulator(Simulator):
 
     def set_pose(self, pose: np.ndarray) -> None:
         """Move the arm to the reachable configuration nearest ``pose`` (inverse kinematics);
-        the camera ends where the arm's forward kinematics put it."""
-        self._solve_ik(np.asarray(pose, dtype=float))
+        the camera ends where the arm's forward kinematics put it. With ``keep_level`` the
+        pose is first levelled (:func:`level`): the arm holds the camera level."""
+        pose = np.asarray(pose, dtype=float)
+        self._solve_ik(level(pose) if self.cfg.keep_level else pose)
 
     def set_joints(self, q: np.ndarray) -> None:
         """Put the arm at joint positions ``q`` (clamped to the limits)."""
         self._set_joints(np.clip(np.asarray(q, dtype=float), self._lower, self._upper))
 
+    def _level_projection(self) -> np.ndarray:
+        """Joint velocities that keep the optical axis' elevation (the sum of the three pitch
+        joints, see :meth:`_analytic_seeds`): the projection on the null space of that sum;
+        the identity without ``keep_level``."""
+        n = len(JOINTS)
+        if not self.cfg.keep_level:
+            return np.eye(n)
+        a = np.array([0.0, 1.0, 1.0, 1.0, 0.0])
+        return np.eye(n) - np.outer(a, a) / (a @ a)
+
     def twist_basis(self) -> np.ndarray:
-        return self.camera_jacobian()
+        """The camera twists the joints produce (6 x 5), or with ``keep_level`` the four that
+        keep the optical axis level (6 x 4)."""
+        J = self.camera_jacobian()
+        if not self.cfg.keep_level:
+            return J
+        U, s, _ = np.linalg.svd(self._level_projection())
+        return J @ U[:, s > 0.5]
 
     def apply_twist(self, twist: np.ndarray, dt: float = 1.0) -> None:
         """Joint velocities ``q_dot = (J^T J + lambda^2 I)^-1 J^T twist`` (damped least squares
         on the camera-frame Jacobian, rows scaled to working distances and radians), integrated
         over ``dt`` in ``substeps`` steps. A joint that would pass its limit stops there and
-        the rest of the motion is redistributed to the free joints."""
+        the rest of the motion is redistributed to the free joints. With ``keep_level`` the
+        Jacobian is that of the joint motions keeping the optical axis level."""
         twist = np.asarray(twist, dtype=float) * dt / self.cfg.substeps
         W = self._scale()
         lam2 = self.cfg.damping**2
+        P = self._level_projection()
         for _ in range(self.cfg.substeps):
-            J = W[:, None] * self.camera_jacobian()
+            J = W[:, None] * self.camera_jacobian() @ P
             goal = W * twist
             q = self._q.copy()
             free = np.ones(len(JOINTS), dtype=bool)
@@ -469,7 +516,10 @@ class CylinderSimulator(Simulator):
                 if not free.any():
                     dq = np.zeros(len(JOINTS))
                     break
-            self._set_joints(np.clip(q + dq, self._lower, self._upper))
+            # Joints clamped at a limit redistribute the motion over the free ones; keep the
+            # whole step level (a no-op unless a joint was clamped).
+            step = P @ (q + dq - self._q)
+            self._set_joints(np.clip(self._q + step, self._lower, self._upper))
 
     def render(self) -> Frame:
         if self._client < 0:
@@ -486,14 +536,17 @@ class CylinderSimulator(Simulator):
 
     def random_pose(self, rng: np.random.Generator) -> np.ndarray:
         """A reachable camera pose anywhere over the grid: a random cell position, the wall
-        distance +-10%, tilted by up to 4 degrees and rolled by up to 10, then moved to the
-        nearest configuration the arm reaches."""
+        distance +-10%, tilted by up to 4 degrees (with ``keep_level``, about the vertical
+        only) and rolled by up to 10, then moved to the nearest configuration the arm
+        reaches."""
         cfg = self.cfg
         row = rng.uniform(0.0, cfg.rows - 1)
         col = rng.uniform(0.0, cfg.columns - 1)
         pose = self.grid_pose(row, col)
         shift = make_pose(np.eye(3), [0.0, 0.0, rng.uniform(-0.1, 0.1) * cfg.distance])
         axis = np.array([*rng.normal(size=2), 0.0])
+        if cfg.keep_level:
+            axis[0] = 0.0  # the camera's x axis is horizontal at a grid pose: no pitch
         tilt = Rotation.from_rotvec(axis / np.linalg.norm(axis) * np.radians(rng.uniform(0, 4)))
         roll = Rotation.from_rotvec([0.0, 0.0, np.radians(rng.uniform(-10.0, 10.0))])
         self.set_pose(pose @ shift @ make_pose((tilt * roll).as_matrix(), np.zeros(3)))

@@ -1,20 +1,37 @@
 """``distance``: switch to the view nearest the goal pose once it is seen (section IV).
 
 Knows what the image-based strategies do not: the poses of the reference views. Every
-``every``-th cycle, among the views around the current one that share at least n_min features
-with the current image, it takes the one whose camera position is nearest the goal's, if that
-is nearer than the current view. It ignores the number and quality of the matched features:
-an upper bound on speed where features are plentiful, and not robust where they are not.
+``every``-th cycle, among the views around the current one that share at least ``min_matches``
+features with the current image ("once the minimal number of visual features is perceived"),
+it takes the one whose camera position is nearest the goal's, if that is nearer than the
+current view. It ignores the quality of the matched features: an upper bound on speed where
+features are plentiful, and not robust where they are not.
+
+The distance to the goal is, by default (``metric: path``), the task-space length of the
+shortest route to the goal through the view graph: the camera positions of neighbouring
+reference views are known, so is the length of every route through them. ``metric: straight``
+takes the straight line to the goal pose instead; it walks into dead ends. On the semi-cylinder
+it went down to the bottom row inside the feature-poor stretch (r5_c03), whose only neighbours
+are the views above it, and stayed there for the whole run.
+
+The minimal number is the view graph's edge threshold (``graph.min_shared``, the number the
+framework deems enough to servo on) unless set: with n_min (5) the strategy jumps to any view
+five features reach. On the semi-cylinder it then went three rows down into the feature-poor
+ground (r2_c01 -> r5_c02) and was lost in 20 iterations.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import networkx as nx
 import numpy as np
 
 from framework import hookimpl
+from framework.errors import ConfigError
 from framework.strategy import Navigation, Observation, Strategy
+
+METRICS = ("path", "straight")
 
 
 @dataclass
@@ -22,26 +39,53 @@ class DistanceConfig:
     every: int = 5
     #: graph distance around the current view searched for candidates (0: every view)
     neighbourhood: int = 1
+    #: matches a view needs with the current image to be a candidate (the config sets it to
+    #: the graph's edge threshold; at least n_min in any case)
+    min_matches: int = 5
+    #: distance to the goal: ``path`` through the view graph, or the ``straight`` line
+    metric: str = "path"
 
 
 class DistanceStrategy(Strategy):
     """Greedy in task space: the visible view nearest the goal pose."""
 
     def __init__(self, cfg: DistanceConfig):
+        if cfg.metric not in METRICS:
+            raise ConfigError(f"strategy.metric: '{cfg.metric}'; allowed: {', '.join(METRICS)}")
         self.cfg = cfg
         self.diagnostics: dict[str, float] = {}
+        self._to_goal: dict[str, float] = {}
+
+    def _position(self, view: str) -> np.ndarray:
+        return self.nav.views[view].pose[:3, 3]
+
+    def _route_lengths(self, nav: Navigation) -> dict[str, float]:
+        """Task-space length of the shortest route from every view to the goal, over the
+        view graph's edges (Dijkstra on the reversed graph, edges as long as the distance
+        between the two views' camera positions)."""
+        g = nav.graph.g
+
+        def length(a: str, b: str, _: dict) -> float:
+            return float(np.linalg.norm(self._position(a) - self._position(b)))
+
+        return nx.single_source_dijkstra_path_length(g.reverse(copy=False), nav.goal, weight=length)
 
     def _distance(self, view: str) -> float:
-        goal = self.nav.views[self.nav.goal].pose[:3, 3]
-        return float(np.linalg.norm(self.nav.views[view].pose[:3, 3] - goal))
+        if self.cfg.metric == "path":
+            return float(self._to_goal.get(view, np.inf))
+        return float(np.linalg.norm(self._position(view) - self._position(self.nav.goal)))
 
     def _nearest(self, features, views) -> str | None:
-        seen = [c.view for c in self.nav.candidates(features, views)]
+        found = self.nav.candidates(features, views)
+        seen = [c.view for c in found if c.matches >= self.cfg.min_matches]
         # min() keeps the first of equally near views: the grid order, not feature quality
+        seen = [v for v in seen if np.isfinite(self._distance(v))]
         return min(seen, key=self._distance) if seen else None
 
     def start(self, nav: Navigation) -> str:
         self.nav = nav
+        if self.cfg.metric == "path":
+            self._to_goal = self._route_lengths(nav)
         area = nav.around(nav.locate(nav.start_features), self.cfg.neighbourhood)
         view = self._nearest(nav.start_features, area)
         if view is None:
