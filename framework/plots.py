@@ -157,6 +157,9 @@ def plot_routes(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, p
     # Views all around the scene: an equal-area world map (Hammer), on which the poles are
     # points, so paths over them stay continuous; a local grid: plain angles, zoomed in.
     world = np.ptp(grid_xy[:, 0]) > 270 or np.ptp(grid_xy[:, 1]) > 120
+    # Cameras inside looking out (the semi-cylinder): azimuth grows to the left, so the grid
+    # reads as the cameras see the wall (upper left is upper left).
+    inside = np.mean([(p[:3, 3] - centre) @ p[:3, 2] for p in views.values()]) > 0
     unit = np.radians if world else np.asarray
     grid_xy = unit(grid_xy)
     where = dict(zip(ids, grid_xy, strict=True))
@@ -189,6 +192,8 @@ def plot_routes(jobs: Sequence[Job], labels: dict[str, str], palette: Palette, p
             ax.grid(True, lw=0.3)
         else:
             ax.margins(0.08)
+            if inside:
+                ax.invert_xaxis()
         ax.tick_params(labelsize=6)
         if k % cols == 0:
             ax.set_ylabel("elevation (deg)", fontsize=8)
