@@ -284,23 +284,30 @@ def test_teach_in_interaction_matrix_is_five_dimensional(sim5):
     assert np.linalg.matrix_rank(L @ sim.twist_basis()) == 5
 
 
-def test_one_row_down_converges_with_the_level_arm(run_task):
-    """One row (5 cm) down from the top-left view: the moments cannot tell a pitch from the
-    vertical shift it compensates, so an arm allowed to pitch drifts off; held level it
-    arrives."""
+@pytest.mark.parametrize("level", [True, False])
+def test_one_row_down_converges_with_the_level_arm(run_task, level):
+    """One row (5 cm) down: the moments cannot tell a pitch from the vertical shift it
+    compensates. Held level, the arm arrives; allowed to pitch (all five joints), it drifts
+    along that direction and is still a centimetre off after 150 cycles."""
     result, _ = run_task(
         [
             "+experiment=cylinder",
             "strategy=fixed",
             "simulator.columns=2",
             "simulator.rows=2",
+            f"simulator.keep_level={str(level).lower()}",
             "task.start=r0_c00",
             "task.goal=r1_c00",
             "controller.max_iterations=150",
             "recording.enabled=false",
             "workers=1",
-        ]
+        ],
+        name=f"level_{level}",
     )
-    assert result["status"] == "converged", result["reason"]
-    assert result["final_error"]["translation_m"] < 0.002
-    assert result["final_error"]["rotation_deg"] < 1.0
+    if level:
+        assert result["status"] == "converged", result["reason"]
+        assert result["final_error"]["translation_m"] < 0.002
+        assert result["final_error"]["rotation_deg"] < 1.0
+    else:
+        assert result["status"] != "converged"
+        assert result["final_error"]["translation_m"] > 0.005
