@@ -13,7 +13,7 @@ from conftest import compose_config
 
 import framework.dataset as dataset_module
 from framework.cache import Cache
-from framework.errors import UserError
+from framework.errors import ConfigError, UserError
 from framework.estimator import Start
 from framework.registry import load_registry
 from framework.rig import Rig
@@ -21,7 +21,7 @@ from framework.schema import validate
 from framework.training import load_training, trained_transition, training_plan
 from framework.transition import run_transition
 from framework.views import teach
-from plugins.estimators.mlp import MLPConfig, MLPEstimator
+from plugins.estimators.mlp import FORMAT, MLPConfig, MLPEstimator, create
 
 SMALL = [
     "+experiment=sphere_cost",
@@ -162,12 +162,14 @@ def test_expected_cost_counts_the_failed_attempts():
     np.testing.assert_array_equal(est.expected, [10.0, 90.0, np.inf])
 
 
-def test_model_file_round_trip_and_safe_loading(small, tmp_path):
+@pytest.mark.parametrize("target", ["iterations", "log1p"])
+def test_model_file_round_trip_and_safe_loading(small, tmp_path, target):
     _, _, data = small
-    model = MLPEstimator.fit(MLPConfig(max_epochs=300), data)
+    model = MLPEstimator.fit(MLPConfig(max_epochs=300, target=target), data)
     path = tmp_path / "model.pt"
     model.save(path)
     loaded = MLPEstimator.load(path)
+    assert loaded.target == target
     a, b = loaded.estimate(data.test.f, data.test.c), model.estimate(data.test.f, data.test.c)
     np.testing.assert_allclose(a.time, b.time)
     np.testing.assert_allclose(a.success, b.success)
@@ -175,12 +177,20 @@ def test_model_file_round_trip_and_safe_loading(small, tmp_path):
     state = torch.load(path, weights_only=True)
     state["format"] = 99
     torch.save(state, tmp_path / "future.pt")
-    with pytest.raises(UserError, match=r"has format 99, this version reads format 4"):
+    with pytest.raises(UserError, match=rf"has format 99, this version reads format {FORMAT}"):
         MLPEstimator.load(tmp_path / "future.pt")
     # a file that would run code when unpickled is refused
     (tmp_path / "evil.pt").write_bytes(pickle.dumps(Evil()))
     with pytest.raises(UserError, match="cannot be read safely"):
         MLPEstimator.load(tmp_path / "evil.pt")
+
+
+def test_mlp_refuses_an_unknown_target_before_training():
+    def training():
+        raise AssertionError("no training data may be needed to refuse the config")
+
+    with pytest.raises(ConfigError, match="estimator.target: 'log'"):
+        create(MLPConfig(target="log"), training)
 
 
 class Evil:

@@ -5,5 +5,6 @@ hidden: 16
 learning_rate: 0.01
 max_epochs: 3000
 patience: 200
-weight_decay: 0.0
+weight_decay: 0.01     # L2 penalty (Adam) of both networks
+target: iterations   # the time network's scale: iterations (the cost) or log1p
 seed: 0

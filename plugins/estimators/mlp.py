@@ -1,14 +1,18 @@
 """``mlp``: the paper's network, a multilayer perceptron with 16 hidden neurons (section III-B).
 
-Trained with back-propagation (Adam, full batch) on standardised inputs — the normalised feature
-errors (eq. 4), and with ``inputs=f+c`` the control criteria (eq. 5-9) too — to predict the
-iterations still needed, on the converged training runs, with early stopping on the
-validation runs. The target is ``log(1 + iterations)``: the spread of the time to convergence
-grows with the time itself (an exponential decay to a threshold, with SIFT noise on the way),
-and on the log scale the squared error weighs short and long transitions alike (on the globe:
-r on held-out runs 0.82 against 0.81 on the plain scale). A second network of the same shape,
-trained with the cross-entropy loss on every training run, predicts whether a transition
-converges at all; the planner's cost combines both (:class:`framework.estimator.Estimate`).
+Trained with back-propagation (Adam, full batch, weight decay) on standardised inputs — the
+normalised feature errors (eq. 4), and with ``inputs=f+c`` the control criteria (eq. 5-9)
+too — to predict the iterations still needed, normalised by the largest in the training data
+as the paper's costs (Table II), on the converged training runs, with early stopping on the
+validation runs. The target is the cost itself (``target: iterations``): what Pearson's r
+(eq. 10) and the planner's expected cost are about; ``target: log1p`` fits
+``log(1 + iterations)`` instead. Weight decay keeps the network from learning the few dozen
+training runs by heart: on the globe (two datasets of 200 runs, 12 splits by run x 2 network
+seeds), r of the f+c network on held-out runs is 0.78 with the log target and no decay, 0.83
+on the plain scale, 0.84 with weight decay 0.01 (the linear baseline: 0.84). A second
+network of the same shape, trained with the cross-entropy loss on every training run,
+predicts whether a transition converges at all; the planner's cost combines both
+(:class:`framework.estimator.Estimate`).
 
 Trained models are cached under ``runs/cache/models/`` as plain state dicts with the
 normalisation constants and a format version, and loaded with ``torch.load(weights_only=True)``:
@@ -27,14 +31,14 @@ import numpy as np
 from framework import hookimpl
 from framework.cache import Cache, digest
 from framework.dataset import TrainingData
-from framework.errors import UserError
+from framework.errors import ConfigError, UserError
 from framework.estimator import Estimate, Estimator, check_inputs, design_matrix
 
 if TYPE_CHECKING:
     import torch
     from torch import nn
 
-FORMAT = 4
+FORMAT = 5
 
 
 @dataclass
@@ -45,8 +49,24 @@ class MLPConfig:
     max_epochs: int = 3000
     #: epochs without improvement of the validation loss before training stops
     patience: int = 200
-    weight_decay: float = 0.0
+    #: L2 penalty of Adam on every weight and bias (both networks)
+    weight_decay: float = 0.01
+    #: "iterations": the normalised cost; "log1p": log(1 + iterations), normalised
+    target: str = "iterations"
     seed: int = 0
+
+
+#: the scale the time network learns the iterations on: (forward, inverse)
+TARGETS = {
+    "iterations": (lambda y: np.asarray(y, dtype=float), lambda z: z),
+    "log1p": (np.log1p, np.expm1),
+}
+
+
+def check_target(target: str) -> str:
+    if target not in TARGETS:
+        raise ConfigError(f"estimator.target: '{target}'; allowed: {', '.join(TARGETS)}")
+    return target
 
 
 def network(n_inputs: int, hidden: int) -> nn.Module:
@@ -95,8 +115,11 @@ def train(
 class MLPEstimator(Estimator):
     """The trained networks and the constants that turn f(I), c(I) into their inputs."""
 
-    def __init__(self, inputs, net, success_net, x_mean, x_std, y_scale, ranges, hidden, budget):
+    def __init__(
+        self, inputs, net, success_net, x_mean, x_std, y_scale, ranges, hidden, budget, target
+    ):
         self.inputs, self.hidden, self.budget = inputs, hidden, float(budget)
+        self.target = check_target(target)
         self.net, self.success_net = net.eval(), success_net.eval()
         self.x_mean, self.x_std = np.asarray(x_mean), np.asarray(x_std)
         self.y_scale, self.ranges = float(y_scale), np.asarray(ranges)
@@ -118,13 +141,14 @@ class MLPEstimator(Estimator):
             return torch.tensor(np.asarray(y, dtype=float), dtype=torch.float32)[:, None]
 
         done, done_val = data.train.converged(), data.validation.converged()
-        y_scale = max(float(np.log1p(done.label).max()), 1.0)
+        forward = TARGETS[check_target(cfg.target)][0]
+        y_scale = max(float(forward(done.label).max()), 1.0)
         net = train(
             cfg,
             inputs(done),
-            column(np.log1p(done.label) / y_scale),
+            column(forward(done.label) / y_scale),
             inputs(done_val),
-            column(np.log1p(done_val.label) / y_scale),
+            column(forward(done_val.label) / y_scale),
             nn.MSELoss(),
         )
         success_net = train(
@@ -136,7 +160,16 @@ class MLPEstimator(Estimator):
             nn.BCEWithLogitsLoss(),
         )
         return cls(
-            cfg.inputs, net, success_net, x_mean, x_std, y_scale, ranges, cfg.hidden, data.budget
+            cfg.inputs,
+            net,
+            success_net,
+            x_mean,
+            x_std,
+            y_scale,
+            ranges,
+            cfg.hidden,
+            data.budget,
+            cfg.target,
         )
 
     def estimate(self, f, c, starts=None) -> Estimate:
@@ -145,7 +178,8 @@ class MLPEstimator(Estimator):
         X = design_matrix(f, c, self.ranges, self.inputs)
         x = torch.tensor((X - self.x_mean) / self.x_std, dtype=torch.float32)
         with torch.no_grad():
-            time = np.expm1(self.net(x)[:, 0].numpy().astype(float) * self.y_scale)
+            scaled = self.net(x)[:, 0].numpy().astype(float) * self.y_scale
+            time = TARGETS[self.target][1](scaled)
             success = torch.sigmoid(self.success_net(x)[:, 0]).numpy().astype(float)
         return Estimate(np.maximum(time, 0.0), success, self.budget)
 
@@ -164,6 +198,7 @@ class MLPEstimator(Estimator):
                 "y_scale": self.y_scale,
                 "ranges": torch.tensor(self.ranges),
                 "budget": self.budget,
+                "target": self.target,
             },
             path,
         )
@@ -197,12 +232,14 @@ class MLPEstimator(Estimator):
             state["ranges"].numpy(),
             hidden,
             state["budget"],
+            state["target"],
         )
 
 
 def create(cfg: MLPConfig, training, cache: Cache | None = None, **_: object) -> MLPEstimator:
     """The paper's network: one hidden layer of 16 neurons, trained by back-propagation."""
     check_inputs(cfg.inputs)
+    check_target(cfg.target)
     data: TrainingData = training()
     if cache is None:
         return MLPEstimator.fit(cfg, data)
