@@ -241,6 +241,7 @@ class CylinderSimulator(Simulator):
         self._intrinsics = Intrinsics.from_fov(cfg.width, cfg.height, cfg.hfov_deg)
         self._projection = projection_matrix(self._intrinsics, 0.01, 5.0)
         self._wd = float(cfg.distance)
+        self._level_projection, self._level_basis = self._level_motions()
         # Imported here: pybullet prints a banner on import (see globe_pybullet).
         import pybullet
 
@@ -464,24 +465,22 @@ class CylinderSimulator(Simulator):
         """Put the arm at joint positions ``q`` (clamped to the limits)."""
         self._set_joints(np.clip(np.asarray(q, dtype=float), self._lower, self._upper))
 
-    def _level_projection(self) -> np.ndarray:
+    def _level_motions(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint velocities that keep the optical axis' elevation (the sum of the three pitch
-        joints, see :meth:`_analytic_seeds`): the projection on the null space of that sum;
-        the identity without ``keep_level``."""
+        joints, see :meth:`_analytic_seeds`): the projection on them (5 x 5) and an orthonormal
+        basis of them (5 x 4); the identity for both without ``keep_level``."""
         n = len(JOINTS)
         if not self.cfg.keep_level:
-            return np.eye(n)
+            return np.eye(n), np.eye(n)
         a = np.array([0.0, 1.0, 1.0, 1.0, 0.0])
-        return np.eye(n) - np.outer(a, a) / (a @ a)
+        P = np.eye(n) - np.outer(a, a) / (a @ a)
+        U, s, _ = np.linalg.svd(P)
+        return P, U[:, s > 0.5]
 
     def twist_basis(self) -> np.ndarray:
         """The camera twists the joints produce (6 x 5), or with ``keep_level`` the four that
         keep the optical axis level (6 x 4)."""
-        J = self.camera_jacobian()
-        if not self.cfg.keep_level:
-            return J
-        U, s, _ = np.linalg.svd(self._level_projection())
-        return J @ U[:, s > 0.5]
+        return self.camera_jacobian() @ self._level_basis
 
     def apply_twist(self, twist: np.ndarray, dt: float = 1.0) -> None:
         """Joint velocities ``q_dot = (J^T J + lambda^2 I)^-1 J^T twist`` (damped least squares
@@ -492,7 +491,7 @@ class CylinderSimulator(Simulator):
         twist = np.asarray(twist, dtype=float) * dt / self.cfg.substeps
         W = self._scale()
         lam2 = self.cfg.damping**2
-        P = self._level_projection()
+        P = self._level_projection
         for _ in range(self.cfg.substeps):
             J = W[:, None] * self.camera_jacobian() @ P
             goal = W * twist
@@ -581,10 +580,8 @@ class CylinderSimulator(Simulator):
         vertices = np.stack(
             (r * np.cos(theta), r * np.sin(theta), self._z0 + (self._z1 - self._z0) * tt), axis=-1
         ).reshape(-1, 3)
-        h, w = image.shape[:2]
         small = cv2.resize(image, (n_around + 1, n_up + 1), interpolation=cv2.INTER_AREA)
         colours = small[::-1].reshape(-1, 3)  # row 0 of the image is the top of the wall
-        _ = (h, w)
         idx = np.arange((n_up + 1) * (n_around + 1)).reshape(n_up + 1, n_around + 1)
         a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
         c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
