@@ -77,15 +77,17 @@ class Navigation:
             return list(self.views)
         return self.graph.neighbourhood(view, radius)
 
-    def candidates(self, features: Features, views: Iterable[str]) -> list[Candidate]:
-        """The views among ``views`` sharing at least ``n_min`` features with ``features``,
-        with the estimated cost of servoing there (when there is an estimator)."""
+    def candidates(
+        self, features: Features, views: Iterable[str], min_matches: int = 0
+    ) -> list[Candidate]:
+        """The views among ``views`` sharing at least ``min_matches`` (and never fewer than
+        ``n_min``) features with ``features``, with the estimated cost of servoing there (when
+        there is an estimator)."""
         found, sets = [], []
+        least = max(self.criteria.n_min, 3, min_matches)
         for vid in views:
             m = self.match(features, vid)
-            if len(m) >= max(self.criteria.n_min, 3) and np.all(
-                np.isfinite(self.views[vid].interaction)
-            ):
+            if len(m) >= least and np.all(np.isfinite(self.views[vid].interaction)):
                 found.append(Candidate(vid, len(m)))
                 sets.append(m)
         if found and self.estimator is not None:

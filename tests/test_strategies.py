@@ -102,6 +102,20 @@ def test_views_with_fewer_than_n_min_matches_are_not_candidates():
     assert strategy.start(scene.nav) == "b"
 
 
+def test_cost_optimal_needs_the_minimal_number_of_matches():
+    # a is the cheapest candidate but seen with 12 matches: with min_matches 20 (the cylinder's
+    # graph threshold) b is taken, with the default (n_min) a is
+    scene = diamond()
+    scene.counts.update(s=40, a=12, b=30, g=4)
+    scene.estimator.costs.update(s=50.0, a=1.0, b=6.0)
+    strict = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0, min_matches=20))
+    assert strict.start(scene.nav) == "b"
+    assert CostOptimalStrategy(CostOptimalConfig(neighbourhood=0)).start(scene.nav) == "a"
+    # seen with 20 from b, a becomes a candidate again and wins twice
+    scene.counts.update(a=20)
+    assert [strict.select(scene.observe(it, "b")) for it in (5, 10)] == ["b", "a"]
+
+
 def test_views_predicted_not_to_converge_are_not_candidates():
     scene = diamond()
     scene.counts.update(s=40, a=30, b=30)

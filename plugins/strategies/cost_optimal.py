@@ -2,19 +2,27 @@
 
 Every ``every``-th control cycle the current image is matched against the reference views
 around the current one in the view graph (at the start: around the view the start image shares
-most features with); each view sharing at least n_min features is a candidate, unless the
-estimator says the transition there does not converge. A candidate's score is the estimated
-cost of servoing to it plus its Dijkstra cost-to-go to the goal, the latter weighted by the
-number of nodes on its path to the goal (so views nearer the goal are more attractive and
-switching back is suppressed). The paper does not give the weight's scale; by default
-(``weighting=relative``) it is the candidate's nodes to the goal over the current view's, a
-discount for every node gained and a penalty for every node lost. The literal product
-(``weighting=hops``: cost-to-go x nodes) makes one node gained worth a whole cost-to-go, far
-more than any transition's estimated cost, so it jumps to any visible view nearer the goal
-however poor its features (measured on the globe: two grid steps from the pole, diverged).
-A better view is taken only when it wins ``confirmations``
-(two) consecutive evaluations: the hysteresis that keeps the controller
-out of a limit cycle around the switching point.
+most features with); each view sharing at least ``min_matches`` features is a candidate, unless
+the estimator says the transition there does not converge. The paper's threshold is n_min; the
+config sets ``min_matches`` to the view graph's edge threshold (``graph.min_shared``), the
+number of shared features the planner deems enough for a transition, so an online switch needs
+what an edge of the plan needs (as for ``distance``, and ``static`` only takes planned edges).
+On the semi-cylinder (edges need 20) the network's estimates for eight to fifteen matches were
+as low as for thirty: with n_min it crossed the thin stretch to r1_c03 on eight matches (the
+run's minimum 18, against 20 for the other strategies, 181 iterations); with the edge threshold
+the run's minimum was 21, in 206 iterations. The globe (15) is unchanged: 159 iterations.
+
+A candidate's score is the estimated cost of servoing to it plus its Dijkstra cost-to-go to
+the goal, the latter weighted by the number of nodes on its path to the goal (so views nearer
+the goal are more attractive and switching back is suppressed). The paper does not give the
+weight's scale; by default (``weighting=relative``) it is the candidate's nodes to the goal
+over the current view's, a discount for every node gained and a penalty for every node lost.
+The literal product (``weighting=hops``: cost-to-go x nodes) makes one node gained worth a
+whole cost-to-go, far more than any transition's estimated cost, so it jumps to any visible
+view nearer the goal however poor its features (measured on the globe: two grid steps from the
+pole, diverged). A better view is taken only when it wins ``confirmations`` (two) consecutive
+evaluations: the hysteresis that keeps the controller out of a limit cycle around the
+switching point.
 """
 
 from __future__ import annotations
@@ -40,6 +48,9 @@ class CostOptimalConfig:
     weighting: str = "relative"
     #: graph distance around the current view searched for candidates (0: every view)
     neighbourhood: int = 1
+    #: matches a view needs with the current image to be a candidate (the config sets it to
+    #: the graph's edge threshold; at least n_min in any case)
+    min_matches: int = 5
 
 
 WEIGHTINGS = ("relative", "hops", "none")
@@ -72,7 +83,7 @@ class CostOptimalStrategy(Strategy):
         nav = self.nav
         scored = [
             (score(nav, c, self.cfg.weighting, current), c)
-            for c in nav.candidates(features, views)
+            for c in nav.candidates(features, views, self.cfg.min_matches)
             if nav.graph.reachable(c.view) and np.isfinite(c.cost)
         ]
         if not scored:

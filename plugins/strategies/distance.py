@@ -76,8 +76,7 @@ class DistanceStrategy(Strategy):
         return float(np.linalg.norm(self._position(view) - self._position(self.nav.goal)))
 
     def _nearest(self, features, views) -> str | None:
-        found = self.nav.candidates(features, views)
-        seen = [c.view for c in found if c.matches >= self.cfg.min_matches]
+        seen = [c.view for c in self.nav.candidates(features, views, self.cfg.min_matches)]
         # min() keeps the first of equally near views: the grid order, not feature quality
         seen = [v for v in seen if np.isfinite(self._distance(v))]
         return min(seen, key=self._distance) if seen else None
