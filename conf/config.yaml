@@ -54,6 +54,9 @@ training:
 # job=cost_study: the models compared (NAME:INPUTS, inputs f or f+c)
 study:
   models: ["mlp:f", "mlp:f+c", "linear:f", "linear:f+c"]
+  # Also cross-validate every model by run over this many folds (table2's r_cv: every
+  # converged run held out once); 0: only the one held-out split
+  folds: 5
 
 recording:
   enabled: true

@@ -233,10 +233,20 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
     cache = Cache(cfg.cache_dir)
     for spec in cfg.study.models:
         registry.get("estimator", parse_model(spec)[0])
+    if cfg.study.folds == 1 or cfg.study.folds < 0:
+        raise ConfigError(f"study.folds: {cfg.study.folds}; allowed: 0 (none) or 2 and more")
     with Rig.build(cfg, registry) as rig:
         data = load_training(cfg, rig, cache)
+    folds = None
+    if cfg.study.folds:
+        try:
+            folds = data.cross_validation(
+                cfg.study.folds, cfg.training.validation_fraction, cfg.training.seed
+            )
+        except ValueError as exc:
+            raise ConfigError(f"study.folds: {exc}") from None
     report = run_study(
-        registry, cfg.study.models, cfg.estimator, data, output_dir, {"cache": cache}
+        registry, cfg.study.models, cfg.estimator, data, output_dir, {"cache": cache}, folds
     )
     _print_report(report)
     return {
@@ -257,9 +267,13 @@ def _print_report(report: dict[str, Any]) -> None:
     t1.add_row(*(f"{r:.2f}" for r in report["table1"].values()))
     t2 = Table(title="Table II: estimators on held-out runs (costs normalised / in iterations)")
     cols = ("model", "inputs", "rmse_train", "rmse_test", "r_test", "rmse_test_iterations")
-    for col in (*cols, "success_accuracy", "success_auc"):
+    cv = ("r_cv", "r_cv_folds") if report.get("folds") else ()
+    for col in (*cols, *cv, "success_accuracy", "success_auc"):
         t2.add_column(col)
     for row in report["table2"]:
+        folds = (
+            (f"{row['r_cv']:.3f}", " ".join(f"{r:.2f}" for r in row["r_cv_folds"])) if cv else ()
+        )
         t2.add_row(
             row["model"],
             row["inputs"],
@@ -267,6 +281,7 @@ def _print_report(report: dict[str, Any]) -> None:
             f"{row['rmse_test']:.4f}",
             f"{row['r_test']:.3f}",
             f"{row['rmse_test_iterations']:.2f}",
+            *folds,
             f"{row['success_accuracy']:.3f}",
             f"{row['success_auc']:.3f}",
         )

@@ -106,7 +106,8 @@ class Dataset:
             ids = ids[rng.permutation(len(ids))]
             n_test = round(test * len(ids))
             n_val = round(validation * len(ids))
-            if not failed and (n_test < 1 or n_val < 1 or n_test + n_val >= len(ids)):
+            few = n_val < 1 or (test > 0 and n_test < 1) or n_test + n_val >= len(ids)
+            if not failed and few:
                 raise ValueError(f"{len(ids)} converged runs are too few to split")
             for part, chosen in zip(
                 parts,
@@ -115,6 +116,18 @@ class Dataset:
             ):
                 part.extend(chosen.tolist())
         return tuple(self.subset(np.isin(self.run, p)) for p in parts)
+
+    def folds(self, k: int, seed: int) -> list[np.ndarray]:
+        """``k`` disjoint sets of run ids that together hold every run, for cross-validation
+        by run; converged and failed runs are dealt out separately, so every fold has both in
+        nearly the same proportion."""
+        rng = np.random.default_rng(seed)
+        out: list[list[int]] = [[] for _ in range(k)]
+        for failed in (False, True):
+            ids = np.unique(self.run[self.censored == failed])
+            for i, run in enumerate(ids[rng.permutation(len(ids))]):
+                out[i % k].append(int(run))
+        return [np.array(sorted(fold), dtype=int) for fold in out]
 
     def save(self, path: Path) -> None:
         with open(path, "wb") as fh:
@@ -197,6 +210,34 @@ class TrainingData:
     thresholds: np.ndarray
     #: iteration budget of a training run: what a failed transition is known to waste
     budget: int = 0
+
+    def cross_validation(self, k: int, validation: float, seed: int) -> list[TrainingData]:
+        """The ``k`` folds of a cross-validation by run: each holds out one fold of the runs
+        as its test set and splits the others into train and validation (``validation`` of
+        all runs); each has its own cache key, so its models are cached like the main ones."""
+        every = Dataset.concat([self.train, self.validation, self.test])
+        converged = len(np.unique(every.run[~every.censored]))
+        if k < 2 or converged < 3 * k:
+            raise ValueError(
+                f"{k} folds need at least {3 * k} converged training runs and the data has "
+                f"{converged}; use fewer folds (at least 2) or more training.runs"
+            )
+        rest_validation = validation * k / (k - 1)
+        out = []
+        for i, fold in enumerate(every.folds(k, seed)):
+            held = np.isin(every.run, fold)
+            train, val, _ = every.subset(~held).split(rest_validation, 0.0, seed)
+            out.append(
+                TrainingData(
+                    train,
+                    val,
+                    every.subset(held),
+                    f"{self.key}:fold{i + 1}of{k}",
+                    self.thresholds,
+                    self.budget,
+                )
+            )
+        return out
 
     @property
     def ranges(self) -> np.ndarray:

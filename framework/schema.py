@@ -124,6 +124,8 @@ class StudyConfig:
     models: list[str] = field(
         default_factory=lambda: ["mlp:f", "mlp:f+c", "linear:f", "linear:f+c"]
     )
+    #: cross-validation by run over this many folds (r_cv in table2); 0: none
+    folds: int = 5
 
 
 @dataclass

@@ -115,6 +115,29 @@ def plot_estimates(path: Path, data: TrainingData, full: np.ndarray, partial: np
     plt.close(fig)
 
 
+def cross_validate(
+    create: Any, folds: list[TrainingData], scale: float
+) -> dict[str, float | list[float]]:
+    """Cross-validation by run: every converged run is predicted by the model trained
+    without its fold. ``r_cv`` is Pearson r over all those out-of-fold predictions (every
+    converged run held out once, not one test set's few runs); ``r_cv_folds`` per fold."""
+    preds, labels, per_fold = [], [], []
+    for fold in folds:
+        test = fold.test.converged()
+        pred = create(fold).estimate(test.f, test.c).time
+        preds.append(pred)
+        labels.append(test.label.astype(float))
+        per_fold.append(_r(pred, labels[-1]))
+    pred, label = np.concatenate(preds), np.concatenate(labels)
+    rmse = float(np.sqrt(np.mean((pred - label) ** 2)))
+    return {
+        "r_cv": _r(pred, label),
+        "r_cv_folds": per_fold,
+        "rmse_cv": rmse / scale,
+        "rmse_cv_iterations": rmse,
+    }
+
+
 def run_study(
     registry: Registry,
     models: list[str],
@@ -122,17 +145,25 @@ def run_study(
     data: TrainingData,
     output_dir: Path,
     context: dict[str, Any],
+    folds: list[TrainingData] | None = None,
 ) -> dict[str, Any]:
-    """Train and evaluate ``models`` on ``data``; write ``estimator_report.json`` and
-    ``fig3_estimates.png`` to ``output_dir``; return the report."""
+    """Train and evaluate ``models`` on ``data`` (and, given ``folds``, cross-validate them
+    by run); write ``estimator_report.json`` and ``fig3_estimates.png`` to ``output_dir``;
+    return the report."""
     rows, predictions = [], {}
+    scale = max(float(data.train.converged().label.max()), 1.0)
     for spec in models:
         name, inputs = parse_model(spec)
         group = dict(estimator_group) if estimator_group.get("name") == name else {"name": name}
         group["inputs"] = inputs
-        model = registry.create("estimator", group, training=lambda: data, **context)
-        row = evaluate(model, data)
+
+        def create(d: TrainingData, group: dict = group) -> Any:
+            return registry.create("estimator", group, training=lambda: d, **context)
+
+        row = evaluate(create(data), data)
         predictions[spec] = row.pop("_test_prediction")
+        if folds:
+            row.update(cross_validate(create, folds, scale))
         rows.append({"model": name, "inputs": inputs, **row})
     runs = data.train.runs
     report = {
@@ -152,7 +183,8 @@ def run_study(
             "validation": int(len(np.unique(data.validation.run))),
             "test": int(len(np.unique(data.test.run))),
         },
-        "cost_scale_iterations": max(float(data.train.converged().label.max()), 1.0),
+        "folds": len(folds or []),
+        "cost_scale_iterations": scale,
         "censored_samples": int(
             sum(d.censored.sum() for d in (data.train, data.validation, data.test))
         ),

@@ -154,6 +154,38 @@ def test_success_model_tells_failing_transitions_and_makes_them_expensive(name):
     assert np.median(cost[test.censored]) > 2 * np.median(cost[~test.censored])
 
 
+def test_cross_validation_holds_every_run_out_exactly_once():
+    data = synthetic_data(runs=40)
+    folds = data.cross_validation(4, 0.15, seed=0)
+    every = set(
+        np.unique(np.concatenate([d.run for d in (data.train, data.validation, data.test)]))
+    )
+    held = [set(np.unique(fold.test.run)) for fold in folds]
+    assert set().union(*held) == every and sum(map(len, held)) == len(every)
+    for fold, test_runs in zip(folds, held, strict=True):
+        train, val = set(np.unique(fold.train.run)), set(np.unique(fold.validation.run))
+        assert train and val and not (train & val or train & test_runs or val & test_runs)
+        assert fold.test.censored.any() and (~fold.test.censored).any()  # both kinds held out
+    assert len({fold.key for fold in folds}) == 4  # each fold's models cached apart
+    with pytest.raises(ValueError, match="4 folds need at least 12 converged training runs"):
+        synthetic_data(runs=10).cross_validation(4, 0.15, seed=0)
+
+
+def test_cross_validated_r_predicts_every_held_out_run(tmp_path):
+    from framework.study import run_study
+
+    data = synthetic_data(runs=60)
+    folds = data.cross_validation(3, 0.15, seed=0)
+    report = run_study(
+        load_registry(), ["linear:f", "mlp:f"], {"name": "mlp"}, data, tmp_path, {}, folds
+    )
+    assert report["folds"] == 3
+    for row in report["table2"]:
+        # the cost is a function of f_x: predicted on every held-out fold, not one lucky split
+        assert len(row["r_cv_folds"]) == 3 and min(row["r_cv_folds"]) > 0.8
+        assert row["r_cv"] > 0.85 and row["rmse_cv_iterations"] < 3.0
+
+
 def test_expected_cost_counts_the_failed_attempts():
     from framework.estimator import Estimate
 
@@ -234,7 +266,7 @@ def test_oracle_equals_the_iterations_of_running_the_transition(small, cache_dir
 
 def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp_path, small):
     out = tmp_path / "study"
-    proc = cli("run", *SMALL, f"cache_dir={cache_dir}", f"hydra.run.dir={out}")
+    proc = cli("run", *SMALL, "study.folds=2", f"cache_dir={cache_dir}", f"hydra.run.dir={out}")
     assert proc.returncode == 0, proc.stderr
     assert "training runs" not in proc.stderr  # the module fixture collected them already
     report = json.loads((out / "estimator_report.json").read_text())
@@ -243,5 +275,24 @@ def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp
     assert set(rows) == {("mlp", "f"), ("mlp", "f+c"), ("linear", "f"), ("linear", "f+c")}
     for row in rows.values():
         assert {"rmse_train", "rmse_test", "r_test", "success_accuracy", "success_auc"} <= set(row)
+        assert len(row["r_cv_folds"]) == 2 and -1.0 <= row["r_cv"] <= 1.0
     assert (out / "fig3_estimates.png").stat().st_size > 10_000
     assert json.loads((out / "result.json").read_text())["status"] == "completed"
+
+
+@pytest.mark.parametrize(
+    ("folds", "message"),
+    [
+        ("1", "error: study.folds: 1; allowed: 0 (none) or 2 and more"),
+        ("50", "error: study.folds: 50 folds need at least 150 converged training runs"),
+    ],
+)
+def test_bad_fold_count_is_one_clear_line(cli, cache_dir, tmp_path, small, folds, message):
+    out = tmp_path / "study"
+    proc = cli(
+        "run", *SMALL, f"study.folds={folds}", f"cache_dir={cache_dir}", f"hydra.run.dir={out}"
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].startswith(message), proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert json.loads((out / "result.json").read_text())["status"] == "error"
