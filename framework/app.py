@@ -233,6 +233,11 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
     cache = Cache(cfg.cache_dir)
     for spec in cfg.study.models:
         registry.get("estimator", parse_model(spec)[0])
+    if not 0.0 < cfg.training.test_fraction < 1.0:
+        raise ConfigError(
+            f"training.test_fraction: {cfg.training.test_fraction:g}; the study needs held-out "
+            "runs (allowed: between 0 and 1)"
+        )
     if cfg.study.folds == 1 or cfg.study.folds < 0:
         raise ConfigError(f"study.folds: {cfg.study.folds}; allowed: 0 (none) or 2 and more")
     with Rig.build(cfg, registry) as rig:

@@ -118,15 +118,17 @@ class Dataset:
         return tuple(self.subset(np.isin(self.run, p)) for p in parts)
 
     def folds(self, k: int, seed: int) -> list[np.ndarray]:
-        """``k`` disjoint sets of run ids that together hold every run, for cross-validation
-        by run; converged and failed runs are dealt out separately, so every fold has both in
-        nearly the same proportion."""
+        """``k`` disjoint sets of run ids that together hold every run with samples, for
+        cross-validation by run; converged and failed runs are dealt out separately, so every
+        fold has both in nearly the same proportion."""
         rng = np.random.default_rng(seed)
         out: list[list[int]] = [[] for _ in range(k)]
+        dealt = 0  # the failed runs go on where the converged ones stopped: even fold sizes
         for failed in (False, True):
             ids = np.unique(self.run[self.censored == failed])
-            for i, run in enumerate(ids[rng.permutation(len(ids))]):
-                out[i % k].append(int(run))
+            for run in ids[rng.permutation(len(ids))]:
+                out[dealt % k].append(int(run))
+                dealt += 1
         return [np.array(sorted(fold), dtype=int) for fold in out]
 
     def save(self, path: Path) -> None:
@@ -200,7 +202,8 @@ class Dataset:
 
 @dataclass
 class TrainingData:
-    """The training runs, split by run; ``key`` identifies the dataset in the cache."""
+    """The training runs, split by run; ``key`` identifies the dataset in the cache, ``split``
+    how it was divided (:attr:`models_key`, for the caches of models trained on it)."""
 
     train: Dataset
     validation: Dataset
@@ -210,14 +213,22 @@ class TrainingData:
     thresholds: np.ndarray
     #: iteration budget of a training run: what a failed transition is known to waste
     budget: int = 0
+    split: str = ""
+
+    @property
+    def models_key(self) -> str:
+        """The dataset and its split: what a model trained on ``train`` depends on."""
+        return f"{self.key} ({self.split})" if self.split else self.key
 
     def cross_validation(self, k: int, validation: float, seed: int) -> list[TrainingData]:
         """The ``k`` folds of a cross-validation by run: each holds out one fold of the runs
         as its test set and splits the others into train and validation (``validation`` of
         all runs); each has its own cache key, so its models are cached like the main ones."""
+        if k < 2:
+            raise ValueError(f"{k} folds; allowed: 2 or more")
         every = Dataset.concat([self.train, self.validation, self.test])
         converged = len(np.unique(every.run[~every.censored]))
-        if k < 2 or converged < 3 * k:
+        if converged < 3 * k:
             raise ValueError(
                 f"{k} folds need at least {3 * k} converged training runs and the data has "
                 f"{converged}; use fewer folds (at least 2) or more training.runs"
@@ -226,15 +237,17 @@ class TrainingData:
         out = []
         for i, fold in enumerate(every.folds(k, seed)):
             held = np.isin(every.run, fold)
-            train, val, _ = every.subset(~held).split(rest_validation, 0.0, seed)
+            try:
+                train, val, _ = every.subset(~held).split(rest_validation, 0.0, seed)
+            except ValueError:
+                raise ValueError(
+                    f"{k} folds leave too few converged runs outside a fold for a validation "
+                    f"fraction of {validation:g}; use fewer folds or more training.runs"
+                ) from None
+            split = f"fold {i + 1} of {k}, validation {validation:g}, seed {seed}"
             out.append(
                 TrainingData(
-                    train,
-                    val,
-                    every.subset(held),
-                    f"{self.key}:fold{i + 1}of{k}",
-                    self.thresholds,
-                    self.budget,
+                    train, val, every.subset(held), self.key, self.thresholds, self.budget, split
                 )
             )
         return out
@@ -374,4 +387,5 @@ def training_data(
     ``split`` fractions (validation, test)."""
     dataset, key, tau = collect(rig, view_paths, plan, cache, workers)
     train, validation, test = dataset.split(split[0], split[1], plan.seed)
-    return TrainingData(train, validation, test, key, tau, plan.transition.max_iterations)
+    how = f"validation {split[0]:g}, test {split[1]:g}, seed {plan.seed}"
+    return TrainingData(train, validation, test, key, tau, plan.transition.max_iterations, how)

@@ -77,6 +77,11 @@ class Navigation:
             return list(self.views)
         return self.graph.neighbourhood(view, radius)
 
+    def least_matches(self, min_matches: int = 0) -> int:
+        """The matches a candidate needs: ``min_matches``, and never fewer than n_min (nor 3,
+        the fewest the moments are defined for)."""
+        return max(self.criteria.n_min, 3, min_matches)
+
     def candidates(
         self, features: Features, views: Iterable[str], min_matches: int = 0
     ) -> list[Candidate]:
@@ -84,7 +89,7 @@ class Navigation:
         ``n_min``) features with ``features``, with the estimated cost of servoing there (when
         there is an estimator)."""
         found, sets = [], []
-        least = max(self.criteria.n_min, 3, min_matches)
+        least = self.least_matches(min_matches)
         for vid in views:
             m = self.match(features, vid)
             if len(m) >= least and np.all(np.isfinite(self.views[vid].interaction)):

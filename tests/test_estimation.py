@@ -166,7 +166,14 @@ def test_cross_validation_holds_every_run_out_exactly_once():
         train, val = set(np.unique(fold.train.run)), set(np.unique(fold.validation.run))
         assert train and val and not (train & val or train & test_runs or val & test_runs)
         assert fold.test.censored.any() and (~fold.test.censored).any()  # both kinds held out
-    assert len({fold.key for fold in folds}) == 4  # each fold's models cached apart
+    # each fold's models are cached apart, and apart from the main split's; the same folds
+    # again have the same keys, another validation fraction other ones
+    keys = [fold.models_key for fold in folds]
+    assert len({*keys, data.models_key}) == 5
+    assert [f.models_key for f in data.cross_validation(4, 0.15, seed=0)] == keys
+    assert not {f.models_key for f in data.cross_validation(4, 0.3, seed=0)} & set(keys)
+    sizes = [len(np.unique(fold.test.run)) for fold in folds]
+    assert max(sizes) - min(sizes) <= 1
     with pytest.raises(ValueError, match="4 folds need at least 12 converged training runs"):
         synthetic_data(runs=10).cross_validation(4, 0.15, seed=0)
 
@@ -184,6 +191,10 @@ def test_cross_validated_r_predicts_every_held_out_run(tmp_path):
         # the cost is a function of f_x: predicted on every held-out fold, not one lucky split
         assert len(row["r_cv_folds"]) == 3 and min(row["r_cv_folds"]) > 0.8
         assert row["r_cv"] > 0.85 and row["rmse_cv_iterations"] < 3.0
+    # without folds: the one held-out split only
+    single = run_study(load_registry(), ["linear:f"], {"name": "mlp"}, data, tmp_path, {})
+    assert single["folds"] == 0 and "r_cv" not in single["table2"][0]
+    assert single["table2"][0]["r_test"] == report["table2"][0]["r_test"]
 
 
 def test_expected_cost_counts_the_failed_attempts():
@@ -281,17 +292,16 @@ def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp
 
 
 @pytest.mark.parametrize(
-    ("folds", "message"),
+    ("override", "message"),
     [
-        ("1", "error: study.folds: 1; allowed: 0 (none) or 2 and more"),
-        ("50", "error: study.folds: 50 folds need at least 150 converged training runs"),
+        ("study.folds=1", "error: study.folds: 1; allowed: 0 (none) or 2 and more"),
+        ("study.folds=50", "error: study.folds: 50 folds need at least 150 converged training"),
+        ("training.test_fraction=0", "error: training.test_fraction: 0; the study needs held-out"),
     ],
 )
-def test_bad_fold_count_is_one_clear_line(cli, cache_dir, tmp_path, small, folds, message):
+def test_bad_study_split_is_one_clear_line(cli, cache_dir, tmp_path, small, override, message):
     out = tmp_path / "study"
-    proc = cli(
-        "run", *SMALL, f"study.folds={folds}", f"cache_dir={cache_dir}", f"hydra.run.dir={out}"
-    )
+    proc = cli("run", *SMALL, override, f"cache_dir={cache_dir}", f"hydra.run.dir={out}")
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith(message), proc.stderr
     assert "Traceback" not in proc.stderr

@@ -104,7 +104,7 @@ def test_views_with_fewer_than_n_min_matches_are_not_candidates():
 
 def test_cost_optimal_needs_the_minimal_number_of_matches():
     # a is the cheapest candidate but seen with 12 matches: with min_matches 20 (the cylinder's
-    # graph threshold) b is taken, with the default (n_min) a is
+    # graph threshold) b is taken, with none (n_min, 5 here) a is
     scene = diamond()
     scene.counts.update(s=40, a=12, b=30, g=4)
     scene.estimator.costs.update(s=50.0, a=1.0, b=6.0)
@@ -217,3 +217,17 @@ def test_no_visible_view_is_reported():
     scene = diamond()
     with pytest.raises(RuntimeError, match="no reference view"):
         CostOptimalStrategy(CostOptimalConfig()).start(scene.nav)
+
+
+@pytest.mark.parametrize(
+    "strategy",
+    [
+        CostOptimalStrategy(CostOptimalConfig(neighbourhood=0, min_matches=20)),
+        DistanceStrategy(DistanceConfig(neighbourhood=0, min_matches=20)),
+    ],
+)
+def test_a_start_below_the_candidate_threshold_says_the_threshold(strategy):
+    scene = diamond()
+    scene.counts.update(s=19, a=12, b=15, g=0)
+    with pytest.raises(RuntimeError, match="shares 20 features with the start image"):
+        strategy.start(scene.nav)

@@ -243,7 +243,7 @@ def create(cfg: MLPConfig, training, cache: Cache | None = None, **_: object) ->
     data: TrainingData = training()
     if cache is None:
         return MLPEstimator.fit(cfg, data)
-    key = digest(FORMAT, data.key, asdict(cfg))
+    key = digest(FORMAT, data.models_key, asdict(cfg))
     return cache.get_or_build(
         "models", key, ".pt", lambda tmp: MLPEstimator.fit(cfg, data).save(tmp), MLPEstimator.load
     )

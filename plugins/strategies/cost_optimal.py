@@ -49,8 +49,8 @@ class CostOptimalConfig:
     #: graph distance around the current view searched for candidates (0: every view)
     neighbourhood: int = 1
     #: matches a view needs with the current image to be a candidate (the config sets it to
-    #: the graph's edge threshold; at least n_min in any case)
-    min_matches: int = 5
+    #: the graph's edge threshold; n_min at the least, and 0 means n_min)
+    min_matches: int = 0
 
 
 WEIGHTINGS = ("relative", "hops", "none")
@@ -107,7 +107,11 @@ class CostOptimalStrategy(Strategy):
         area = nav.around(here, self.cfg.neighbourhood)
         view, best_score, n = self._best(nav.start_features, area, here)
         if view is None:
-            raise RuntimeError("no reference view shares enough features with the start image")
+            least = nav.least_matches(self.cfg.min_matches)
+            raise RuntimeError(
+                f"no reference view on a path to the goal shares {least} features with the "
+                "start image"
+            )
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
         return view
 

@@ -40,8 +40,8 @@ class DistanceConfig:
     #: graph distance around the current view searched for candidates (0: every view)
     neighbourhood: int = 1
     #: matches a view needs with the current image to be a candidate (the config sets it to
-    #: the graph's edge threshold; at least n_min in any case)
-    min_matches: int = 5
+    #: the graph's edge threshold; n_min at the least, and 0 means n_min)
+    min_matches: int = 0
     #: distance to the goal: ``path`` through the view graph, or the ``straight`` line
     metric: str = "path"
 
@@ -88,7 +88,11 @@ class DistanceStrategy(Strategy):
         area = nav.around(nav.locate(nav.start_features), self.cfg.neighbourhood)
         view = self._nearest(nav.start_features, area)
         if view is None:
-            raise RuntimeError("no reference view shares enough features with the start image")
+            least = nav.least_matches(self.cfg.min_matches)
+            raise RuntimeError(
+                f"no reference view on a path to the goal shares {least} features with the "
+                "start image"
+            )
         self.diagnostics = {"goal_distance": self._distance(view)}
         return view
 
