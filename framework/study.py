@@ -63,11 +63,16 @@ def correlation_table(data: Dataset, ranges: np.ndarray) -> dict[str, float]:
     return table
 
 
-def evaluate(model: Any, data: TrainingData) -> dict[str, Any]:
+def cost_scale(data: TrainingData) -> float:
+    """The paper's cost normalisation: the largest time to convergence in the training runs."""
+    return max(float(data.train.converged().label.max()), 1.0)
+
+
+def evaluate(model: Any, data: TrainingData, scale: float) -> dict[str, Any]:
     """Table II row of one model: RMSE of the time to convergence on training and test runs,
     r on test runs (the converged runs: exact labels); and how well its success model tells
-    the test runs that converge from those that do not (accuracy at 0.5, ROC AUC)."""
-    scale = max(float(data.train.converged().label.max()), 1.0)
+    the test runs that converge from those that do not (accuracy at 0.5, ROC AUC); RMSE
+    also divided by ``scale`` (:func:`cost_scale`)."""
     row: dict[str, Any] = {}
     for part, ds in (("train", data.train.converged()), ("test", data.test.converged())):
         pred = model.estimate(ds.f, ds.c).time
@@ -151,7 +156,7 @@ def run_study(
     by run); write ``estimator_report.json`` and ``fig3_estimates.png`` to ``output_dir``;
     return the report."""
     rows, predictions = [], {}
-    scale = max(float(data.train.converged().label.max()), 1.0)
+    scale = cost_scale(data)
     for spec in models:
         name, inputs = parse_model(spec)
         group = dict(estimator_group) if estimator_group.get("name") == name else {"name": name}
@@ -160,7 +165,7 @@ def run_study(
         def create(d: TrainingData, group: dict = group) -> Any:
             return registry.create("estimator", group, training=lambda: d, **context)
 
-        row = evaluate(create(data), data)
+        row = evaluate(create(data), data, scale)
         predictions[spec] = row.pop("_test_prediction")
         if folds:
             row.update(cross_validate(create, folds, scale))
