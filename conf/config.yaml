@@ -57,6 +57,15 @@ study:
   # Also cross-validate every model by run over this many folds (table2's r_cv: every
   # converged run held out once); 0: only the one held-out split
   folds: 5
+  # The label-noise ceiling of r (report["ceiling"]): each converged training run is replayed
+  # `probes` times with the camera disturbed at a random step by `translation` x the working
+  # distance and `rotation_deg`, far below what SIFT can see; how much the iterations then
+  # change is noise no estimator can explain. 0 probes: not measured (it re-runs transitions)
+  ceiling:
+    probes: 0
+    translation: 0.005
+    rotation_deg: 0.2
+    runs: 0          # only the first this many converged runs (0: all)
 
 recording:
   enabled: true

@@ -31,7 +31,7 @@ from framework.schema import Config, validate
 from framework.strategy import Navigation
 from framework.tasks import random_pair
 from framework.trace import Tracer
-from framework.training import criteria_settings, load_training
+from framework.training import ceiling_settings, criteria_settings, label_ceiling, load_training
 from framework.types import Features, GridView
 from framework.views import teach
 
@@ -240,8 +240,10 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
         )
     if cfg.study.folds == 1 or cfg.study.folds < 0:
         raise ConfigError(f"study.folds: {cfg.study.folds}; allowed: 0 (none) or 2 and more")
+    ceiling_settings(cfg)  # a bad setting fails before any run is collected
     with Rig.build(cfg, registry) as rig:
         data = load_training(cfg, rig, cache)
+        ceiling = label_ceiling(cfg, rig, cache, data)
     folds = None
     if cfg.study.folds:
         try:
@@ -251,7 +253,14 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
         except ValueError as exc:
             raise ConfigError(f"study.folds: {exc}") from None
     report = run_study(
-        registry, cfg.study.models, cfg.estimator, data, output_dir, {"cache": cache}, folds
+        registry,
+        cfg.study.models,
+        cfg.estimator,
+        data,
+        output_dir,
+        {"cache": cache},
+        folds,
+        ceiling,
     )
     _print_report(report)
     return {
@@ -293,6 +302,15 @@ def _print_report(report: dict[str, Any]) -> None:
     console = Console(width=max(Console().width, 140))
     console.print(t1)
     console.print(t2)
+    ceiling = report.get("ceiling")
+    if ceiling and ceiling["r"] is not None:
+        console.print(
+            f"label-noise ceiling of r: {ceiling['r']:.3f} "
+            f"(noise {ceiling['noise_std_iterations']:.1f}"
+            f" iterations against a label spread of {ceiling['label_std_iterations']:.1f}; "
+            f"{ceiling['probes']} replays of {ceiling['runs']} runs, "
+            f"{ceiling['failed_probes']} did not converge)"
+        )
 
 
 def _write_trace(path: Path, trace: dict) -> None:

@@ -261,7 +261,8 @@ class TrainingData:
 _VIEWS: dict[str, dict[str, ReferenceView]] = {}
 
 
-def _views(paths: dict[str, str]) -> dict[str, ReferenceView]:
+def worker_views(paths: dict[str, str]) -> dict[str, ReferenceView]:
+    """The reference views of ``paths`` (id -> cache file), loaded once per process."""
     key = digest(paths)
     if key not in _VIEWS:
         _VIEWS[key] = {vid: load_view(Path(p)) for vid, p in paths.items()}
@@ -271,7 +272,7 @@ def _views(paths: dict[str, str]) -> dict[str, ReferenceView]:
 def _draw_start(rig: Rig, job: tuple[int, TrainingPlan, dict[str, str]]) -> dict[str, Any]:
     """A random start and a target view sharing >= n_min features with it."""
     run_id, plan, paths = job
-    usable = [v for v in _views(paths).values() if np.all(np.isfinite(v.interaction))]
+    usable = [v for v in worker_views(paths).values() if np.all(np.isfinite(v.interaction))]
     positions = np.array([v.pose[:3, 3] for v in usable])
     rng = np.random.default_rng([plan.seed, run_id])
     n_min = plan.transition.criteria.n_min
@@ -336,7 +337,7 @@ def _one_run(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str]]) -> 
     if start["target"] is None:
         return start["run"], None
     rig.sim.set_pose(np.array(start["pose"]))
-    view = _views(paths)[start["target"]]
+    view = worker_views(paths)[start["target"]]
     return start["run"], run_transition(rig, view, rig.sim.save_state(), transition)
 
 

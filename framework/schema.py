@@ -118,6 +118,20 @@ class TrainingConfig:
 
 
 @dataclass
+class CeilingConfig:
+    """The label-noise ceiling of r (framework/noise_ceiling.py): disturbed replays of the
+    converged training runs."""
+
+    #: replays per converged run (0: no ceiling)
+    probes: int = 0
+    #: the disturbance: x working distance, and degrees
+    translation: float = 0.005
+    rotation_deg: float = 0.2
+    #: replay only the first this many converged runs (0: every one)
+    runs: int = 0
+
+
+@dataclass
 class StudyConfig:
     """The estimation study (job=cost_study): models as NAME:INPUTS."""
 
@@ -126,6 +140,7 @@ class StudyConfig:
     )
     #: cross-validation by run over this many folds (r_cv in table2); 0: none
     folds: int = 5
+    ceiling: CeilingConfig = field(default_factory=CeilingConfig)
 
 
 @dataclass

@@ -151,9 +151,11 @@ def run_study(
     output_dir: Path,
     context: dict[str, Any],
     folds: list[TrainingData] | None = None,
+    ceiling: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Train and evaluate ``models`` on ``data`` (and, given ``folds``, cross-validate them
-    by run); write ``estimator_report.json`` and ``fig3_estimates.png`` to ``output_dir``;
+    by run; given the label-noise ``ceiling`` of :mod:`framework.noise_ceiling`, report it as
+    ``ceiling``); write ``estimator_report.json`` and ``fig3_estimates.png`` to ``output_dir``;
     return the report."""
     rows, predictions = [], {}
     scale = cost_scale(data)
@@ -195,6 +197,8 @@ def run_study(
         ),
         "dataset": data.key,
     }
+    if ceiling is not None:
+        report["ceiling"] = ceiling
     atomic_write_json(output_dir / "estimator_report.json", report)
     full = next((p for s, p in predictions.items() if s.endswith(":f+c")), None)
     partial = next((p for s, p in predictions.items() if s.endswith(":f")), None)

@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 from framework.cache import Cache
 from framework.criteria import CriteriaSettings
-from framework.dataset import TrainingData, TrainingPlan, draw_starts, thresholds, training_data
+from framework.dataset import (
+    Dataset,
+    TrainingData,
+    TrainingPlan,
+    draw_starts,
+    thresholds,
+    training_data,
+)
 from framework.errors import ConfigError
+from framework.noise_ceiling import CeilingSettings, noise_ceiling, probe_labels
 from framework.rig import Rig
 from framework.schema import Config
 from framework.transition import TransitionSettings
@@ -49,3 +59,31 @@ def trained_transition(cfg: Config, rig: Rig, cache: Cache) -> TransitionSetting
     tau = thresholds(starts, plan.transition.ratio)
     t = plan.transition
     return TransitionSettings(t.ratio, t.max_iterations, t.criteria, tuple(tau.tolist()))
+
+
+def ceiling_settings(cfg: Config) -> CeilingSettings:
+    c = cfg.study.ceiling
+    for name, value in (("probes", c.probes), ("runs", c.runs)):
+        if value < 0:
+            raise ConfigError(f"study.ceiling.{name}: {value}; allowed: 0 (off / all) or more")
+    for name, value in (("translation", c.translation), ("rotation_deg", c.rotation_deg)):
+        if value < 0:
+            raise ConfigError(f"study.ceiling.{name}: {value:g}; allowed: 0 or more")
+    return CeilingSettings(c.probes, c.translation, c.rotation_deg, c.runs, cfg.training.seed)
+
+
+def label_ceiling(cfg: Config, rig: Rig, cache: Cache, data: TrainingData) -> dict | None:
+    """The label-noise ceiling of r over the training runs of ``data``
+    (:mod:`framework.noise_ceiling`), or ``None`` when ``study.ceiling.probes`` is 0."""
+    settings = ceiling_settings(cfg)
+    if not settings.probes:
+        return None
+    plan = training_plan(cfg)
+    paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
+    starts = draw_starts(rig, paths, plan, cache, cfg.workers)
+    every = Dataset.concat([data.train, data.validation, data.test])
+    transition = trained_transition(cfg, rig, cache)
+    probes = probe_labels(
+        rig, paths, starts, transition, every, data.key, settings, cache, cfg.workers
+    )
+    return {**noise_ceiling(probes, every), "settings": asdict(settings)}

@@ -65,15 +65,24 @@ def noise_floor(rig: Rig, view: ReferenceView) -> np.ndarray:
 
 
 def run_transition(
-    rig: Rig, view: ReferenceView, start_state: Any, settings: TransitionSettings
+    rig: Rig,
+    view: ReferenceView,
+    start_state: Any,
+    settings: TransitionSettings,
+    disturbance: tuple[int, np.ndarray] | None = None,
 ) -> Trace:
-    """Restore ``start_state`` and servo to ``view`` until the convergence rule holds."""
+    """Restore ``start_state`` and servo to ``view`` until the convergence rule holds.
+
+    ``disturbance = (step, delta)`` moves the camera by the relative pose ``delta`` just before
+    the image of ``step`` is taken (the label-noise probes of :mod:`framework.noise_ceiling`)."""
     sim = rig.sim
     sim.restore_state(start_state)
     floor = noise_floor(rig, view)
     fs, cs, ns = [], [], []
     converged_at, status, threshold = None, "timeout", None
     for step in range(settings.max_iterations + 1):
+        if disturbance is not None and step == disturbance[0]:
+            sim.set_pose(sim.get_pose() @ disturbance[1])
         matched = rig.matcher.match(view.features, rig.extractor.detect(sim.render()))
         if len(matched) < max(rig.stop.lost_below, 3):
             status = "lost"

@@ -13,14 +13,16 @@ from conftest import compose_config
 
 import framework.dataset as dataset_module
 from framework.cache import Cache
+from framework.dataset import Dataset, draw_starts
 from framework.errors import ConfigError, UserError
 from framework.estimator import Start
+from framework.noise_ceiling import CeilingSettings, Probe, noise_ceiling, probe_labels
 from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
 from framework.training import load_training, trained_transition, training_plan
 from framework.transition import run_transition
-from framework.views import teach
+from framework.views import teach, teach_paths
 from plugins.estimators.mlp import FORMAT, MLPConfig, MLPEstimator, create
 
 SMALL = [
@@ -64,8 +66,6 @@ def test_labels_count_down_to_convergence_or_to_the_end_of_the_budget(small):
 
 
 def test_split_keeps_the_share_of_failed_runs():
-    from framework.dataset import Dataset
-
     runs = np.repeat(np.arange(40), 3)
     failed = np.repeat(np.arange(40) % 4 == 0, 3)  # 10 of 40 runs fail
     ds = Dataset(
@@ -123,7 +123,7 @@ def test_mlp_beats_a_constant_predictor_on_held_out_runs(small, cache_dir):
 def synthetic_data(seed: int = 0, runs: int = 100):
     """Runs whose time is set by f_x and whose success by the match-count criterion C_n:
     runs with C_n below 0.3 are lost."""
-    from framework.dataset import Dataset, TrainingData
+    from framework.dataset import TrainingData
 
     rng = np.random.default_rng(seed)
     parts = []
@@ -297,6 +297,8 @@ def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp
         ("study.folds=1", "error: study.folds: 1; allowed: 0 (none) or 2 and more"),
         ("study.folds=50", "error: study.folds: 50 folds need at least 150 converged training"),
         ("training.test_fraction=0", "error: training.test_fraction: 0; the study needs held-out"),
+        ("study.ceiling.probes=-1", "error: study.ceiling.probes: -1; allowed: 0 (off / all) or"),
+        ("study.ceiling.rotation_deg=-1", "error: study.ceiling.rotation_deg: -1; allowed: 0 or"),
     ],
 )
 def test_bad_study_split_is_one_clear_line(cli, cache_dir, tmp_path, small, override, message):
@@ -306,3 +308,47 @@ def test_bad_study_split_is_one_clear_line(cli, cache_dir, tmp_path, small, over
     assert proc.stderr.strip().splitlines()[-1].startswith(message), proc.stderr
     assert "Traceback" not in proc.stderr
     assert json.loads((out / "result.json").read_text())["status"] == "error"
+
+
+def test_noise_ceiling_is_one_for_exact_labels_and_falls_with_their_noise():
+    """r_max = sqrt(1 - E[Var(y | state)] / Var(y)), the variance from pairs (T' - T)^2 / 2,
+    each probe weighted by its run's samples."""
+    runs = [{"run": 0, "status": "converged", "iterations": 3}]
+    runs += [{"run": 1, "status": "converged", "iterations": 7}]
+    label = np.concatenate([3 - np.arange(4), 7 - np.arange(8)])
+    run = np.concatenate([np.zeros(4, int), np.ones(8, int)])
+    data = Dataset(run, np.zeros(12, int), np.zeros((12, 6)), np.zeros((12, 7)), run, label, runs)
+    exact = [Probe(0, 1, 3, 3), Probe(1, 5, 7, 7)]
+    assert noise_ceiling(exact, data)["r"] == 1.0
+    noisy = [Probe(0, 1, 3, 5), Probe(1, 5, 7, 6), Probe(1, 2, 7, None)]
+    out = noise_ceiling(noisy, data)
+    noise = (4 * 4 / 2 + 8 * 1 / 2) / 12  # run 0: (5-3)^2/2, 4 samples; run 1: 8 samples
+    assert out["r"] == pytest.approx(np.sqrt(1 - noise / np.var(label)))
+    assert (out["failed_probes"], out["probes"], out["runs"]) == (1, 3, 2)
+
+
+def test_replays_without_a_disturbance_repeat_the_run_exactly(small, cache_dir):
+    """The probes replay the recorded transition: with a zero disturbance every replay takes
+    the run's own iterations (the simulator and the loop are deterministic), so r_max is 1."""
+    cfg, rig, data = small
+    cache = Cache(cache_dir)
+    paths = teach_paths(rig, rig.sim.reference_grid(), cache)
+    starts = draw_starts(rig, paths, training_plan(cfg), cache, 1)
+    every = Dataset.concat([data.train, data.validation, data.test])
+    settings = CeilingSettings(probes=1, translation=0.0, rotation_deg=0.0, runs=2)
+    transition = trained_transition(cfg, rig, cache)
+    probes = probe_labels(rig, paths, starts, transition, every, "zero", settings, cache, 1)
+    assert len(probes) == 2 and all(p.replayed == p.iterations for p in probes)
+    assert noise_ceiling(probes, every)["r"] == 1.0
+
+
+def test_study_reports_the_label_noise_ceiling(cli, cache_dir, tmp_path, small):
+    out = tmp_path / "study"
+    args = (*SMALL, "study.folds=0", "study.ceiling.probes=1", "study.ceiling.runs=2")
+    proc = cli("run", *args, f"cache_dir={cache_dir}", f"hydra.run.dir={out}")
+    assert proc.returncode == 0, proc.stderr
+    assert "label-noise ceiling of r" in proc.stdout
+    ceiling = json.loads((out / "estimator_report.json").read_text())["ceiling"]
+    assert ceiling["probes"] == 2 and ceiling["runs"] == 2
+    assert ceiling["r"] is None or 0.0 <= ceiling["r"] <= 1.0
+    assert ceiling["settings"]["translation"] == 0.005
