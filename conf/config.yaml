@@ -59,8 +59,9 @@ study:
   folds: 5
   # The label-noise ceiling of r (report["ceiling"]): each converged training run is replayed
   # `probes` times with the camera disturbed at a random step by `translation` x the working
-  # distance and `rotation_deg`, far below what SIFT can see; how much the iterations then
-  # change is noise no estimator can explain. 0 probes: not measured (it re-runs transitions)
+  # distance and `rotation_deg` (about the arrival tolerance, where SIFT noise lives); how much
+  # the iterations then change is noise no estimator can explain. 0 probes: not measured
+  # (it re-runs transitions: about 1 s each)
   ceiling:
     probes: 0
     translation: 0.005

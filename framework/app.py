@@ -243,15 +243,15 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
     ceiling_settings(cfg)  # a bad setting fails before any run is collected
     with Rig.build(cfg, registry) as rig:
         data = load_training(cfg, rig, cache)
-        ceiling = label_ceiling(cfg, rig, cache, data)
-    folds = None
-    if cfg.study.folds:
-        try:
-            folds = data.cross_validation(
-                cfg.study.folds, cfg.training.validation_fraction, cfg.training.seed
-            )
-        except ValueError as exc:
-            raise ConfigError(f"study.folds: {exc}") from None
+        folds = None
+        if cfg.study.folds:
+            try:
+                folds = data.cross_validation(
+                    cfg.study.folds, cfg.training.validation_fraction, cfg.training.seed
+                )
+            except ValueError as exc:
+                raise ConfigError(f"study.folds: {exc}") from None
+        ceiling = label_ceiling(cfg, rig, cache, data)  # after the checks: it takes minutes
     report = run_study(
         registry,
         cfg.study.models,
@@ -303,7 +303,12 @@ def _print_report(report: dict[str, Any]) -> None:
     console.print(t1)
     console.print(t2)
     ceiling = report.get("ceiling")
-    if ceiling and ceiling["r"] is not None:
+    if ceiling and ceiling["r"] is None:
+        console.print(
+            f"label-noise ceiling of r: not measured ({ceiling['failed_probes']} of "
+            f"{ceiling['probes']} replays did not converge, or the labels do not vary)"
+        )
+    elif ceiling:
         console.print(
             f"label-noise ceiling of r: {ceiling['r']:.3f} "
             f"(noise {ceiling['noise_std_iterations']:.1f}"

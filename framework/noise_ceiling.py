@@ -1,26 +1,30 @@
 """The noise ceiling of the cost labels: how well *any* estimator could predict them.
 
 A training sample's label is the iterations its run still needed (section III-B). Two states
-that no image can tell apart (camera poses a few millimetres and a fraction of a degree apart,
-below the SIFT localisation noise) can still converge after different numbers of iterations:
-the servo loop is sensitive to the matched subset of every frame, and convergence waits for a
-frame in which every error is within its threshold. That spread is noise in the label that no
-function of f(I) and c(I) can explain, and it bounds Pearson's r (eq. 10) of every estimator.
+that hardly any image tells apart (camera poses a few millimetres and a fraction of a degree
+apart, about the arrival tolerance within which SIFT noise keeps a converged camera
+wandering) can still converge after different numbers of iterations: the servo loop is
+sensitive to the matched subset of every frame, and convergence waits for a frame in which
+every error is within its threshold. That spread is noise in the label that no function of
+f(I) and c(I) can explain, and it bounds Pearson's r (eq. 10) of every estimator.
 
 The probes measure it: a converged training run is replayed and, at a random step ``t`` of it,
 the camera is moved by ``translation`` (x the working distance) and ``rotation_deg`` in random
-directions; the replay then servoes on with the same controller and convergence rule. The
-replay's remaining iterations ``T' - t`` and the run's own ``T - t`` are two draws of the label
-of the same (indistinguishable) state, so ``(T' - T)^2 / 2`` estimates the label's variance
-there. With the steps drawn uniformly over each run's samples and each run weighted by its
-samples, the mean of those estimates is the noise variance ``E[Var(y | state)]`` of the samples,
-and the best possible estimator (the conditional mean) reaches
+directions (on an arm: whatever the arm makes of that pose); the replay then servoes on with
+the same controller and convergence rule. The replay's remaining iterations ``T' - t`` and the
+run's own ``T - t`` are two draws of the label of the same state, so ``(T' - T)^2 / 2``
+estimates the label's variance there. With the steps drawn uniformly over each run's samples
+and each run weighted by its samples, the mean of those estimates is the noise variance
+``E[Var(y | state)]`` of the samples, and the best possible estimator (the conditional mean)
+reaches
 
     r_max = sqrt(1 - E[Var(y | state)] / Var(y)).
 
-Probes whose replay does not converge within the budget have no label; they are counted
-(``failed_probes``) and left out, so ``r`` is an upper bound of the ceiling over the converged
-probes (the flips to failure add noise it does not count).
+It is an estimate with two biases of opposite sign: where an image could tell the disturbed
+state from the original, part of ``(T' - T)^2 / 2`` is explainable and ``r_max`` comes out
+low; replays that do not converge within the budget have no label and are left out (counted
+in ``failed_probes``; runs with no converged replay are left out entirely), and without their
+flips ``r_max`` comes out high.
 """
 
 from __future__ import annotations
@@ -39,7 +43,9 @@ from framework.rig import Rig
 from framework.transition import TransitionSettings, run_transition
 from framework.workers import parallel_map
 
-FORMAT = 1
+FORMAT = 2
+#: tags the probes' random stream apart from the training starts' (same seed and run)
+_STREAM = 1
 
 
 @dataclass(frozen=True)
@@ -62,10 +68,12 @@ class Probe:
     replayed: int | None  # the disturbed replay's T' (None: it did not converge)
 
 
-def _probe(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str], CeilingSettings, int]):
+def _probe(
+    rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str], CeilingSettings, int]
+) -> list[Probe]:
     start, transition, paths, settings, iterations = job
     view = worker_views(paths)[start["target"]]
-    rng = np.random.default_rng([settings.seed, start["run"]])
+    rng = np.random.default_rng([settings.seed, start["run"], _STREAM])
     rig.sim.set_pose(np.array(start["pose"]))
     state = rig.sim.save_state()
     wd = rig.sim.working_distance
@@ -103,8 +111,10 @@ def probe_labels(
 
     def build(tmp: Path) -> None:
         saved = rig.sim.save_state()
-        results = parallel_map(rig.cfg, _probe, jobs, workers, "label-noise probes", rig=rig)
-        rig.sim.restore_state(saved)
+        try:
+            results = parallel_map(rig.cfg, _probe, jobs, workers, "label-noise probes", rig=rig)
+        finally:
+            rig.sim.restore_state(saved)
         tmp.write_text(json.dumps([asdict(p) for probes in results for p in probes]))
 
     def load(path: Path) -> list[Probe]:
@@ -114,26 +124,28 @@ def probe_labels(
 
 
 def noise_ceiling(probes: list[Probe], data: Dataset) -> dict[str, Any]:
-    """The ceiling of Pearson's r over the converged samples of the probed runs (module
-    docstring), with the noise as a standard deviation in iterations."""
+    """The ceiling of Pearson's r over the converged samples of the runs with at least one
+    converged replay (module docstring), with the noise as a standard deviation in
+    iterations; ``r`` is ``None`` when no replay converged or the labels do not vary."""
     done = [p for p in probes if p.replayed is not None]
-    if not done:
-        return {"r": None, "probes": len(probes), "failed_probes": len(probes)}
-    runs = sorted({p.run for p in probes})
+    runs = sorted({p.run for p in done})
     samples = data.converged()
     labels = samples.label[np.isin(samples.run, runs)].astype(float)
-    # each probe stands for its run's samples: weight (T + 1) / probes of that run
-    per_run = {run: sum(1 for p in done if p.run == run) for run in runs}
-    weights = np.array([(p.iterations + 1) / per_run[p.run] for p in done])
-    halves = np.array([(p.replayed - p.iterations) ** 2 / 2.0 for p in done])
-    noise = float(np.sum(weights * halves) / np.sum(weights))
-    spread = float(np.var(labels))
-    r = float(np.sqrt(max(0.0, 1.0 - noise / spread))) if spread > 0 else 0.0
-    return {
-        "r": r,
-        "noise_std_iterations": float(np.sqrt(noise)),
-        "label_std_iterations": float(np.sqrt(spread)),
+    out: dict[str, Any] = {
+        "r": None,
+        "noise_std_iterations": None,
+        "label_std_iterations": float(np.std(labels)) if len(labels) else None,
         "runs": len(runs),
         "probes": len(probes),
         "failed_probes": len(probes) - len(done),
     }
+    if not done or np.var(labels) == 0:
+        return out
+    # each probe stands for its run's samples: weight (T + 1) / converged replays of that run
+    per_run = {run: sum(1 for p in done if p.run == run) for run in runs}
+    weights = np.array([(p.iterations + 1) / per_run[p.run] for p in done])
+    halves = np.array([(p.replayed - p.iterations) ** 2 / 2.0 for p in done])
+    noise = float(np.sum(weights * halves) / np.sum(weights))
+    out["noise_std_iterations"] = float(np.sqrt(noise))
+    out["r"] = float(np.sqrt(max(0.0, 1.0 - noise / float(np.var(labels)))))
+    return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict
 
 from framework.cache import Cache
@@ -63,12 +64,16 @@ def trained_transition(cfg: Config, rig: Rig, cache: Cache) -> TransitionSetting
 
 def ceiling_settings(cfg: Config) -> CeilingSettings:
     c = cfg.study.ceiling
-    for name, value in (("probes", c.probes), ("runs", c.runs)):
-        if value < 0:
-            raise ConfigError(f"study.ceiling.{name}: {value}; allowed: 0 (off / all) or more")
-    for name, value in (("translation", c.translation), ("rotation_deg", c.rotation_deg)):
-        if value < 0:
-            raise ConfigError(f"study.ceiling.{name}: {value:g}; allowed: 0 or more")
+    allowed = {
+        "probes": "0 (no ceiling) or more",
+        "runs": "0 (every converged run) or more",
+        "translation": "a finite number >= 0",
+        "rotation_deg": "a finite number >= 0",
+    }
+    for name, what in allowed.items():
+        value = getattr(c, name)
+        if not (math.isfinite(value) and value >= 0):
+            raise ConfigError(f"study.ceiling.{name}: {value:g}; allowed: {what}")
     return CeilingSettings(c.probes, c.translation, c.rotation_deg, c.runs, cfg.training.seed)
 
 

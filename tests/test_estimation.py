@@ -22,7 +22,7 @@ from framework.rig import Rig
 from framework.schema import validate
 from framework.training import load_training, trained_transition, training_plan
 from framework.transition import run_transition
-from framework.views import teach, teach_paths
+from framework.views import load_view, teach, teach_paths
 from plugins.estimators.mlp import FORMAT, MLPConfig, MLPEstimator, create
 
 SMALL = [
@@ -297,8 +297,9 @@ def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp
         ("study.folds=1", "error: study.folds: 1; allowed: 0 (none) or 2 and more"),
         ("study.folds=50", "error: study.folds: 50 folds need at least 150 converged training"),
         ("training.test_fraction=0", "error: training.test_fraction: 0; the study needs held-out"),
-        ("study.ceiling.probes=-1", "error: study.ceiling.probes: -1; allowed: 0 (off / all) or"),
-        ("study.ceiling.rotation_deg=-1", "error: study.ceiling.rotation_deg: -1; allowed: 0 or"),
+        ("study.ceiling.probes=-1", "error: study.ceiling.probes: -1; allowed: 0 (no ceiling) or"),
+        ("study.ceiling.runs=-2", "error: study.ceiling.runs: -2; allowed: 0 (every converged"),
+        ("study.ceiling.rotation_deg=nan", "error: study.ceiling.rotation_deg: nan; allowed: a"),
     ],
 )
 def test_bad_study_split_is_one_clear_line(cli, cache_dir, tmp_path, small, override, message):
@@ -342,13 +343,39 @@ def test_replays_without_a_disturbance_repeat_the_run_exactly(small, cache_dir):
     assert noise_ceiling(probes, every)["r"] == 1.0
 
 
-def test_study_reports_the_label_noise_ceiling(cli, cache_dir, tmp_path, small):
-    out = tmp_path / "study"
+def test_a_disturbance_moves_the_camera_at_its_step_and_not_before(small, cache_dir):
+    cfg, rig, data = small
+    cache = Cache(cache_dir)
+    paths = teach_paths(rig, rig.sim.reference_grid(), cache)
+    starts = draw_starts(rig, paths, training_plan(cfg), cache, 1)
+    transition = trained_transition(cfg, rig, cache)
+    run = next(r for r in data.train.runs if r["status"] == "converged" and r["iterations"] > 2)
+    start = next(s for s in starts if s["run"] == run["run"])
+    view = load_view(paths[start["target"]])
+    rig.sim.set_pose(np.array(start["pose"]))
+    state = rig.sim.save_state()
+    plain = run_transition(rig, view, state, transition)
+    shift = np.eye(4)
+    shift[0, 3] = 0.05 * rig.sim.working_distance
+    moved = run_transition(rig, view, state, transition, disturbance=(2, shift))
+    np.testing.assert_array_equal(moved.f[:2], plain.f[:2])
+    assert not np.allclose(moved.f[2], plain.f[2])
+
+
+def test_study_reports_the_label_noise_ceiling_and_reuses_its_replays(
+    cli, cache_dir, tmp_path, small
+):
     args = (*SMALL, "study.folds=0", "study.ceiling.probes=1", "study.ceiling.runs=2")
-    proc = cli("run", *args, f"cache_dir={cache_dir}", f"hydra.run.dir={out}")
-    assert proc.returncode == 0, proc.stderr
-    assert "label-noise ceiling of r" in proc.stdout
-    ceiling = json.loads((out / "estimator_report.json").read_text())["ceiling"]
-    assert ceiling["probes"] == 2 and ceiling["runs"] == 2
-    assert ceiling["r"] is None or 0.0 <= ceiling["r"] <= 1.0
-    assert ceiling["settings"]["translation"] == 0.005
+    reports = []
+    for name in ("first", "second"):
+        out = tmp_path / name
+        proc = cli("run", *args, f"cache_dir={cache_dir}", f"hydra.run.dir={out}")
+        assert proc.returncode == 0, proc.stderr
+        assert "label-noise ceiling of r" in proc.stdout
+        reports.append(json.loads((out / "estimator_report.json").read_text())["ceiling"])
+        stored = sorted((cache_dir / "datasets").glob("*.probes.json"))
+        if name == "first":
+            first_stored = [(p, p.stat().st_mtime_ns) for p in stored]
+    assert [(p, p.stat().st_mtime_ns) for p in stored] == first_stored  # read, not replayed
+    assert reports[0] == reports[1]
+    assert reports[0]["probes"] == 2 and reports[0]["settings"]["translation"] == 0.005
