@@ -302,11 +302,20 @@ def _draw_start(rig: Rig, job: tuple[int, TrainingPlan, dict[str, str]]) -> dict
     return {"run": run_id, "pose": None, "target": None, "e0": None}
 
 
+def plan_key(plan: TrainingPlan) -> dict[str, Any]:
+    """The settings of ``plan`` that change its runs: the spread about a view only matters
+    for starts near the views."""
+    key = asdict(plan)
+    if plan.starts == "scene":
+        del key["spread_translation"], key["spread_rotation_deg"]
+    return key
+
+
 def draw_starts(
     rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan, cache: Cache, workers: int
 ) -> list[dict[str, Any]]:
     """The start pose, target view and initial feature error of every training run (cached)."""
-    key = digest(FORMAT, rig.view_key(), asdict(plan), sorted(view_paths))
+    key = digest(FORMAT, rig.view_key(), plan_key(plan), sorted(view_paths))
     paths = {vid: str(p) for vid, p in view_paths.items()}
 
     def build(tmp: Path) -> None:
@@ -347,7 +356,7 @@ def dataset_key(rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan) -> st
     stop = rig.stop  # the tolerances set the noise floor; lost_below ends a lost run
     used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
     return digest(
-        FORMAT, rig.view_key(), asdict(rig.control), used, asdict(plan), sorted(view_paths)
+        FORMAT, rig.view_key(), asdict(rig.control), used, plan_key(plan), sorted(view_paths)
     )
 
 

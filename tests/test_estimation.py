@@ -102,6 +102,11 @@ def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
     for change in ("training.seed=7", "training.runs=17", "training.convergence_ratio=0.2"):
         other = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", change]))
         assert dataset_module.dataset_key(rig, paths, training_plan(other)) != dataset_key, change
+    assert cfg.training.starts == "scene"  # then the spread about a view changes nothing
+    same = validate(compose_config([*SMALL, "training.spread_translation=0.1"]))
+    assert dataset_module.dataset_key(rig, paths, training_plan(same)) == dataset_key
+    near = validate(compose_config([*SMALL, "training.starts=views"]))
+    assert dataset_module.dataset_key(rig, paths, training_plan(near)) != dataset_key
     slower = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", "controller.gain=0.2"]))
     with Rig.build(slower) as other_rig:
         assert dataset_module.dataset_key(other_rig, paths, training_plan(cfg)) != dataset_key
