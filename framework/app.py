@@ -240,7 +240,7 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
         )
     if cfg.study.folds == 1 or cfg.study.folds < 0:
         raise ConfigError(f"study.folds: {cfg.study.folds}; allowed: 0 (none) or 2 and more")
-    ceiling_settings(cfg)  # a bad setting fails before any run is collected
+    ceiling_probes = ceiling_settings(cfg)  # a bad setting fails before any run is collected
     with Rig.build(cfg, registry) as rig:
         data = load_training(cfg, rig, cache)
         folds = None
@@ -251,7 +251,8 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
                 )
             except ValueError as exc:
                 raise ConfigError(f"study.folds: {exc}") from None
-        ceiling = label_ceiling(cfg, rig, cache, data)  # after the checks: it takes minutes
+        # after the checks: the replays take minutes
+        ceiling = label_ceiling(cfg, rig, cache, data, ceiling_probes)
     report = run_study(
         registry,
         cfg.study.models,

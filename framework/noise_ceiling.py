@@ -30,6 +30,7 @@ flips ``r_max`` comes out high.
 from __future__ import annotations
 
 import json
+from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -142,7 +143,7 @@ def noise_ceiling(probes: list[Probe], data: Dataset) -> dict[str, Any]:
     if not done or np.var(labels) == 0:
         return out
     # each probe stands for its run's samples: weight (T + 1) / converged replays of that run
-    per_run = {run: sum(1 for p in done if p.run == run) for run in runs}
+    per_run = Counter(p.run for p in done)
     weights = np.array([(p.iterations + 1) / per_run[p.run] for p in done])
     halves = np.array([(p.replayed - p.iterations) ** 2 / 2.0 for p in done])
     noise = float(np.sum(weights * halves) / np.sum(weights))

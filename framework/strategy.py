@@ -82,6 +82,13 @@ class Navigation:
         the fewest the moments are defined for)."""
         return max(self.criteria.n_min, 3, min_matches)
 
+    def no_start_view(self, min_matches: int = 0) -> RuntimeError:
+        """The error of a strategy that finds no candidate for the start image."""
+        return RuntimeError(
+            f"no reference view on a path to the goal shares {self.least_matches(min_matches)} "
+            "features with the start image"
+        )
+
     def candidates(
         self, features: Features, views: Iterable[str], min_matches: int = 0
     ) -> list[Candidate]:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 from framework.cache import Cache
 from framework.criteria import CriteriaSettings
@@ -77,17 +77,19 @@ def ceiling_settings(cfg: Config) -> CeilingSettings:
     return CeilingSettings(c.probes, c.translation, c.rotation_deg, c.runs, cfg.training.seed)
 
 
-def label_ceiling(cfg: Config, rig: Rig, cache: Cache, data: TrainingData) -> dict | None:
+def label_ceiling(
+    cfg: Config, rig: Rig, cache: Cache, data: TrainingData, settings: CeilingSettings
+) -> dict | None:
     """The label-noise ceiling of r over the training runs of ``data``
-    (:mod:`framework.noise_ceiling`), or ``None`` when ``study.ceiling.probes`` is 0."""
-    settings = ceiling_settings(cfg)
+    (:mod:`framework.noise_ceiling`), or ``None`` when ``settings.probes`` is 0. The replays
+    use the convergence thresholds the labels of ``data`` were computed with."""
     if not settings.probes:
         return None
     plan = training_plan(cfg)
     paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
     starts = draw_starts(rig, paths, plan, cache, cfg.workers)
+    transition = replace(plan.transition, thresholds=tuple(data.thresholds.tolist()))
     every = Dataset.concat([data.train, data.validation, data.test])
-    transition = trained_transition(cfg, rig, cache)
     probes = probe_labels(
         rig, paths, starts, transition, every, data.key, settings, cache, cfg.workers
     )

@@ -107,11 +107,7 @@ class CostOptimalStrategy(Strategy):
         area = nav.around(here, self.cfg.neighbourhood)
         view, best_score, n = self._best(nav.start_features, area, here)
         if view is None:
-            least = nav.least_matches(self.cfg.min_matches)
-            raise RuntimeError(
-                f"no reference view on a path to the goal shares {least} features with the "
-                "start image"
-            )
+            raise nav.no_start_view(self.cfg.min_matches)
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
         return view
 

@@ -88,11 +88,7 @@ class DistanceStrategy(Strategy):
         area = nav.around(nav.locate(nav.start_features), self.cfg.neighbourhood)
         view = self._nearest(nav.start_features, area)
         if view is None:
-            least = nav.least_matches(self.cfg.min_matches)
-            raise RuntimeError(
-                f"no reference view on a path to the goal shares {least} features with the "
-                "start image"
-            )
+            raise nav.no_start_view(self.cfg.min_matches)
         self.diagnostics = {"goal_distance": self._distance(view)}
         return view
 
