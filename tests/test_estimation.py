@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import re
 
 import numpy as np
 import pytest
@@ -233,12 +234,36 @@ def test_model_file_round_trip_and_safe_loading(small, tmp_path, target):
         MLPEstimator.load(tmp_path / "evil.pt")
 
 
-def test_mlp_refuses_an_unknown_target_before_training():
+@pytest.mark.parametrize(
+    ("setting", "message"),
+    [
+        ({"target": "log"}, "estimator.target: 'log'; allowed: iterations, log1p"),
+        ({"activation": "gelu"}, "estimator.activation: 'gelu'; allowed: relu, tanh, sigmoid"),
+        ({"batch_size": -1}, "estimator.batch_size: -1; allowed: 0 (every sample) or more"),
+        ({"hidden": 0}, "estimator.hidden: 0; allowed: 1 or more"),
+        ({"learning_rate": 0.0}, "estimator.learning_rate: 0.0; allowed: > 0"),
+        ({"inputs": "c"}, "estimator.inputs: 'c'; allowed: f, f+c"),
+    ],
+)
+def test_mlp_refuses_a_bad_setting_before_training(setting, message):
     def training():
         raise AssertionError("no training data may be needed to refuse the config")
 
-    with pytest.raises(ConfigError, match="estimator.target: 'log'"):
-        create(MLPConfig(target="log"), training)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        create(MLPConfig(**setting), training)
+
+
+@pytest.mark.parametrize("batch_size", [0, 64])
+def test_mlp_training_is_reproducible_by_seed(batch_size):
+    data = synthetic_data(runs=40)
+    test = data.test
+
+    def fit(seed):
+        cfg = MLPConfig(batch_size=batch_size, max_epochs=200, seed=seed)
+        return MLPEstimator.fit(cfg, data).estimate(test.f, test.c).time
+
+    np.testing.assert_array_equal(fit(0), fit(0))
+    assert not np.array_equal(fit(0), fit(1))
 
 
 class Evil:

@@ -1,16 +1,24 @@
 """``mlp``: the paper's network, a multilayer perceptron with 16 hidden neurons (section III-B).
 
-Trained with back-propagation (Adam, full batch, weight decay) on standardised inputs — the
-normalised feature errors (eq. 4), and with ``inputs=f+c`` the control criteria (eq. 5-9)
-too — to predict the iterations still needed, normalised by the largest in the training data
-as the paper's costs (Table II), on the converged training runs, with early stopping on the
-validation runs. The target is the cost itself (``target: iterations``): what Pearson's r
-(eq. 10) and the planner's expected cost are about; ``target: log1p`` fits
-``log(1 + iterations)`` instead. Weight decay keeps the network from learning the few dozen
-training runs by heart: on the globe (two datasets of 200 runs, 12 splits by run x 2 network
-seeds), r of the f+c network on held-out runs is 0.78 with the log target and no decay, 0.83
-on the plain scale, 0.84 with weight decay 0.01 (the linear baseline: 0.84). A second
-network of the same shape, trained with the cross-entropy loss on every training run,
+Trained with back-propagation on standardised inputs — the normalised feature errors (eq. 4),
+and with ``inputs=f+c`` the control criteria (eq. 5-9) too — to predict the iterations still
+needed, normalised by the largest in the training data as the paper's costs (Table II), on the
+converged training runs, with early stopping on the validation runs. Back-propagation runs as
+the paper's "standard" algorithm does, on small batches of samples in a new random order every
+epoch, with Adam's adaptive step (``batch_size: 0``: one step on all samples per epoch). The
+target is the cost itself (``target: iterations``): what Pearson's r (eq. 10) and the
+planner's expected cost are about; ``target: log1p`` fits ``log(1 + iterations)`` instead.
+
+Measured on the globe's 800 task-space training runs (5-fold cross-validation by run, r of the
+f+c network on the held-out runs, eq. 10): one full-batch Adam step per epoch with tanh units
+and weight decay 0.01 (this plugin until session 6) stopped at 0.877, hardly above least
+squares (0.871), and its error on the training runs was that on the held-out runs (RMSE 0.108
+and 0.106 of the largest cost): under-fitted, not short of data. Batches of 256 samples with
+ReLU units: 0.890; with tanh units 0.881. A stand-alone script of the same training: ELU and
+SiLU 0.888, sigmoid 0.883, weight decay 0 to 1e-4 0.889-0.891, and 2 x 128 ReLU units 0.890:
+16 neurons lose little.
+
+A second network of the same shape, trained with the cross-entropy loss on every training run,
 predicts whether a transition converges at all; the planner's cost combines both
 (:class:`framework.estimator.Estimate`).
 
@@ -38,19 +46,23 @@ if TYPE_CHECKING:
     import torch
     from torch import nn
 
-FORMAT = 5
+FORMAT = 6
 
 
 @dataclass
 class MLPConfig:
     inputs: str = "f+c"
     hidden: int = 16
-    learning_rate: float = 0.01
-    max_epochs: int = 3000
+    #: the hidden units' nonlinearity: relu, tanh or sigmoid
+    activation: str = "relu"
+    learning_rate: float = 0.003
+    #: samples per back-propagation step; 0: every training sample at once
+    batch_size: int = 256
+    max_epochs: int = 1000
     #: epochs without improvement of the validation loss before training stops
-    patience: int = 200
+    patience: int = 60
     #: L2 penalty of Adam on every weight and bias (both networks)
-    weight_decay: float = 0.01
+    weight_decay: float = 0.0001
     #: "iterations": the normalised cost; "log1p": log(1 + iterations), normalised
     target: str = "iterations"
     seed: int = 0
@@ -63,16 +75,42 @@ TARGETS = {
 }
 
 
+#: the hidden units' nonlinearity: name -> torch.nn class name
+ACTIVATIONS = {"relu": "ReLU", "tanh": "Tanh", "sigmoid": "Sigmoid"}
+
+
 def check_target(target: str) -> str:
     if target not in TARGETS:
         raise ConfigError(f"estimator.target: '{target}'; allowed: {', '.join(TARGETS)}")
     return target
 
 
-def network(n_inputs: int, hidden: int) -> nn.Module:
+def check_config(cfg: MLPConfig) -> None:
+    """Every setting a user may get wrong, before any data is collected."""
+    check_inputs(cfg.inputs)
+    check_target(cfg.target)
+    if cfg.activation not in ACTIVATIONS:
+        raise ConfigError(
+            f"estimator.activation: '{cfg.activation}'; allowed: {', '.join(ACTIVATIONS)}"
+        )
+    for name in ("hidden", "max_epochs", "patience"):
+        if getattr(cfg, name) < 1:
+            raise ConfigError(f"estimator.{name}: {getattr(cfg, name)}; allowed: 1 or more")
+    if cfg.batch_size < 0:
+        raise ConfigError(
+            f"estimator.batch_size: {cfg.batch_size}; allowed: 0 (every sample) or more"
+        )
+    if not cfg.learning_rate > 0:
+        raise ConfigError(f"estimator.learning_rate: {cfg.learning_rate}; allowed: > 0")
+    if not cfg.weight_decay >= 0:
+        raise ConfigError(f"estimator.weight_decay: {cfg.weight_decay}; allowed: >= 0")
+
+
+def network(n_inputs: int, hidden: int, activation: str) -> nn.Module:
     from torch import nn
 
-    return nn.Sequential(nn.Linear(n_inputs, hidden), nn.Tanh(), nn.Linear(hidden, 1))
+    unit = getattr(nn, ACTIVATIONS[activation])
+    return nn.Sequential(nn.Linear(n_inputs, hidden), unit(), nn.Linear(hidden, 1))
 
 
 def train(
@@ -83,21 +121,25 @@ def train(
     yv: torch.Tensor,
     loss_fn: nn.Module,
 ) -> nn.Module:
-    """Back-propagation (Adam, full batch) with early stopping on the validation loss."""
+    """Back-propagation (Adam) on batches of ``cfg.batch_size`` samples in a new random order
+    every epoch, with early stopping on the validation loss; reproducible by ``cfg.seed``."""
     import torch
 
     torch.manual_seed(cfg.seed)
-    net = network(x.shape[1], cfg.hidden)
+    order = torch.Generator().manual_seed(cfg.seed)
+    net = network(x.shape[1], cfg.hidden, cfg.activation)
     optimiser = torch.optim.Adam(
         net.parameters(), lr=cfg.learning_rate, weight_decay=cfg.weight_decay
     )
+    batch = cfg.batch_size if cfg.batch_size > 0 else len(x)
     best, best_state, waited = np.inf, None, 0
     for _ in range(cfg.max_epochs):
         net.train()
-        optimiser.zero_grad()
-        loss = loss_fn(net(x), y)
-        loss.backward()
-        optimiser.step()
+        for idx in torch.randperm(len(x), generator=order).split(batch):
+            optimiser.zero_grad()
+            loss = loss_fn(net(x[idx]), y[idx])
+            loss.backward()
+            optimiser.step()
         net.eval()
         with torch.no_grad():
             val = float(loss_fn(net(xv), yv))
@@ -116,9 +158,21 @@ class MLPEstimator(Estimator):
     """The trained networks and the constants that turn f(I), c(I) into their inputs."""
 
     def __init__(
-        self, inputs, net, success_net, x_mean, x_std, y_scale, ranges, hidden, budget, target
+        self,
+        inputs,
+        net,
+        success_net,
+        x_mean,
+        x_std,
+        y_scale,
+        ranges,
+        hidden,
+        budget,
+        target,
+        activation,
     ):
         self.inputs, self.hidden, self.budget = inputs, hidden, float(budget)
+        self.activation = activation
         self.target = check_target(target)
         self.net, self.success_net = net.eval(), success_net.eval()
         self.x_mean, self.x_std = np.asarray(x_mean), np.asarray(x_std)
@@ -170,6 +224,7 @@ class MLPEstimator(Estimator):
             cfg.hidden,
             data.budget,
             cfg.target,
+            cfg.activation,
         )
 
     def estimate(self, f, c, starts=None) -> Estimate:
@@ -199,6 +254,7 @@ class MLPEstimator(Estimator):
                 "ranges": torch.tensor(self.ranges),
                 "budget": self.budget,
                 "target": self.target,
+                "activation": self.activation,
             },
             path,
         )
@@ -219,7 +275,9 @@ class MLPEstimator(Estimator):
             )
         x_mean = state["x_mean"].numpy()
         hidden = int(state["hidden"])
-        net, success_net = network(len(x_mean), hidden), network(len(x_mean), hidden)
+        activation = state["activation"]
+        net = network(len(x_mean), hidden, activation)
+        success_net = network(len(x_mean), hidden, activation)
         net.load_state_dict(state["state_dict"])
         success_net.load_state_dict(state["success_state_dict"])
         return cls(
@@ -233,13 +291,13 @@ class MLPEstimator(Estimator):
             hidden,
             state["budget"],
             state["target"],
+            activation,
         )
 
 
 def create(cfg: MLPConfig, training, cache: Cache | None = None, **_: object) -> MLPEstimator:
     """The paper's network: one hidden layer of 16 neurons, trained by back-propagation."""
-    check_inputs(cfg.inputs)
-    check_target(cfg.target)
+    check_config(cfg)
     data: TrainingData = training()
     if cache is None:
         return MLPEstimator.fit(cfg, data)
