@@ -21,7 +21,7 @@ graph:
 # the working distance and 5 degrees off) to one of the 15 views nearest the start that share
 # n_min features with it (neighbours, and some two grid steps away that mostly fail). The study
 # trains on starts all around the globe instead, which predicts better on held-out runs, but
-# with that network this route diverged near the south pole (README, Measured).
+# with that network (session 5's) this route diverged near the south pole (README, Measured).
 training:
   runs: 200
   candidates: 15
