@@ -72,6 +72,7 @@ def execute(
             ("simulator", cfg.simulator),
             ("extractor", cfg.extractor),
             ("strategy", cfg.strategy),
+            ("estimator", cfg.estimator),
         ):
             registry.settings(kind, group)
             header[kind] = group["name"]

@@ -108,9 +108,15 @@ class Registry:
             return spec, None
         try:
             merged = OmegaConf.merge(OmegaConf.structured(spec.config), params)
-            return spec, OmegaConf.to_object(merged)
+            settings = OmegaConf.to_object(merged)
         except OmegaConfBaseException as exc:
             raise ConfigError(_omegaconf_message(kind, exc, spec.config)) from None
+        # values of the right type may still be out of range: a settings class with a
+        # ``check()`` method raises ConfigError for those
+        check = getattr(settings, "check", None)
+        if callable(check):
+            check()
+        return spec, settings
 
     def create(self, kind: str, group: DictConfig | dict, **context: Any) -> Any:
         """Build the part a config group names, passing ``context`` to its factory."""

@@ -211,14 +211,15 @@ def test_expected_cost_counts_the_failed_attempts():
     np.testing.assert_array_equal(est.expected, [10.0, 90.0, np.inf])
 
 
-@pytest.mark.parametrize("target", ["iterations", "log1p"])
-def test_model_file_round_trip_and_safe_loading(small, tmp_path, target):
+@pytest.mark.parametrize(("target", "activation"), [("iterations", "relu"), ("log1p", "tanh")])
+def test_model_file_round_trip_and_safe_loading(small, tmp_path, target, activation):
     _, _, data = small
-    model = MLPEstimator.fit(MLPConfig(max_epochs=300, target=target), data)
+    model = MLPEstimator.fit(MLPConfig(max_epochs=300, target=target, activation=activation), data)
     path = tmp_path / "model.pt"
     model.save(path)
     loaded = MLPEstimator.load(path)
-    assert loaded.target == target
+    assert loaded.target == target and loaded.activation == activation
+    assert type(loaded.net[1]).__name__ == {"relu": "ReLU", "tanh": "Tanh"}[activation]
     a, b = loaded.estimate(data.test.f, data.test.c), model.estimate(data.test.f, data.test.c)
     np.testing.assert_allclose(a.time, b.time)
     np.testing.assert_allclose(a.success, b.success)
@@ -241,7 +242,10 @@ def test_model_file_round_trip_and_safe_loading(small, tmp_path, target):
         ({"activation": "gelu"}, "estimator.activation: 'gelu'; allowed: relu, tanh, sigmoid"),
         ({"batch_size": -1}, "estimator.batch_size: -1; allowed: 0 (every sample) or more"),
         ({"hidden": 0}, "estimator.hidden: 0; allowed: 1 or more"),
-        ({"learning_rate": 0.0}, "estimator.learning_rate: 0.0; allowed: > 0"),
+        ({"learning_rate": 0.0}, "estimator.learning_rate: 0.0; allowed: a finite number > 0"),
+        ({"learning_rate": float("inf")}, "estimator.learning_rate: inf; allowed: a finite"),
+        ({"weight_decay": float("nan")}, "estimator.weight_decay: nan; allowed: a finite"),
+        ({"weight_decay": -1.0}, "estimator.weight_decay: -1.0; allowed: a finite number >= 0"),
         ({"inputs": "c"}, "estimator.inputs: 'c'; allowed: f, f+c"),
     ],
 )
@@ -253,17 +257,30 @@ def test_mlp_refuses_a_bad_setting_before_training(setting, message):
         create(MLPConfig(**setting), training)
 
 
-@pytest.mark.parametrize("batch_size", [0, 64])
-def test_mlp_training_is_reproducible_by_seed(batch_size):
+def test_bad_estimator_setting_is_one_line_before_anything_is_built(cli, tmp_path):
+    out = tmp_path / "run"
+    proc = cli(
+        "run", "+experiment=sphere_local", "estimator.activation=gelu", f"hydra.run.dir={out}"
+    )
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: estimator.activation: 'gelu'; allowed: relu"), proc.stderr
+    assert "Traceback" not in proc.stderr and "teach-in" not in proc.stderr
+    assert json.loads((out / "result.json").read_text())["status"] == "error"
+
+
+def test_mlp_training_is_reproducible_by_seed_and_batches_change_it():
     data = synthetic_data(runs=40)
     test = data.test
 
-    def fit(seed):
-        cfg = MLPConfig(batch_size=batch_size, max_epochs=200, seed=seed)
+    def fit(seed=0, batch_size=16):
+        cfg = MLPConfig(batch_size=batch_size, max_epochs=20, seed=seed)
         return MLPEstimator.fit(cfg, data).estimate(test.f, test.c).time
 
-    np.testing.assert_array_equal(fit(0), fit(0))
-    assert not np.array_equal(fit(0), fit(1))
+    first = fit()
+    np.testing.assert_array_equal(first, fit())
+    assert not np.array_equal(first, fit(seed=1))
+    assert not np.array_equal(first, fit(batch_size=0))  # one step per epoch: another model
 
 
 class Evil:

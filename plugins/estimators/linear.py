@@ -7,6 +7,7 @@ training run (maximum likelihood with scipy's L-BFGS), as the network's success 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,7 @@ from scipy.special import expit, log_expit
 
 from framework import hookimpl
 from framework.dataset import TrainingData
+from framework.errors import ConfigError
 from framework.estimator import Estimate, Estimator, check_inputs, design_matrix
 
 
@@ -23,6 +25,12 @@ class LinearConfig:
     inputs: str = "f+c"
     #: L2 penalty of the logistic regression (on standardised inputs)
     l2: float = 1e-3
+
+    def check(self) -> None:
+        """Called by the registry when the config group is read."""
+        check_inputs(self.inputs)
+        if not (math.isfinite(self.l2) and self.l2 >= 0):
+            raise ConfigError(f"estimator.l2: {self.l2}; allowed: a finite number >= 0")
 
 
 def _with_bias(X: np.ndarray) -> np.ndarray:
@@ -71,7 +79,7 @@ class LinearEstimator(Estimator):
 
 def create(cfg: LinearConfig, training, **_: object) -> LinearEstimator:
     """Least squares on the normalised feature errors (and criteria): the linear baseline."""
-    check_inputs(cfg.inputs)
+    cfg.check()
     return LinearEstimator.fit(cfg, training())
 
 

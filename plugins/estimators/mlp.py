@@ -30,6 +30,7 @@ plugin is registered: runs that need no network (and every sweep worker) start f
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -67,6 +68,10 @@ class MLPConfig:
     target: str = "iterations"
     seed: int = 0
 
+    def check(self) -> None:
+        """Called by the registry when the config group is read (:func:`check_config`)."""
+        check_config(self)
+
 
 #: the scale the time network learns the iterations on: (forward, inverse)
 TARGETS = {
@@ -100,10 +105,14 @@ def check_config(cfg: MLPConfig) -> None:
         raise ConfigError(
             f"estimator.batch_size: {cfg.batch_size}; allowed: 0 (every sample) or more"
         )
-    if not cfg.learning_rate > 0:
-        raise ConfigError(f"estimator.learning_rate: {cfg.learning_rate}; allowed: > 0")
-    if not cfg.weight_decay >= 0:
-        raise ConfigError(f"estimator.weight_decay: {cfg.weight_decay}; allowed: >= 0")
+    if not (math.isfinite(cfg.learning_rate) and cfg.learning_rate > 0):
+        raise ConfigError(
+            f"estimator.learning_rate: {cfg.learning_rate}; allowed: a finite number > 0"
+        )
+    if not (math.isfinite(cfg.weight_decay) and cfg.weight_decay >= 0):
+        raise ConfigError(
+            f"estimator.weight_decay: {cfg.weight_decay}; allowed: a finite number >= 0"
+        )
 
 
 def network(n_inputs: int, hidden: int, activation: str) -> nn.Module:
@@ -150,6 +159,11 @@ def train(
             waited += 1
             if waited >= cfg.patience:
                 break
+    if best_state is None:
+        raise UserError(
+            "estimator training diverged (the validation loss was never finite); "
+            f"lower estimator.learning_rate ({cfg.learning_rate:g})"
+        )
     net.load_state_dict(best_state)
     return net.eval()
 
