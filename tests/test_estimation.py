@@ -32,6 +32,8 @@ SMALL = [
     "simulator.lon_step_deg=45",
     "training.runs=16",
     "workers=2",
+    # on a few hundred samples early stopping rarely fires: cap the study's 12 network fits
+    "estimator.max_epochs=200",
 ]
 
 

@@ -3,11 +3,12 @@
 Trained with back-propagation on standardised inputs — the normalised feature errors (eq. 4),
 and with ``inputs=f+c`` the control criteria (eq. 5-9) too — to predict the iterations still
 needed, normalised by the largest in the training data as the paper's costs (Table II), on the
-converged training runs, with early stopping on the validation runs. Back-propagation runs as
-the paper's "standard" algorithm does, on small batches of samples in a new random order every
-epoch, with Adam's adaptive step (``batch_size: 0``: one step on all samples per epoch). The
-target is the cost itself (``target: iterations``): what Pearson's r (eq. 10) and the
-planner's expected cost are about; ``target: log1p`` fits ``log(1 + iterations)`` instead.
+converged training runs, with early stopping on the validation runs. Back-propagation steps
+through small batches of samples in a new random order every epoch, with Adam's adaptive step:
+closer to the paper's "standard back-propagation" (a step per sample) than one step on all
+samples per epoch (``batch_size: 0``, this plugin until session 6). The target is the cost
+itself (``target: iterations``): what Pearson's r (eq. 10) and the planner's expected cost are
+about; ``target: log1p`` fits ``log(1 + iterations)`` instead.
 
 Measured on the globe's 800 task-space training runs (5-fold cross-validation by run, r of the
 f+c network on the held-out runs, eq. 10): one full-batch Adam step per epoch with tanh units
