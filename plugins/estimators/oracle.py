@@ -16,25 +16,35 @@ import numpy as np
 
 from framework import hookimpl
 from framework.errors import ConfigError
-from framework.estimator import Estimate, Estimator
+from framework.estimator import Estimate, Estimator, check_inputs
 from framework.transition import TransitionSettings, run_transition
 
 
 @dataclass
 class OracleConfig:
+    #: accepted (f or f+c) so that one sweep can set ``estimator.inputs`` for every
+    #: estimator; the oracle's answer does not depend on it: it runs the transition
+    inputs: str = "f+c"
     #: iteration budget of a simulated transition (0: the training runs' budget)
     max_iterations: int = 0
+
+    def check(self) -> None:
+        check_inputs(self.inputs)
+        if self.max_iterations < 0:
+            raise ConfigError(
+                f"estimator.max_iterations: {self.max_iterations}; allowed: 0 (the training "
+                "runs' budget) or a positive number of iterations"
+            )
 
 
 class OracleEstimator(Estimator):
     """Simulates each transition and counts its iterations."""
 
-    inputs = "f+c"
-
     def __init__(self, cfg: OracleConfig, rig, views, transition: TransitionSettings):
         if cfg.max_iterations > 0:
             transition = replace(transition, max_iterations=cfg.max_iterations)
         self.cfg, self.rig, self.views, self.transition = cfg, rig, views, transition
+        self.inputs = cfg.inputs
 
     def estimate(self, f, c, starts=None) -> Estimate:
         if starts is None:
