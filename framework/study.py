@@ -90,9 +90,15 @@ def evaluate(model: Any, data: TrainingData, scale: float) -> dict[str, Any]:
     return row
 
 
-def plot_estimates(path: Path, data: TrainingData, full: np.ndarray, partial: np.ndarray | None):
-    """Fig. 3: estimate (x) against true cost (y) for the f+c network, and the regression
-    lines of the f-only and the f+c network."""
+def plot_estimates(
+    path: Path,
+    data: TrainingData,
+    full: np.ndarray,
+    partial: np.ndarray | None,
+    model: str = "mlp",
+):
+    """Fig. 3: estimate (x) against true cost (y) of ``model`` with f(I) and c(I), and the
+    regression lines of ``model`` with f(I) only and with f(I), c(I)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -100,7 +106,8 @@ def plot_estimates(path: Path, data: TrainingData, full: np.ndarray, partial: np
 
     y = data.test.converged().label.astype(float)
     fig, ax = plt.subplots(figsize=(5.5, 5))
-    ax.scatter(full, y, s=8, marker="+", color="tab:blue", alpha=0.6, label="f(I), c(I) network")
+    what = "network" if model == "mlp" else model
+    ax.scatter(full, y, s=8, marker="+", color="tab:blue", alpha=0.6, label=f"f(I), c(I) {what}")
     grid = np.linspace(0, max(full.max(), y.max()) * 1.05, 50)
     for pred, label, colour in ((full, "f(I), c(I)", "tab:blue"), (partial, "f(I)", "tab:red")):
         if pred is None or np.std(pred) == 0:
@@ -108,7 +115,10 @@ def plot_estimates(path: Path, data: TrainingData, full: np.ndarray, partial: np
         slope, intercept = np.polyfit(pred, y, 1)
         r = _r(pred, y)
         ax.plot(
-            grid, slope * grid + intercept, color=colour, label=f"regression {label}, r={r:.2f}"
+            grid,
+            slope * grid + intercept,
+            color=colour,
+            label=f"regression {label} {what}, r={r:.2f}",
         )
     ax.plot(grid, grid, color="grey", lw=0.8, ls=":", label="estimate = true")
     ax.set_xlabel("estimated cost (iterations)")
@@ -200,8 +210,17 @@ def run_study(
     if ceiling is not None:
         report["ceiling"] = ceiling
     atomic_write_json(output_dir / "estimator_report.json", report)
-    full = next((p for s, p in predictions.items() if s.endswith(":f+c")), None)
-    partial = next((p for s, p in predictions.items() if s.endswith(":f")), None)
-    if full is not None:
-        plot_estimates(output_dir / "fig3_estimates.png", data, full, partial)
+    figure = figure_model(list(predictions))
+    if figure is not None:
+        full, partial = predictions[f"{figure}:f+c"], predictions.get(f"{figure}:f")
+        plot_estimates(output_dir / "fig3_estimates.png", data, full, partial, figure)
     return report
+
+
+def figure_model(specs: list[str]) -> str | None:
+    """The model Fig. 3 shows: the network when ``specs`` has ``mlp:f+c``, else the first
+    model with f(I) and c(I); its f-only variant (when listed) gives the second line."""
+    with_c = [spec.partition(":")[0] for spec in specs if spec.endswith(":f+c")]
+    if not with_c:
+        return None
+    return "mlp" if "mlp" in with_c else with_c[0]
