@@ -21,6 +21,7 @@ from framework.noise_ceiling import CeilingSettings, Probe, noise_ceiling, probe
 from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
+from framework.study import figure_model
 from framework.training import load_training, trained_transition, training_plan
 from framework.transition import run_transition
 from framework.views import load_view, teach, teach_paths
@@ -293,24 +294,31 @@ class Evil:
 def test_oracle_equals_the_iterations_of_running_the_transition(small, cache_dir):
     cfg, rig, data = small
     cache = Cache(cache_dir)
-    views = teach(rig, rig.sim.reference_grid(), cache)
+    grid = rig.sim.reference_grid()
+    views = teach(rig, grid, cache)
     transition = trained_transition(cfg, rig, cache)
     assert transition.thresholds is not None
-    oracle = load_registry().create(
-        "estimator", {"name": "oracle"}, rig=rig, views=views, transition=transition
-    )
-    run = next(r for r in data.train.runs if r["status"] == "converged")
-    starts = json.loads(next((cache.root / "datasets").glob("*.starts.json")).read_text())
+    # the training runs' own starts, and the iterations their recorded transitions took
+    starts = draw_starts(rig, teach_paths(rig, grid, cache, 1), training_plan(cfg), cache, 1)
+    run = next(r for r in data.train.runs if r["status"] == "converged" and r["iterations"] > 1)
     start = next(s for s in starts if s["run"] == run["run"])
     rig.sim.set_pose(np.array(start["pose"]))
     state = rig.sim.save_state()
     rig.sim.set_pose(views[start["target"]].pose)  # somewhere else: the oracle must restore it
     before = rig.sim.get_pose()
-    estimate = oracle.estimate(np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])])
-    np.testing.assert_array_equal(rig.sim.get_pose(), before)
-    actual = run_transition(rig, views[start["target"]], state, transition)
-    assert actual.converged_at is not None
-    assert estimate.time[0] == actual.converged_at and estimate.success[0] == 1.0
+    for inputs in ("f", "f+c"):  # a sweep may set inputs for every estimator: same answer
+        oracle = load_registry().create(
+            "estimator",
+            {"name": "oracle", "inputs": inputs},
+            rig=rig,
+            views=views,
+            transition=transition,
+        )
+        estimate = oracle.estimate(
+            np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])]
+        )
+        np.testing.assert_array_equal(rig.sim.get_pose(), before)
+        assert estimate.time[0] == run["iterations"] and estimate.success[0] == 1.0
     # a transition that fails (here: within a budget of one iteration) costs inf
     short = load_registry().create(
         "estimator",
@@ -319,9 +327,17 @@ def test_oracle_equals_the_iterations_of_running_the_transition(small, cache_dir
         views=views,
         transition=transition,
     )
-    if actual.converged_at > 1:
-        cost = short.predict(np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])])
-        assert cost[0] == np.inf
+    cost = short.predict(np.zeros((1, 6)), np.zeros((1, 7)), [Start(state, start["target"])])
+    assert cost[0] == np.inf
+
+
+@pytest.mark.parametrize(
+    "setting, allowed",
+    [({"inputs": "c"}, r"allowed: f, f\+c"), ({"max_iterations": -1}, "allowed: 0")],
+)
+def test_oracle_refuses_bad_settings(setting, allowed):
+    with pytest.raises(ConfigError, match=allowed):
+        load_registry().settings("estimator", {"name": "oracle", **setting})
 
 
 def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp_path, small):
@@ -338,6 +354,29 @@ def test_study_writes_tables_and_figure_and_reuses_the_cache(cli, cache_dir, tmp
         assert len(row["r_cv_folds"]) == 2 and -1.0 <= row["r_cv"] <= 1.0
     assert (out / "fig3_estimates.png").stat().st_size > 10_000
     assert json.loads((out / "result.json").read_text())["status"] == "completed"
+    # a second study reads every network (main split and folds) from the cache
+    models = {p: p.stat().st_mtime_ns for p in (cache_dir / "models").glob("*.pt")}
+    again = tmp_path / "again"
+    proc = cli("run", *SMALL, "study.folds=2", f"cache_dir={cache_dir}", f"hydra.run.dir={again}")
+    assert proc.returncode == 0, proc.stderr
+    assert {p: p.stat().st_mtime_ns for p in (cache_dir / "models").glob("*.pt")} == models
+    assert json.loads((again / "estimator_report.json").read_text())["table2"] == report["table2"]
+
+
+def test_cached_network_is_keyed_by_its_settings(small, tmp_path):
+    _, _, data = small
+    cache = Cache(tmp_path / "cache")
+    fast = MLPConfig(max_epochs=30)
+    first = create(fast, lambda: data, cache)
+    (stored,) = (tmp_path / "cache" / "models").glob("*.pt")
+    again = create(fast, lambda: data, cache)  # read back, not retrained
+    assert list((tmp_path / "cache" / "models").glob("*.pt")) == [stored]
+    test = data.test.converged()
+    np.testing.assert_array_equal(
+        first.estimate(test.f, test.c).time, again.estimate(test.f, test.c).time
+    )
+    create(MLPConfig(max_epochs=30, hidden=8), lambda: data, cache)  # another network, another file
+    assert len(list((tmp_path / "cache" / "models").glob("*.pt"))) == 2
 
 
 @pytest.mark.parametrize(
@@ -428,3 +467,9 @@ def test_study_reports_the_label_noise_ceiling_and_reuses_its_replays(
     assert [(p, p.stat().st_mtime_ns) for p in stored] == first_stored  # read, not replayed
     assert reports[0] == reports[1]
     assert reports[0]["probes"] == 2 and reports[0]["settings"]["translation"] == 0.005
+
+
+def test_fig3_shows_the_network_wherever_the_study_lists_it():
+    assert figure_model(["linear:f+c", "linear:f", "mlp:f", "mlp:f+c"]) == "mlp"
+    assert figure_model(["linear:f", "linear:f+c"]) == "linear"
+    assert figure_model(["mlp:f", "linear:f"]) is None
