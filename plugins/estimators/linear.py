@@ -3,6 +3,8 @@
 The time to convergence is an affine function of the inputs, fitted by least squares on the
 converged training runs; whether a transition converges is a logistic regression on every
 training run (maximum likelihood with scipy's L-BFGS), as the network's success model.
+Both fits take a fraction of a second (0.16 s on the globe study's 800 runs), so the model is
+fitted from the cached dataset in every run rather than stored like the network.
 """
 
 from __future__ import annotations
