@@ -159,7 +159,9 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             )
             sim.set_pose(start_pose)
             start_features = rig.extractor.detect(sim.render())
-            check_reachable(graph, start_features, rig, views, cfg.criteria.n_min)
+            check_reachable(
+                graph, start_features, rig, views, cfg.criteria.n_min, cfg.graph.min_shared
+            )
         _write_views_json(output_dir / "views.json", views, graph)
         info = RunInfo(
             output_dir,

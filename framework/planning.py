@@ -10,8 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-import numpy as np
-
 from framework.cache import Cache
 from framework.errors import ConfigError
 from framework.estimator import Estimator
@@ -68,7 +66,9 @@ def build_graph(
     return ViewGraph(overlaps, costs, goal)
 
 
-def check_reachable(graph: ViewGraph, start_features: Features, rig: Rig, views, n_min: int):
+def check_reachable(
+    graph: ViewGraph, start_features: Features, rig: Rig, views, n_min: int, min_shared: int
+):
     """Fail before the run when no view the start image shares features with leads to the
     goal."""
     seen = [
@@ -81,11 +81,7 @@ def check_reachable(graph: ViewGraph, start_features: Features, rig: Rig, views,
         raise ConfigError(
             f"task.goal: '{graph.goal}' cannot be reached from the start in the view graph "
             f"(the start shares >= {n_min} features with {len(seen)} views, none on a path to "
-            f"the goal; {connected} of {len(graph.ids)} views connect to it with edges of "
-            f">= {graph_min(graph)} shared features)"
+            f"the goal; {connected} of {len(graph.ids)} views lead to it through edges of "
+            f">= {min_shared} shared features, graph.min_shared; a finer grid of views or a "
+            "lower graph.min_shared adds edges)"
         )
-
-
-def graph_min(graph: ViewGraph) -> int:
-    shared = [d["shared"] for _, _, d in graph.g.edges(data=True)]
-    return int(np.min(shared)) if shared else 0

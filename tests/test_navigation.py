@@ -34,7 +34,9 @@ def test_short_navigation_switches_views_and_converges(run_task):
 
 
 def test_unreachable_goal_fails_before_the_run(run_task):
-    with pytest.raises(ConfigError, match="cannot be reached from the start in the view graph"):
+    with pytest.raises(
+        ConfigError, match="cannot be reached from the start in the view graph"
+    ) as err:
         run_task(
             [
                 *COARSE,
@@ -43,3 +45,4 @@ def test_unreachable_goal_fails_before_the_run(run_task):
                 "graph.min_shared=100000",
             ]
         )
+    assert "edges of >= 100000 shared features, graph.min_shared" in str(err.value)
