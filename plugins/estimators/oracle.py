@@ -13,11 +13,15 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from tqdm import tqdm
 
 from framework import hookimpl
 from framework.errors import ConfigError
 from framework.estimator import Estimate, Estimator, check_inputs
 from framework.transition import TransitionSettings, run_transition
+
+#: batches of at least this many transitions show a progress bar
+PROGRESS_FROM = 20
 
 
 @dataclass
@@ -51,10 +55,13 @@ class OracleEstimator(Estimator):
             raise ValueError("the oracle needs the start state and target of each transition")
         sim = self.rig.sim
         saved = sim.save_state()
+        # a view graph's edges are hundreds of transitions (minutes): show their progress;
+        # the few candidates of an online decision pass without a bar
+        shown = tqdm(starts, desc="oracle transitions", disable=len(starts) < PROGRESS_FROM)
         try:
             traces = [
                 run_transition(self.rig, self.views[s.target], s.state, self.transition)
-                for s in starts
+                for s in shown
             ]
         finally:
             sim.restore_state(saved)
