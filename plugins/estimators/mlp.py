@@ -70,8 +70,29 @@ class MLPConfig:
     seed: int = 0
 
     def check(self) -> None:
-        """Called by the registry when the config group is read (:func:`check_config`)."""
-        check_config(self)
+        """Every setting a user may get wrong, before any data is collected (the registry
+        calls this when the config group is read, and :func:`create` before training)."""
+        check_inputs(self.inputs)
+        check_target(self.target)
+        if self.activation not in ACTIVATIONS:
+            raise ConfigError(
+                f"estimator.activation: '{self.activation}'; allowed: {', '.join(ACTIVATIONS)}"
+            )
+        for name in ("hidden", "max_epochs", "patience"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"estimator.{name}: {getattr(self, name)}; allowed: 1 or more")
+        if self.batch_size < 0:
+            raise ConfigError(
+                f"estimator.batch_size: {self.batch_size}; allowed: 0 (every sample) or more"
+            )
+        if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ConfigError(
+                f"estimator.learning_rate: {self.learning_rate}; allowed: a finite number > 0"
+            )
+        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
+            raise ConfigError(
+                f"estimator.weight_decay: {self.weight_decay}; allowed: a finite number >= 0"
+            )
 
 
 #: the scale the time network learns the iterations on: (forward, inverse)
@@ -89,31 +110,6 @@ def check_target(target: str) -> str:
     if target not in TARGETS:
         raise ConfigError(f"estimator.target: '{target}'; allowed: {', '.join(TARGETS)}")
     return target
-
-
-def check_config(cfg: MLPConfig) -> None:
-    """Every setting a user may get wrong, before any data is collected."""
-    check_inputs(cfg.inputs)
-    check_target(cfg.target)
-    if cfg.activation not in ACTIVATIONS:
-        raise ConfigError(
-            f"estimator.activation: '{cfg.activation}'; allowed: {', '.join(ACTIVATIONS)}"
-        )
-    for name in ("hidden", "max_epochs", "patience"):
-        if getattr(cfg, name) < 1:
-            raise ConfigError(f"estimator.{name}: {getattr(cfg, name)}; allowed: 1 or more")
-    if cfg.batch_size < 0:
-        raise ConfigError(
-            f"estimator.batch_size: {cfg.batch_size}; allowed: 0 (every sample) or more"
-        )
-    if not (math.isfinite(cfg.learning_rate) and cfg.learning_rate > 0):
-        raise ConfigError(
-            f"estimator.learning_rate: {cfg.learning_rate}; allowed: a finite number > 0"
-        )
-    if not (math.isfinite(cfg.weight_decay) and cfg.weight_decay >= 0):
-        raise ConfigError(
-            f"estimator.weight_decay: {cfg.weight_decay}; allowed: a finite number >= 0"
-        )
 
 
 def network(n_inputs: int, hidden: int, activation: str) -> nn.Module:
@@ -312,7 +308,7 @@ class MLPEstimator(Estimator):
 
 def create(cfg: MLPConfig, training, cache: Cache | None = None, **_: object) -> MLPEstimator:
     """The paper's network: one hidden layer of 16 neurons, trained by back-propagation."""
-    check_config(cfg)
+    cfg.check()
     data: TrainingData = training()
     if cache is None:
         return MLPEstimator.fit(cfg, data)

@@ -76,6 +76,7 @@ class OracleEstimator(Estimator):
 
 def create(cfg: OracleConfig, rig=None, views=None, transition=None, **_: object):
     """The true cost, by running each transition in the simulator (exact, slow)."""
+    cfg.check()
     if rig is None or views is None:
         raise ConfigError("estimator 'oracle' needs a simulator: it cannot be trained offline")
     return OracleEstimator(cfg, rig, views, transition or TransitionSettings())
