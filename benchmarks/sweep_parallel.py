@@ -72,16 +72,16 @@ def main() -> int:
     )
     args = parser.parse_args()
     timed = [
-        f"controller.max_iterations={args.iterations}",
-        "controller.tolerance_translation=0",
-        "controller.tolerance_rotation_deg=0",
+        f"stop.max_iterations={args.iterations}",
+        "stop.tolerance_translation=0",
+        "stop.tolerance_rotation_deg=0",
     ]
     settings = {"default": None, "one": "1"}
     chosen = list(settings) if args.threads == "both" else [args.threads]
     print(f"{args.jobs} jobs x {args.iterations} iterations, {os.cpu_count()} cores")
     with tempfile.TemporaryDirectory(prefix="sweep_parallel_") as tmp:
         tmp = Path(tmp)
-        sweep(tmp / "warm", args, "controller.max_iterations=1")
+        sweep(tmp / "warm", args, "stop.max_iterations=1")
         for name in chosen:
             env = dict(os.environ)
             if settings[name]:

@@ -5,13 +5,14 @@ defaults:
   - extractor: sift
   - strategy: fixed
   - estimator: mlp
-  - controller: full
+  - controller: moments
   - task: perturbed
   - _self_
 
 seed: 0
 experiment: ""
-# servo: run a task; cost_study: train and compare the time-to-convergence estimators
+# servo: run a task; cost_study: train and compare the time-to-convergence estimators;
+# edge_study: servo along sampled view-graph edges and report how many arrive
 job: servo
 # Teach-in views, textures, datasets, models; keyed by every setting that changes them.
 cache_dir: runs/cache
@@ -19,6 +20,29 @@ cache_dir: runs/cache
 plugins: []
 # Worker processes for teach-in and training runs (0: one per core).
 workers: 0
+
+# When a servo run ends (framework/stop.py). Arrival: the controller's estimate of the camera
+# offset from the view within these tolerances (x working distance, degrees) for settle_steps
+# cycles; lost: fewer matches than lost_below (never fewer than 3); diverged: the offset grew
+# diverge_ratio times over diverge_steps cycles at one view.
+stop:
+  tolerance_translation: 0.006
+  tolerance_rotation_deg: 0.3
+  settle_steps: 3
+  max_iterations: 300
+  lost_below: 3
+  diverge_ratio: 4.0
+  diverge_steps: 5
+
+# Teach-in probes about each reference view: they estimate the moments' interaction matrix
+# (central differences) and triangulate the keypoints' depths (x working distance, degrees).
+teach:
+  probe_translation: 0.04
+  probe_rotation_deg: 3.0
+
+# The moments (eq. 1-3): f_alpha / f_beta are O(n^2), larger matched sets are subsampled.
+moments:
+  max_points: 200
 
 matcher:
   ratio: 0.8
@@ -67,6 +91,13 @@ study:
     translation: 0.005
     rotation_deg: 0.2
     runs: 0          # only the first this many converged runs (0: all)
+
+# job=edge_study: `edges` directed view-graph edges drawn with `seed`, each servoed from the
+# source view's pose to the target within `budget` iterations (edge_report.json)
+edge_study:
+  edges: 60
+  seed: 0
+  budget: 80
 
 recording:
   enabled: true

@@ -71,6 +71,7 @@ def execute(
         for kind, group in (
             ("simulator", cfg.simulator),
             ("extractor", cfg.extractor),
+            ("controller", cfg.controller),
             ("strategy", cfg.strategy),
             ("estimator", cfg.estimator),
         ):
@@ -80,8 +81,12 @@ def execute(
             result = _run(cfg, registry, output_dir, header)
         elif cfg.job == "cost_study":
             result = _study(cfg, registry, output_dir)
+        elif cfg.job == "edge_study":
+            from framework.edge_study import run_edge_study
+
+            result = run_edge_study(cfg, registry, output_dir)
         else:
-            raise ConfigError(f"job: '{cfg.job}'; allowed: servo, cost_study")
+            raise ConfigError(f"job: '{cfg.job}'; allowed: servo, cost_study, edge_study")
     except UserError as exc:
         atomic_write_json(output_dir / "result.json", _failed(header, "error", str(exc), started))
         raise
@@ -206,16 +211,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             header["recording_id"] = recorder.recording_id  # in result.json, also on failure
             pm.register(recorder)
         try:
-            servo = Servo(
-                sim,
-                rig.extractor,
-                rig.matcher,
-                rig.controller,
-                strategy,
-                rig.stop,
-                rig.max_points,
-                hook=pm.hook,
-            )
+            servo = Servo(rig.loop, strategy, rig.stop, hook=pm.hook)
             result = servo.run(info, nav)
         finally:
             pm.unregister(tracer)

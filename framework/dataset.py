@@ -356,7 +356,7 @@ def dataset_key(rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan) -> st
     stop = rig.stop  # the tolerances set the noise floor; lost_below ends a lost run
     used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
     return digest(
-        FORMAT, rig.view_key(), asdict(rig.control), used, plan_key(plan), sorted(view_paths)
+        FORMAT, rig.view_key(), rig.controller_key(), used, plan_key(plan), sorted(view_paths)
     )
 
 

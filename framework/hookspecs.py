@@ -43,6 +43,12 @@ def register_extractors(register: Register) -> None:
 
 
 @hookspec
+def register_controllers(register: Register) -> None:
+    """Register :class:`framework.controller.Controller` factories (the control law);
+    factories receive ``working_distance`` and ``intrinsics``."""
+
+
+@hookspec
 def register_estimators(register: Register) -> None:
     """Register :class:`framework.estimator.Estimator` factories (time-to-convergence)."""
 

@@ -21,16 +21,18 @@ from omegaconf.errors import OmegaConfBaseException
 from framework import hookspecs
 from framework.errors import ConfigError, PluginNotFound
 
-KINDS = ("simulator", "extractor", "estimator", "strategy")
+KINDS = ("simulator", "extractor", "controller", "estimator", "strategy")
 PLURAL = {
     "simulator": "simulators",
     "extractor": "extractors",
+    "controller": "controllers",
     "estimator": "estimators",
     "strategy": "strategies",
 }
 _HOOKS = {
     "simulator": "register_simulators",
     "extractor": "register_extractors",
+    "controller": "register_controllers",
     "estimator": "register_estimators",
     "strategy": "register_strategies",
 }

@@ -1,8 +1,9 @@
-"""The servo loop.
+"""The navigation run: the servo loop with a switching strategy and the stop rule.
 
-One control cycle: render -> extract -> match against the current reference view -> moments
-and control (eq. 1-3) -> strategy (which view next) -> apply the twist. The loop emits the
-lifecycle hooks of :mod:`framework.hookspecs`; recorders and metrics listen there, the loop
+One control cycle (:mod:`framework.loop`): render -> extract -> match against the current
+reference view -> f(I) (eq. 1-3) and the controller's command; then the stop rule
+(:mod:`framework.stop`), the strategy (which view next) and the twist applied. The run emits
+the lifecycle hooks of :mod:`framework.hookspecs`; recorders and metrics listen there, the run
 does not know them.
 """
 
@@ -16,41 +17,14 @@ from typing import Any
 
 import numpy as np
 
-from framework.control import Controller
-from framework.extractor import Extractor
 from framework.geometry import pose_error
-from framework.matching import Matcher
-from framework.moments import feature_error
+from framework.loop import Loop
 from framework.simulator import Simulator
+from framework.stop import Monitor, StopRule
 from framework.strategy import Navigation, Observation, Strategy
 from framework.types import Features, Frame, MatchedSet, ReferenceView
 
-STATUSES = ("converged", "lost", "timeout", "diverged", "interrupted")
 STAGES = ("render", "extract", "match", "control", "plan")
-
-
-@dataclass(frozen=True)
-class StopRule:
-    """When a run ends.
-
-    The arrival test is image-based: the camera offset the image error implies to first order,
-    ``L^+ e`` (see :meth:`Controller.offset`), must stay within the tolerances for
-    ``settle_steps`` consecutive cycles. Tolerances are fractions of the working distance and
-    degrees; the task-space error reported in ``result.json`` is measured independently from
-    the simulator's poses.
-    """
-
-    tolerance_translation: float = 0.006
-    tolerance_rotation_deg: float = 0.3
-    settle_steps: int = 3
-    max_iterations: int = 300
-    lost_below: int = 3
-    #: diverged: the offset stays above ``diverge_ratio`` x its baseline at the current view
-    #: for ``diverge_steps`` consecutive cycles; the baseline is the largest offset of the
-    #: first ``diverge_steps`` cycles there (new features entering a dynamic set make the
-    #: first estimates jump while the camera moves the right way)
-    diverge_ratio: float = 4.0
-    diverge_steps: int = 5
 
 
 @dataclass
@@ -87,30 +61,15 @@ class StepRecord:
     timings_ms: dict[str, float]
     #: the strategy's scalars about its last decision (e.g. estimated_cost)
     diagnostics: dict[str, float] = field(default_factory=dict)
-
-
-def _normalised(offset: np.ndarray, wd: float) -> float:
-    """Size of a camera offset: translation in working distances, rotation in radians."""
-    return float(np.hypot(np.linalg.norm(offset[:3]) / wd, np.linalg.norm(offset[3:])))
+    #: the controller's law in this cycle (e.g. far / near)
+    phase: str = ""
 
 
 class Servo:
     """Runs the loop for one task with the parts it is given."""
 
-    def __init__(
-        self,
-        simulator: Simulator,
-        extractor: Extractor,
-        matcher: Matcher,
-        controller: Controller,
-        strategy: Strategy,
-        stop: StopRule,
-        max_points: int = 200,
-        hook: Any = None,
-    ):
-        self.sim, self.extractor, self.matcher = simulator, extractor, matcher
-        self.controller, self.strategy, self.stop = controller, strategy, stop
-        self.max_points = max_points
+    def __init__(self, loop: Loop, strategy: Strategy, stop: StopRule, hook: Any = None):
+        self.loop, self.strategy, self.stop = loop, strategy, stop
         self.hook = hook
 
     def _emit(self, name: str, **kwargs: Any) -> None:
@@ -118,14 +77,16 @@ class Servo:
             getattr(self.hook, name)(**kwargs)
 
     def run(self, info: RunInfo, nav: Navigation) -> dict[str, Any]:
-        sim, stop, views = self.sim, self.stop, info.views
+        sim, stop, views, loop = self.loop.sim, self.stop, info.views, self.loop
         wd = sim.working_distance
         sim.set_pose(info.start_pose)
-        nav.start_features = self.extractor.detect(sim.render())
+        loop.begin()
+        nav.start_features = loop.extractor.detect(sim.render())
         timings: dict[str, list[float]] = {s: [] for s in STAGES}
         match_counts: list[int] = []
-        status, reason, settled_for = "timeout", "", 0
-        at_view: list[float] = []  # offsets since the last switch, for the divergence test
+        phases: dict[str, int] = {}
+        status, reason = "timeout", ""
+        monitor = Monitor(stop, wd)  # the arrival and divergence tests at the current view
         iteration = 0
         try:
             current = self.strategy.start(nav)
@@ -137,66 +98,53 @@ class Servo:
         cycles = range(1, stop.max_iterations + 1) if status != "lost" else range(0)
         try:
             for iteration in cycles:
-                t0 = time.perf_counter()
-                frame = sim.render()
-                t1 = time.perf_counter()
-                features = self.extractor.detect(frame)
-                t2 = time.perf_counter()
-                view = views[current]
-                matched = self.matcher.match(view.features, features)
-                t3 = time.perf_counter()
+                cycle = loop.observe(views[current])
+                matched = cycle.matched
                 match_counts.append(len(matched))
-                if len(matched) < max(stop.lost_below, 3):
+                if cycle.lost:
                     status = "lost"
                     reason = (
                         f"{len(matched)} matches with view {current} at iteration {iteration}"
-                        f" (fewer than {max(stop.lost_below, 3)})"
+                        f" (fewer than {loop.least_matches})"
                     )
                     break
-                error = feature_error(matched, self.max_points)
-                offset = self.controller.offset(view.interaction, error)
-                twist = self.controller.twist(view.interaction, error)
-                t4 = time.perf_counter()
-                size = _normalised(offset, wd)
-                at_view.append(size)
-                within = (
-                    np.linalg.norm(offset[:3]) < stop.tolerance_translation * wd
-                    and np.degrees(np.linalg.norm(offset[3:])) < stop.tolerance_rotation_deg
-                )
-                settled_for = settled_for + 1 if within else 0
+                command = cycle.command
+                phases[command.phase] = phases.get(command.phase, 0) + 1
+                monitor.update(command.offset, command.arrivable)
                 pose = sim.get_pose()
                 record = StepRecord(
                     iteration,
                     current,
                     pose,
-                    frame,
-                    features,
+                    cycle.frame,
+                    cycle.features,
                     matched,
-                    error,
-                    offset,
-                    twist,
+                    cycle.error,
+                    command.offset,
+                    command.twist,
                     pose_error(pose, info.goal_pose),
-                    {},
+                    dict(cycle.timings_ms),
                     dict(getattr(self.strategy, "diagnostics", {})),
+                    command.phase,
                 )
-                settled = settled_for >= stop.settle_steps
-                if current == info.goal and settled:
+                if current == info.goal and monitor.settled:
                     status = "converged"
                     reason = f"settled at view {current}"
-                    self._record_timings(record, timings, (t0, t1, t2, t3, t4, t4))
+                    self._record_timings(record, timings, 0.0)
                     self._emit("on_step", run=info, step=record)
                     break
+                t = time.perf_counter()
                 chosen = self.strategy.select(
-                    Observation(iteration, current, matched, error, settled, features)
+                    Observation(
+                        iteration, current, matched, cycle.error, monitor.settled, cycle.features
+                    )
                 )
-                t5 = time.perf_counter()
-                self._record_timings(record, timings, (t0, t1, t2, t3, t4, t5))
+                self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
                 self._emit("on_step", run=info, step=record)
-                growth = _growth(at_view, stop.diverge_steps)
-                if growth > stop.diverge_ratio:
+                if monitor.diverged:
                     status = "diverged"
                     reason = (
-                        f"offset grew {growth:.1f}x over {stop.diverge_steps} cycles "
+                        f"offset grew {monitor.growth:.1f}x over {stop.diverge_steps} cycles "
                         f"at view {current}"
                     )
                     break
@@ -204,9 +152,10 @@ class Servo:
                     if chosen not in views:
                         raise KeyError(f"strategy chose unknown view '{chosen}'")
                     self._emit("on_switch", run=info, step=record, previous=current, chosen=chosen)
-                    current, settled_for, at_view = chosen, 0, []
+                    current = chosen
+                    monitor.reset()
                     sequence.append(current)
-                sim.apply_twist(twist)
+                loop.act(cycle)
         except KeyboardInterrupt:
             status, reason = "interrupted", f"interrupted at iteration {iteration}"
         translation, rotation = pose_error(sim.get_pose(), info.goal_pose)
@@ -227,24 +176,13 @@ class Servo:
                 "median": float(np.median(match_counts)) if match_counts else 0.0,
                 "final": int(match_counts[-1]) if match_counts else 0,
             },
+            "phases": phases,
         }
         self._emit("on_run_end", run=info, result=result)
         return result
 
     @staticmethod
-    def _record_timings(record: StepRecord, timings: dict, marks: tuple) -> None:
-        for stage, a, b in zip(STAGES, marks[:-1], marks[1:], strict=True):
-            ms = (b - a) * 1e3
-            record.timings_ms[stage] = ms
-            timings[stage].append(ms)
-
-
-def _growth(offsets: list[float], steps: int) -> float:
-    """How many times the offset has grown over its baseline at this view, held for ``steps``
-    cycles: the smallest of the last ``steps`` offsets over the largest of the first
-    ``steps`` (at least 0.05, so that a settled camera's noise is no growth). 0 until there
-    are ``2 * steps`` cycles at the view."""
-    steps = max(int(steps), 1)
-    if len(offsets) < 2 * steps:
-        return 0.0
-    return min(offsets[-steps:]) / max(max(offsets[:steps]), 0.05)
+    def _record_timings(record: StepRecord, timings: dict, plan_ms: float) -> None:
+        record.timings_ms["plan"] = plan_ms
+        for stage in STAGES:
+            timings[stage].append(record.timings_ms[stage])

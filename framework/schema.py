@@ -1,8 +1,8 @@
 """Structured-config schemas: the shape of every config a run accepts.
 
-The plugin groups (``simulator``, ``extractor``, ``strategy``, ``estimator``) hold a ``name``
-and the plugin's own keys; those are validated against the schema the plugin registered
-(:meth:`framework.registry.Registry.settings`). Everything else is validated here, before
+The plugin groups (``simulator``, ``extractor``, ``controller``, ``strategy``, ``estimator``)
+hold a ``name`` and the plugin's own keys; those are validated against the schema the plugin
+registered (:meth:`framework.registry.Registry.settings`). Everything else is validated here, before
 anything runs: a wrong type or an unknown key is one clear line.
 """
 
@@ -15,29 +15,23 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from framework.errors import ConfigError
+from framework.stop import StopRule
 
 
 @dataclass
-class ControllerConfig:
-    """IBVS on the decoupled moments; lengths are fractions of the working distance."""
+class TeachConfig:
+    """Teach-in: the probe motions about each reference view that estimate the moments'
+    interaction matrix and triangulate the keypoints' depths (fractions of the working
+    distance, degrees)."""
 
-    gain: float = 0.3
-    #: full: the estimated 6x6 interaction matrix; diagonal: only its diagonal (comparison).
-    interaction: str = "full"
     probe_translation: float = 0.04
     probe_rotation_deg: float = 3.0
-    max_translation: float = 0.05
-    max_rotation_deg: float = 4.0
-    #: fewer achievable motions than moments (an arm): weigh each moment's residual by the
-    #: inverse norm of its row of L (framework.control.Controller.offset)
-    normalise_rows: bool = True
-    tolerance_translation: float = 0.006
-    tolerance_rotation_deg: float = 0.3
-    settle_steps: int = 3
-    max_iterations: int = 300
-    lost_below: int = 3
-    diverge_ratio: float = 4.0
-    diverge_steps: int = 5
+
+
+@dataclass
+class MomentsConfig:
+    """The moments of eq. 1-3 over a matched set."""
+
     #: f_alpha/f_beta are O(n^2): larger matched sets are subsampled to this many features.
     max_points: int = 200
 
@@ -144,6 +138,18 @@ class StudyConfig:
 
 
 @dataclass
+class EdgeStudyConfig:
+    """The edge study (job=edge_study): transitions along sampled view-graph edges, each from
+    the source view's pose to the target view, under the stop rule."""
+
+    #: directed edges sampled (all of them when the graph has fewer)
+    edges: int = 60
+    seed: int = 0
+    #: iterations a transition may take
+    budget: int = 80
+
+
+@dataclass
 class RecordingConfig:
     """The Rerun recording ``run.rrd`` of every run."""
 
@@ -160,7 +166,10 @@ class Config:
     extractor: dict[str, Any] = field(default_factory=lambda: {"name": "sift"})
     strategy: dict[str, Any] = field(default_factory=lambda: {"name": "fixed"})
     estimator: dict[str, Any] = field(default_factory=lambda: {"name": "mlp"})
-    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller: dict[str, Any] = field(default_factory=lambda: {"name": "moments"})
+    stop: StopRule = field(default_factory=StopRule)
+    teach: TeachConfig = field(default_factory=TeachConfig)
+    moments: MomentsConfig = field(default_factory=MomentsConfig)
     matcher: MatcherConfig = field(default_factory=MatcherConfig)
     task: TaskConfig = field(default_factory=TaskConfig)
     recording: RecordingConfig = field(default_factory=RecordingConfig)
@@ -168,7 +177,9 @@ class Config:
     graph: GraphConfig = field(default_factory=GraphConfig)
     training: TrainingConfig = field(default_factory=TrainingConfig)
     study: StudyConfig = field(default_factory=StudyConfig)
-    #: what a run does: servo (a task) or cost_study (train and compare the estimators)
+    edge_study: EdgeStudyConfig = field(default_factory=EdgeStudyConfig)
+    #: what a run does: servo (a task), cost_study (train and compare the estimators) or
+    #: edge_study (servo along sampled view-graph edges)
     job: str = "servo"
     seed: int = 0
     #: Teach-in views, textures, datasets and models, keyed by their settings.
@@ -187,7 +198,11 @@ def validate(cfg: DictConfig | dict) -> Config:
     raw = {k: v for k, v in raw.items() if k != "hydra"}
     try:
         merged = OmegaConf.merge(OmegaConf.structured(Config), raw)
-        return OmegaConf.to_object(merged)
+        cfg = OmegaConf.to_object(merged)
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", None) or "?"
         raise ConfigError(f"{key}: {str(exc).splitlines()[0]}") from None
+    cfg.stop.check()
+    if cfg.moments.max_points < 3:
+        raise ConfigError(f"moments.max_points: {cfg.moments.max_points}; allowed: 3 or more")
+    return cfg

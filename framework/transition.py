@@ -1,4 +1,5 @@
-"""A transition: servoing from a given simulator state to one reference view, step by step.
+"""A transition: servoing from a given simulator state to one reference view, step by step
+through the one control cycle of :mod:`framework.loop` (whatever the controller).
 
 This is what the cost of a transition *is*: the training runs record it to label samples with
 the iterations still needed, and the oracle estimator runs it to know a cost exactly. Both use
@@ -22,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from framework.criteria import CriteriaSettings, control_criteria
-from framework.moments import feature_error
 from framework.rig import Rig
 from framework.types import ReferenceView
 
@@ -75,22 +75,23 @@ def run_transition(
 
     ``disturbance = (step, delta)`` moves the camera by the relative pose ``delta`` just before
     the image of ``step`` is taken (the label-noise probes of :mod:`framework.noise_ceiling`)."""
-    sim = rig.sim
+    sim, loop = rig.sim, rig.loop
     sim.restore_state(start_state)
+    loop.begin()
     floor = noise_floor(rig, view)
     fs, cs, ns = [], [], []
     converged_at, status, threshold = None, "timeout", None
     for step in range(settings.max_iterations + 1):
         if disturbance is not None and step == disturbance[0]:
             sim.set_pose(sim.get_pose() @ disturbance[1])
-        matched = rig.matcher.match(view.features, rig.extractor.detect(sim.render()))
-        if len(matched) < max(rig.stop.lost_below, 3):
+        cycle = loop.observe(view)
+        if cycle.lost:
             status = "lost"
             break
-        e = feature_error(matched, rig.max_points)
+        e = cycle.error
         fs.append(e)
-        cs.append(control_criteria(matched, sim.intrinsics, settings.criteria))
-        ns.append(len(matched))
+        cs.append(control_criteria(cycle.matched, sim.intrinsics, settings.criteria))
+        ns.append(len(cycle.matched))
         if threshold is None:
             if settings.thresholds is None:
                 threshold = np.maximum(settings.ratio * np.abs(e), floor)
@@ -99,7 +100,7 @@ def run_transition(
         if np.all(np.abs(e) <= threshold):
             converged_at, status = step, "converged"
             break
-        sim.apply_twist(rig.controller.twist(view.interaction, e))
+        loop.act(cycle)
     return Trace(
         view.id,
         np.array(fs).reshape(-1, 6),

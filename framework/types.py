@@ -124,7 +124,9 @@ class ReferenceView:
     """A taught reference view: where it was taken, what it saw, how its moments move.
 
     ``interaction`` is the 6x6 interaction matrix L of the moment vector (eq. 1-3) at this view,
-    d e / d t = L @ twist, estimated at teach-in.
+    d e / d t = L @ twist, estimated at teach-in. ``depths`` (n,) are the depths (metres, along
+    the optical axis) of the view's keypoints, triangulated at teach-in
+    (:mod:`framework.depth`); ``None``: unknown.
     """
 
     id: str
@@ -132,6 +134,7 @@ class ReferenceView:
     image: np.ndarray
     features: Features
     interaction: np.ndarray = field(default_factory=lambda: np.eye(6))
+    depths: np.ndarray | None = None
 
 
 @dataclass

@@ -1,8 +1,9 @@
-"""Teach-in: reference views with their features and interaction matrices.
+"""Teach-in: reference views with their features, interaction matrices and keypoint depths.
 
 For every reference view the camera is placed at the view's pose, the image and its features
-are stored, and the interaction matrix of the moments is estimated by small camera motions
-about the pose (:func:`framework.control.estimate_interaction`). Views are cached under
+are stored, the interaction matrix of the moments is estimated by small camera motions about
+the pose (:func:`framework.interaction.estimate_interaction`) and the keypoints' depths are
+triangulated from the same probe images (:mod:`framework.depth`). Views are cached under
 ``runs/cache/views/``, keyed by every setting that changes them.
 """
 
@@ -18,10 +19,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from framework.cache import Cache, digest
-from framework.control import ControlSettings, estimate_interaction
+from framework.depth import Sighting, triangulate
 from framework.extractor import Extractor
+from framework.interaction import estimate_interaction
 from framework.matching import Matcher
 from framework.moments import feature_error
+from framework.schema import TeachConfig
 from framework.simulator import Simulator
 from framework.types import Features, GridView, ReferenceView
 from framework.workers import parallel_map
@@ -29,7 +32,7 @@ from framework.workers import parallel_map
 if TYPE_CHECKING:
     from framework.rig import Rig
 
-FORMAT = 1
+FORMAT = 2
 
 
 def relative_twist(reference: np.ndarray, pose: np.ndarray) -> np.ndarray:
@@ -45,16 +48,19 @@ def teach_view(
     extractor: Extractor,
     matcher: Matcher,
     view: GridView,
-    control: ControlSettings,
+    teach: TeachConfig,
     max_points: int,
 ) -> ReferenceView:
-    """Capture one reference view and estimate its interaction matrix.
+    """Capture one reference view, estimate its interaction matrix and triangulate the depths
+    of its keypoints.
 
     The camera is placed at the view (a robot: the configuration nearest it) and probed, from
     there, along the motions it can make (:meth:`Simulator.twist_basis`) with
     :meth:`Simulator.apply_twist`, as a robot would move; the motion each probe really
     produced is read back from the camera pose and goes into the fit. For a free camera the
-    probes are the six axes and the fit is the plain central difference.
+    probes are the six axes and the fit is the plain central difference. The same probe
+    images, with the motions that produced them, triangulate the depths
+    (:func:`framework.depth.triangulate`).
     """
     sim.set_pose(view.pose)
     pose = sim.get_pose()
@@ -62,26 +68,30 @@ def teach_view(
     basis = sim.twist_basis()
     frame = sim.render()
     features = extractor.detect(frame)
+    sightings: list[Sighting] = []
 
     def measure(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         sim.restore_state(state)
         sim.apply_twist(twist)
-        produced = relative_twist(pose, sim.get_pose())
+        rel = np.linalg.inv(pose) @ sim.get_pose()
         matched = matcher.match(features, extractor.detect(sim.render()))
+        sightings.append(Sighting(rel, matched.ref_index, matched.positions))
+        produced = relative_twist(pose, sim.get_pose())
         return (feature_error(matched, max_points), produced) if len(matched) >= 3 else None
 
     wd = sim.working_distance
     try:
         L = estimate_interaction(
             measure,
-            control.probe_translation * wd,
-            np.radians(control.probe_rotation_deg),
+            teach.probe_translation * wd,
+            np.radians(teach.probe_rotation_deg),
             basis,
         )
     except RuntimeError:
         L = np.full((6, 6), np.nan)  # too few features to servo to this view
     sim.restore_state(state)
-    return ReferenceView(view.id, pose, frame.image, features, L)
+    depths, _ = triangulate(sim.intrinsics.normalise(features.positions), sightings, wd)
+    return ReferenceView(view.id, pose, frame.image, features, L, depths)
 
 
 def save_view(path: Path, view: ReferenceView) -> None:
@@ -97,6 +107,7 @@ def save_view(path: Path, view: ReferenceView) -> None:
             scales=view.features.scales,
             descriptors=view.features.descriptors,
             interaction=view.interaction,
+            depths=view.depths,
         )
 
 
@@ -105,14 +116,16 @@ def load_view(path: Path) -> ReferenceView:
         if int(z["format"]) != FORMAT:
             raise ValueError(f"{path}: view format {int(z['format'])}, expected {FORMAT}")
         features = Features(z["positions"], z["angles"], z["scales"], z["descriptors"])
-        return ReferenceView(str(z["id"]), z["pose"], z["image"], features, z["interaction"])
+        return ReferenceView(
+            str(z["id"]), z["pose"], z["image"], features, z["interaction"], z["depths"]
+        )
 
 
 def _teach_into_cache(rig: Rig, job: tuple[Path, GridView]) -> Path:
     path, gv = job
 
     def build(tmp: Path) -> None:
-        view = teach_view(rig.sim, rig.extractor, rig.matcher, gv, rig.control, rig.max_points)
+        view = teach_view(rig.sim, rig.extractor, rig.matcher, gv, rig.cfg.teach, rig.max_points)
         save_view(tmp, view)
 
     cache = Cache(path.parent.parent)

@@ -4,6 +4,7 @@ non-zero exit, before anything runs."""
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from conftest import compose_config
@@ -26,7 +27,7 @@ def test_every_experiment_composes_and_validates(experiment):
     cfg = validate(compose_config([f"+experiment={experiment}"]))
     assert cfg.experiment == experiment
     registry = load_registry(cfg.plugins)
-    for kind in ("simulator", "extractor", "strategy"):
+    for kind in ("simulator", "extractor", "controller", "strategy", "estimator"):
         registry.settings(kind, getattr(cfg, kind))
 
 
@@ -38,13 +39,41 @@ def test_every_config_group_option_validates(group):
         group = "+" + group
     cfg = validate(compose_config([group]))
     registry = load_registry()
-    for kind in ("simulator", "extractor", "strategy"):
+    for kind in ("simulator", "extractor", "controller", "strategy", "estimator"):
         registry.settings(kind, getattr(cfg, kind))
 
 
 def test_wrong_type_names_the_key():
+    with pytest.raises(ConfigError, match=r"stop\.max_iterations"):
+        validate(compose_config(["stop.max_iterations=many"]))
+    cfg = validate(compose_config(["controller.gain=fast"]))
     with pytest.raises(ConfigError, match=r"controller\.gain"):
-        validate(compose_config(["controller.gain=fast"]))
+        load_registry().settings("controller", cfg.controller)
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ("controller.gain=0", "controller.gain: 0; allowed: a finite number > 0"),
+        ("controller.gain=nan", "controller.gain: nan"),
+        ("controller=epipolar", None),
+        ("controller=epipolar controller.min_inliers=4", "controller.min_inliers: 4"),
+        ("controller.interaction=sparse", "controller.interaction: 'sparse'"),
+        ("stop.max_iterations=0", "stop.max_iterations: 0; allowed: 1 or more"),
+        ("stop.tolerance_translation=-1", "stop.tolerance_translation: -1"),
+        ("moments.max_points=2", "moments.max_points: 2"),
+    ],
+)
+def test_controller_and_stop_settings_are_checked(override, expected):
+    def check():
+        cfg = validate(compose_config(override.split()))
+        load_registry().settings("controller", cfg.controller)
+
+    if expected is None:
+        check()
+    else:
+        with pytest.raises(ConfigError, match=re.escape(expected)):
+            check()
 
 
 def test_unknown_plugin_names_kind_and_available_names():
@@ -66,6 +95,10 @@ def test_unknown_plugin_setting_lists_the_allowed_keys():
     ("override", "expected"),
     [
         ("controller.gain=fast", "controller.gain"),
+        (
+            "controller.name=pid",
+            "unknown controller 'pid'; available controllers: epipolar, moments",
+        ),
         (
             "strategy.name=teleport",
             "unknown strategy 'teleport'; available strategies: cost_optimal, distance, fixed,"

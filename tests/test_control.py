@@ -1,17 +1,34 @@
-"""The control law, the interaction-matrix estimate and the saturation, on linear plants."""
+"""The moments law, the interaction-matrix estimate and the saturation, on linear plants."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from framework.control import (
-    Controller,
-    ControlSettings,
-    estimate_interaction,
-    probe_directions,
-    saturate,
-)
+from framework.controller import saturate
+from framework.interaction import estimate_interaction, probe_directions
+from framework.types import Features, ReferenceView
+from plugins.controllers.moments import MomentsConfig, MomentsController
+
+FREE = np.eye(6)
+
+
+def view_with(L: np.ndarray) -> ReferenceView:
+    return ReferenceView("v", np.eye(4), np.zeros((1, 1, 3)), Features.empty(), L)
+
+
+class Law:
+    """The moments controller on a linear plant with interaction matrix L."""
+
+    def __init__(self, basis: np.ndarray = FREE, working_distance: float = 1.75, **settings):
+        self.c = MomentsController(MomentsConfig(**settings), working_distance)
+        self.basis = basis
+
+    def offset(self, L, e):
+        return self.c.offset(L, e, self.basis)
+
+    def twist(self, L, e):
+        return self.c.command(None, e, view_with(L), self.basis).twist
 
 
 def coupled_matrix() -> np.ndarray:
@@ -40,7 +57,7 @@ def test_estimation_reports_an_axis_without_matches():
         estimate_interaction(lambda twist: None, 0.07, 0.05)
 
 
-def simulate(controller: Controller, L: np.ndarray, e0: np.ndarray, steps: int) -> np.ndarray:
+def simulate(controller: Law, L: np.ndarray, e0: np.ndarray, steps: int) -> np.ndarray:
     e = e0.copy()
     for _ in range(steps):
         e = e + L @ controller.twist(L, e)
@@ -50,8 +67,8 @@ def simulate(controller: Controller, L: np.ndarray, e0: np.ndarray, steps: int) 
 def test_full_matrix_converges_at_the_gain_rate_the_diagonal_one_much_slower():
     L = coupled_matrix()
     e0 = L @ np.array([0.1, -0.08, 0.1, 0.05, -0.06, 0.1])
-    full = Controller(ControlSettings(gain=0.3), working_distance=1.75)
-    diag = Controller(ControlSettings(gain=0.3, interaction="diagonal"), working_distance=1.75)
+    full = Law(gain=0.3)
+    diag = Law(gain=0.3, interaction="diagonal")
     full_left = np.linalg.norm(simulate(full, L, e0, 20)) / np.linalg.norm(e0)
     diag_left = np.linalg.norm(simulate(diag, L, e0, 20)) / np.linalg.norm(e0)
     assert full_left == pytest.approx(0.7**20, rel=1e-6)  # e_k+1 = (1 - gain) e_k
@@ -69,14 +86,13 @@ def test_saturation_scales_the_whole_twist_by_one_factor():
 def test_offset_is_the_first_order_camera_displacement():
     L = coupled_matrix()
     displacement = np.array([0.02, -0.01, 0.05, 0.01, 0.0, -0.02])
-    c = Controller(ControlSettings(), working_distance=1.75)
+    c = Law()
     np.testing.assert_allclose(c.offset(L, L @ displacement), displacement, atol=1e-9)
 
 
 def test_uncontrollable_degree_of_freedom_gets_no_velocity():
     L = coupled_matrix()
-    dofs = (True, True, True, True, True, False)
-    c = Controller(ControlSettings(), working_distance=1.75, controllable=dofs)
+    c = Law(basis=np.eye(6)[:, :5])
     twist = c.twist(L, L @ np.array([0.02, 0.01, 0.03, 0.01, 0.02, 0.05]))
     assert twist[5] == 0.0
     assert np.linalg.norm(twist[:5]) > 0
@@ -101,15 +117,14 @@ def arm_basis() -> np.ndarray:
 def test_identity_basis_is_the_plain_law_exactly():
     L = coupled_matrix()
     e = L @ np.array([0.02, -0.01, 0.05, 0.01, 0.0, -0.02])
-    plain = Controller(ControlSettings(), working_distance=1.75)
-    same = Controller(ControlSettings(), working_distance=1.75, basis=lambda: np.eye(6))
-    np.testing.assert_array_equal(plain.twist(L, e), same.twist(L, e))
-    np.testing.assert_array_equal(plain.offset(L, e), -np.linalg.pinv(L) @ -e)
+    plain = Law()
+    np.testing.assert_allclose(plain.offset(L, e), np.linalg.pinv(L) @ e, atol=1e-15)
+    np.testing.assert_allclose(plain.twist(L, e), -0.3 * np.linalg.pinv(L) @ e, atol=1e-15)
 
 
 def test_controller_stays_in_the_achievable_subspace_and_converges():
     L, B = coupled_matrix(), arm_basis()
-    c = Controller(ControlSettings(gain=0.3), working_distance=0.2, basis=lambda: B)
+    c = Law(basis=B, working_distance=0.2, gain=0.3)
     reachable = B @ np.array([0.01, -0.02, 0.01, 0.03, 0.02])  # an offset the arm can undo
     e0 = L @ reachable
     np.testing.assert_allclose(c.offset(L, e0), reachable, atol=1e-12)
@@ -120,7 +135,7 @@ def test_controller_stays_in_the_achievable_subspace_and_converges():
     assert left == pytest.approx(0.7**20, rel=1e-6)
     # The law does not depend on how the subspace is parametrised.
     M = np.random.default_rng(0).normal(size=(5, 5))
-    other = Controller(ControlSettings(gain=0.3), working_distance=0.2, basis=lambda: B @ M)
+    other = Law(basis=B @ M, working_distance=0.2, gain=0.3)
     np.testing.assert_allclose(other.twist(L, e0), twist, atol=1e-12)
 
 
@@ -131,9 +146,9 @@ def test_an_arm_law_does_not_depend_on_the_units_of_the_moments():
     L, B = coupled_matrix(), arm_basis()
     e = L @ (B @ np.array([0.01, -0.02, 0.01, 0.03, 0.02])) + np.array([0, 0, 2e-3, 0, 0, 1e-2])
     units = np.diag([1.0, 1.0, 300.0, 1.0, 1.0, 1.0])
-    weighted = Controller(ControlSettings(), working_distance=0.2, basis=lambda: B)
+    weighted = Law(basis=B, working_distance=0.2)
     np.testing.assert_allclose(weighted.offset(units @ L, units @ e), weighted.offset(L, e))
-    plain = Controller(ControlSettings(normalise_rows=False), working_distance=0.2, basis=lambda: B)
+    plain = Law(basis=B, working_distance=0.2, normalise_rows=False)
     assert not np.allclose(plain.offset(units @ L, units @ e), plain.offset(L, e), atol=1e-4)
 
 

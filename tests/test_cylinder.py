@@ -268,14 +268,14 @@ def test_teach_in_interaction_matrix_is_five_dimensional(sim5):
     """Teach-in probes the five motions the arm makes and fits L on the motions produced:
     L is zero on the sixth, and L B has full rank."""
     sim = sim5
-    from framework.control import ControlSettings
     from framework.matching import Matcher, MatcherSettings
+    from framework.schema import TeachConfig
     from framework.views import teach_view
     from plugins.extractors.opencv_features import SiftConfig, create_sift
 
     extractor = create_sift(SiftConfig(n_features=300))
     matcher = Matcher(extractor.norm, sim.intrinsics, MatcherSettings())
-    view = teach_view(sim, extractor, matcher, sim.reference_grid()[37], ControlSettings(), 200)
+    view = teach_view(sim, extractor, matcher, sim.reference_grid()[37], TeachConfig(), 200)
     L = view.interaction
     assert np.all(np.isfinite(L))
     s = np.linalg.svd(L, compute_uv=False)
@@ -298,7 +298,7 @@ def test_one_row_down_converges_with_the_level_arm(run_task, level):
             f"simulator.keep_level={str(level).lower()}",
             "task.start=r0_c00",
             "task.goal=r1_c00",
-            "controller.max_iterations=150",
+            "stop.max_iterations=150",
             "recording.enabled=false",
             "workers=1",
         ],

@@ -13,7 +13,7 @@ COARSE = [
     "+experiment=sphere",
     "training.runs=40",
     "workers=2",
-    "controller.max_iterations=400",
+    "stop.max_iterations=400",
 ]
 # over Africa, three grid steps
 ROUTE = ["task.start=lat+30_lon+000", "task.goal=lat-30_lon+030"]

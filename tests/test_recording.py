@@ -320,7 +320,7 @@ def test_recording_ids_are_deterministic_and_distinct_per_job(tmp_path: Path) ->
 # -- real runs ----------------------------------------------------------------------------------
 
 #: A short run on the rendered globe: one taught view, a few servo steps (a timeout is fine).
-SHORT = ["+experiment=sphere_local", "controller.max_iterations=4", "recording.image_every=2"]
+SHORT = ["+experiment=sphere_local", "stop.max_iterations=4", "recording.image_every=2"]
 
 
 def test_recordings_of_real_jobs_verify_and_read_back(run_task) -> None:
@@ -337,7 +337,7 @@ def test_recordings_of_real_jobs_verify_and_read_back(run_task) -> None:
         assert json.loads((out / "result.json").read_text())["recording_id"] == store.recording_id
         props = _property(rrd, "overrides")
         assert props["experiment"] == ["sphere_local"] and props["seed"] == [str(job)]
-        assert props["controller.max_iterations"] == ["4"]
+        assert props["stop.max_iterations"] == ["4"]
         assert _property(rrd, "run")["strategy"] == ["fixed"]
         paths = set(RrdReader(rrd).store().schema().entity_paths())
         assert {

@@ -62,9 +62,7 @@ def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
         views = teach(rig, [goal], Cache(cache_dir))
         turn = Rotation.from_euler("y", 180, degrees=True).as_matrix()
         looking_away = goal.pose @ make_pose(turn, np.zeros(3))
-        servo = Servo(
-            rig.sim, rig.extractor, rig.matcher, rig.controller, FixedStrategy(), rig.stop
-        )
+        servo = Servo(rig.loop, FixedStrategy(), rig.stop)
         nav = Navigation(
             views,
             goal.id,
@@ -87,7 +85,7 @@ def test_start_on_the_far_side_fails_and_says_where(run_task):
 
 
 def test_iteration_budget_gives_timeout(run_task):
-    result, _ = run_task([*LOCAL, "controller.max_iterations=3"])
+    result, _ = run_task([*LOCAL, "stop.max_iterations=3"])
     assert result["status"] == "timeout"
     assert result["iterations"] == 3
     assert result["final_error"]["translation_m"] > 0.01
@@ -130,7 +128,7 @@ def test_cli_multirun_lands_each_job_in_its_own_directory(cli, tmp_path, cache_d
 
 
 def test_divergence_needs_a_growth_that_lasts():
-    from framework.runner import _growth
+    from framework.stop import growth as _growth
 
     # new features enter the set: the first estimates jump, then the offset falls
     transient = [0.2, 0.25, 0.3, 1.4, 1.2, 0.9, 0.8, 0.6, 0.5, 0.4, 0.3]

@@ -14,7 +14,7 @@ TINY = [
     "+experiment=sphere_local",
     "strategy=fixed",
     "recording.enabled=false",
-    "controller.max_iterations=6",
+    "stop.max_iterations=6",
     "workers=1",
 ]
 NO_PLOTS = "hydra.callbacks.sweep_report.plots=false"
@@ -109,7 +109,7 @@ def test_random_pairs_sweep_gives_statistics(cli, cache_dir, tmp_path):
         "task.pair=range(2)",
         "simulator.lat_step_deg=45",
         "simulator.lon_step_deg=90",
-        "controller.max_iterations=3",
+        "stop.max_iterations=3",
         NO_PLOTS,
     )
     got = rows(sweep)

@@ -30,9 +30,10 @@ training:
 task:
   start: r0_c00
   goal: r5_c14
-controller:
+stop:
   max_iterations: 1500
-  # No subsampling of the matched set (at most 300 matches): a subset that shifts whenever one
-  # match comes or goes makes the error jump near the goal (cylinder_local, seeds 0-9: median
-  # 98 iterations with 200, 37 with all matches).
+# No subsampling of the matched set (at most 300 matches): a subset that shifts whenever one
+# match comes or goes makes the error jump near the goal (cylinder_local, seeds 0-9: median
+# 98 iterations with 200, 37 with all matches).
+moments:
   max_points: 300

@@ -14,7 +14,7 @@ extractor:
   n_features: 300
 graph:
   min_shared: 20
-controller:
+moments:
   max_points: 300
 training:
   runs: 100

@@ -31,5 +31,5 @@ training:
 task:
   start: north_pole
   goal: south_pole
-controller:
+stop:
   max_iterations: 1500

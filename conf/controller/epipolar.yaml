@@ -1,0 +1,13 @@
+# Two phases (plugins/controllers/epipolar.py): far from the view the rotation from the
+# essential matrix of the matched keypoints and the translation from the derotated moments;
+# near it (latched hand-over) point-feature IBVS on all matched keypoints with their depths
+# triangulated at teach-in. Lengths are fractions of the working distance.
+name: epipolar
+gain: 0.3
+max_translation: 0.05        # twist saturation per control period (one common factor)
+max_rotation_deg: 4.0
+ransac_px: 1.0               # RANSAC threshold of the essential matrix, pixels
+min_inliers: 20              # E's rotation is trusted with this many inliers
+handover_rotation_deg: 1.5   # hand over to point IBVS when E's rotation is below this ...
+handover_parallax: 0.02      # ... and the derotated parallax (about t / Z) below this
+normalise_rows: true

@@ -1,0 +1,8 @@
+# The paper's law (section II): v = -gain * L^+ f(I) with the 6x6 interaction matrix of the
+# decoupled moments estimated at teach-in. Lengths are fractions of the working distance.
+name: moments
+gain: 0.3
+interaction: full            # full | diagonal (only L's diagonal, for comparison)
+max_translation: 0.05        # twist saturation per control period (one common factor)
+max_rotation_deg: 4.0
+normalise_rows: true         # arms (fewer motions than moments): weigh each moment by its row of L

@@ -1,0 +1,95 @@
+"""One control cycle, the same in every servo loop of the framework.
+
+render -> extract -> match against the target view -> f(I) (eq. 1-3) -> controller -> twist.
+Navigation runs (:mod:`framework.runner`), training transitions and the oracle
+(:mod:`framework.transition`), the noise ceiling and the edge study all step through
+:meth:`Loop.observe` and :meth:`Loop.act`, so a controller, a perturbation or the loss rule
+acts everywhere at once. What ends a run (arrival, divergence, a budget) is the caller's: a
+navigation's stop rule (:mod:`framework.stop`) or a training transition's convergence rule.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from framework.controller import Command, Controller
+from framework.extractor import Extractor
+from framework.matching import Matcher
+from framework.moments import feature_error
+from framework.simulator import Simulator
+from framework.types import Features, Frame, MatchedSet, ReferenceView
+
+
+@dataclass
+class Cycle:
+    """One cycle's observation and command. ``error`` and ``command`` are ``None`` when
+    fewer than the loop's ``least_matches`` features matched (the view is lost)."""
+
+    frame: Frame
+    features: Features
+    matched: MatchedSet
+    error: np.ndarray | None
+    command: Command | None
+    #: wall milliseconds of the stages render, extract, match, control
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def lost(self) -> bool:
+        return self.command is None
+
+
+class Loop:
+    """The parts one control cycle uses, and the target's state (the controller is reset when
+    the target view changes or :meth:`begin` starts a transition)."""
+
+    def __init__(
+        self,
+        sim: Simulator,
+        extractor: Extractor,
+        matcher: Matcher,
+        controller: Controller,
+        max_points: int = 200,
+        least_matches: int = 3,
+    ):
+        self.sim, self.extractor, self.matcher = sim, extractor, matcher
+        self.controller = controller
+        self.max_points = max_points
+        self.least_matches = max(int(least_matches), 3)
+        self._target: str | None = None
+
+    def begin(self) -> None:
+        """A new transition starts (from a restored or a new state): reset the controller."""
+        self._target = None
+
+    def observe(self, view: ReferenceView) -> Cycle:
+        """Render, extract, match against ``view`` and compute this cycle's command."""
+        if view.id != self._target:
+            self.controller.reset()
+            self._target = view.id
+        t0 = time.perf_counter()
+        frame = self.sim.render()
+        t1 = time.perf_counter()
+        features = self.extractor.detect(frame)
+        t2 = time.perf_counter()
+        matched = self.matcher.match(view.features, features)
+        t3 = time.perf_counter()
+        error = command = None
+        if len(matched) >= self.least_matches:
+            error = feature_error(matched, self.max_points)
+            command = self.controller.command(matched, error, view, self.sim.twist_basis())
+        t4 = time.perf_counter()
+        ms = {
+            "render": (t1 - t0) * 1e3,
+            "extract": (t2 - t1) * 1e3,
+            "match": (t3 - t2) * 1e3,
+            "control": (t4 - t3) * 1e3,
+        }
+        return Cycle(frame, features, matched, error, command, ms)
+
+    def act(self, cycle: Cycle) -> None:
+        """Apply the cycle's twist for one control period."""
+        if cycle.command is not None:
+            self.sim.apply_twist(cycle.command.twist)

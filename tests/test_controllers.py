@@ -1,0 +1,175 @@
+"""The controllers: the epipolar geometry and the points' interaction matrix on constructed
+scenes; on rendered images convergence from constructed starts, the latched hand-over, the
+arm's subspace; a controller written outside the tree, selected through ``plugins=[...]``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, compose_config
+from scipy.spatial.transform import Rotation
+
+from framework.cache import Cache
+from framework.geometry import make_pose, pose_error, twist_to_transform
+from framework.registry import load_registry
+from framework.rig import Rig
+from framework.schema import validate
+from framework.stop import Monitor
+from framework.views import teach
+from plugins.controllers.epipolar import point_interaction, relative_rotation
+
+
+def points_in_front(rng: np.random.Generator, n: int = 80) -> np.ndarray:
+    """Points (n, 3) in the reference camera's frame, 1.5-2.5 deep, in a 50 degree cone."""
+    z = rng.uniform(1.5, 2.5, n)
+    xy = rng.uniform(-0.45, 0.45, (n, 2)) * z[:, None]
+    return np.column_stack((xy, z))
+
+
+def seen_from(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Normalised image positions of reference-frame ``points`` seen by a camera at ``pose``
+    (in the reference camera's frame)."""
+    local = (np.linalg.inv(pose) @ np.column_stack((points, np.ones(len(points)))).T).T[:, :3]
+    return local[:, :2] / local[:, 2:3]
+
+
+def test_points_interaction_matrix_predicts_the_image_motion():
+    rng = np.random.default_rng(0)
+    P = points_in_front(rng)
+    s0 = seen_from(np.eye(4), P)
+    L = point_interaction(s0, P[:, 2])
+    for axis in range(6):
+        twist = np.zeros(6)
+        twist[axis] = 1e-6
+        ds = (seen_from(twist_to_transform(twist), P) - s0).ravel()
+        np.testing.assert_allclose(ds, L @ twist, atol=1e-10)
+
+
+@pytest.mark.parametrize("angle_deg", [5.0, 20.0, 60.0])
+def test_essential_matrix_gives_the_rotation_that_aligns_the_camera(angle_deg):
+    rng = np.random.default_rng(int(angle_deg))
+    P = points_in_front(rng)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    R = Rotation.from_rotvec(np.radians(angle_deg) * axis).as_matrix()
+    current = make_pose(R, np.array([0.3, -0.1, 0.2]))
+    epi = relative_rotation(seen_from(np.eye(4), P), seen_from(current, P), 1e-4, 20)
+    assert epi is not None and epi.inliers >= 70
+    # turning the current camera by the rotation faces it as the reference camera
+    turned = R @ Rotation.from_rotvec(epi.rotvec).as_matrix()
+    assert np.degrees(Rotation.from_matrix(turned).magnitude()) < 0.01
+    assert epi.parallax > 0.05  # a real baseline: the derotated points still move
+
+
+def test_essential_matrix_is_not_trusted_on_too_few_points():
+    rng = np.random.default_rng(1)
+    P = points_in_front(rng, 12)
+    current = make_pose(np.eye(3), np.array([0.2, 0.0, 0.0]))
+    assert relative_rotation(seen_from(np.eye(4), P), seen_from(current, P), 1e-4, 20) is None
+
+
+def rig_for(overrides: list[str], cache_dir: Path) -> Rig:
+    return Rig.build(validate(compose_config([f"cache_dir={cache_dir}", *overrides])))
+
+
+def servo(rig: Rig, view, start: np.ndarray, budget: int):
+    """Servo with the rig's loop and stop rule; returns (status, iterations, phases, twists
+    with the basis they were made in)."""
+    sim, loop = rig.sim, rig.loop
+    sim.set_pose(start)
+    loop.begin()
+    monitor = Monitor(rig.stop, sim.working_distance)
+    phases, twists = [], []
+    for iteration in range(1, budget + 1):
+        cycle = loop.observe(view)
+        if cycle.lost:
+            return "lost", iteration, phases, twists
+        phases.append(cycle.command.phase)
+        twists.append((cycle.command.twist, sim.twist_basis()))
+        monitor.update(cycle.command.offset, cycle.command.arrivable)
+        if monitor.settled:
+            return "converged", iteration, phases, twists
+        loop.act(cycle)
+    return "timeout", budget, phases, twists
+
+
+def test_epipolar_hands_over_once_and_arrives_from_the_neighbouring_view(cache_dir):
+    """One grid step (15 degrees) over Africa: E's rotation far, point IBVS near, the hand-over
+    latched (no far cycle after the first near one), and the arrival within the tolerance."""
+    with rig_for(["controller=epipolar"], cache_dir) as rig:
+        grid = {g.id: g for g in rig.sim.reference_grid()}
+        views = teach(rig, [grid["lat+30_lon+015"]], Cache(cache_dir))
+        view = views["lat+30_lon+015"]
+        status, iterations, phases, _ = servo(rig, view, grid["lat+30_lon+000"].pose, 80)
+        assert status == "converged", phases
+        assert phases[0] == "far" and "near" in phases
+        first_near = phases.index("near")
+        assert "far" not in phases[first_near:]
+        translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
+        assert translation / rig.sim.working_distance < 0.005
+        assert rotation < 0.3
+
+
+@pytest.mark.parametrize("controller", ["moments", "epipolar"])
+def test_each_controller_converges_from_constructed_starts(cache_dir, controller):
+    """Starts 15% of the working distance and 10 degrees off the view, about three axes."""
+    with rig_for([f"controller={controller}"], cache_dir) as rig:
+        gv = next(g for g in rig.sim.reference_grid() if g.id == "lat+30_lon+015")
+        view = teach(rig, [gv], Cache(cache_dir))[gv.id]
+        wd = rig.sim.working_distance
+        for k, axis in enumerate(np.eye(3)):
+            turn = Rotation.from_rotvec(np.radians(10.0) * axis).as_matrix()
+            shift = 0.15 * wd * np.roll([1.0, 0.0, 0.0], k + 1)
+            status, iterations, _, _ = servo(rig, view, view.pose @ make_pose(turn, shift), 150)
+            assert status == "converged", (controller, k)
+            translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
+            assert translation / wd < 0.01 and rotation < 0.5, (controller, k)
+
+
+def test_epipolar_on_the_arm_moves_only_as_the_arm_can(cache_dir):
+    """One column over on the semi-cylinder: every twist lies in the span of the arm's
+    motions at that moment (the level arm: four), and the camera arrives."""
+    small = ["simulator=cylinder", "simulator.columns=2", "simulator.rows=2"]
+    with rig_for([*small, "controller=epipolar"], cache_dir) as rig:
+        grid = {g.id: g for g in rig.sim.reference_grid()}
+        view = teach(rig, [grid["r0_c01"]], Cache(cache_dir))["r0_c01"]
+        status, _, phases, twists = servo(rig, view, grid["r0_c00"].pose, 120)
+        assert status == "converged", phases
+        assert "far" in phases
+        for twist, basis in twists:
+            assert basis.shape[1] == 4
+            coeff = np.linalg.lstsq(basis, twist, rcond=None)[0]
+            np.testing.assert_allclose(basis @ coeff, twist, atol=1e-9)
+        translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
+        assert translation < 0.003 and rotation < 0.5
+
+
+def test_controllers_are_listed_as_plugins(cli):
+    proc = cli("plugins")
+    assert proc.returncode == 0, proc.stderr
+    rows = [line for line in proc.stdout.splitlines() if "controller" in line]
+    assert any("moments" in r for r in rows) and any("epipolar" in r for r in rows)
+    assert set(load_registry().names("controller")) >= {"moments", "epipolar"}
+
+
+def test_a_controller_written_outside_the_tree_runs_through_plugins(cli, tmp_path, cache_dir):
+    run_dir = tmp_path / "flat"
+    proc = cli(
+        "run",
+        "+experiment=sphere_local",
+        f"hydra.searchpath=[file://{ROOT / 'tests' / 'conf'}]",
+        "plugins=[controller_for_tests]",
+        "controller=flat_ibvs",
+        f"cache_dir={cache_dir}",
+        f"hydra.run.dir={run_dir}",
+        "recording.enabled=false",
+        env={"PYTHONPATH": str(ROOT / "tests")},
+    )
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((run_dir / "result.json").read_text())
+    assert result["controller"] == "flat_ibvs"
+    assert result["status"] == "converged", result["reason"]
+    assert result["phases"] == {"flat": result["iterations"]}
