@@ -5,7 +5,7 @@ defaults:
   - extractor: sift
   - strategy: fixed
   - estimator: mlp
-  - controller: moments
+  - controller: epipolar
   - task: perturbed
   - _self_
 

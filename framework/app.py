@@ -203,7 +203,10 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
                 recording_id=recording_id_for(output_dir, info.config),
                 properties={
                     "overrides": " ".join(overrides) or "(none)",
-                    **{k: str(header[k]) for k in ("simulator", "extractor", "strategy")},
+                    **{
+                        k: str(header[k])
+                        for k in ("simulator", "extractor", "controller", "strategy")
+                    },
                 },
                 overrides=overrides,
                 name=" ".join([output_dir.name, *overrides]),

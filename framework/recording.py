@@ -274,6 +274,7 @@ class RerunRecorder:
         self._trajectory: list[np.ndarray] = []
         self._steps = 0
         self._last_view: str | None = None
+        self._last_phase = ""
         self._pending: StepRecord | None = None  # last step whose image was not logged
         self._scalars: dict[str, tuple[list[int], list[float]]] = {}
         self._stream: rr.RecordingStream | None = None
@@ -399,6 +400,9 @@ class RerunRecorder:
         for key, value in step.diagnostics.items():
             if np.isfinite(value):
                 self._scalar(f"strategy/{key}", it, value)
+        if step.phase and step.phase != self._last_phase:  # the controller's law changed
+            rec.log("controller/phase", rr.TextLog(step.phase))
+            self._last_phase = step.phase
         if step.view_id != self._last_view:
             rec.log("view/id", rr.TextLog(str(step.view_id)))
             view = run.views[step.view_id]

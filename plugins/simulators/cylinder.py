@@ -24,7 +24,8 @@ along the tool axis. The camera is wherever the arm's forward kinematics put it
 * :meth:`twist_basis` is that Jacobian: the five camera twists the joints produce. With three
   parallel pitch axes the arm cannot translate sideways and yaw about the vertical
   independently (the base yaw couples them), so the controller and teach-in work in these five
-  directions (see :class:`framework.control.Controller`), as the paper's 5-DOF control does.
+  directions (:func:`framework.controller.solve_in_subspace`), as the paper's 5-DOF control
+  does.
   With ``keep_level`` (the default) the optical axis stays level, as at every reference view:
   the sum of the three pitch joints, the axis' elevation, is held, and the control runs in the
   remaining four directions. The moments of eq. 1-3 barely see a pitch combined with the
