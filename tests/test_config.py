@@ -58,7 +58,7 @@ def test_wrong_type_names_the_key():
         ("controller.gain=nan", "controller.gain: nan"),
         ("controller=epipolar", None),
         ("controller=epipolar controller.min_inliers=4", "controller.min_inliers: 4"),
-        ("controller.interaction=sparse", "controller.interaction: 'sparse'"),
+        ("controller=moments controller.interaction=sparse", "controller.interaction: 'sparse'"),
         ("stop.max_iterations=0", "stop.max_iterations: 0; allowed: 1 or more"),
         ("stop.tolerance_translation=-1", "stop.tolerance_translation: -1"),
         ("moments.max_points=2", "moments.max_points: 2"),

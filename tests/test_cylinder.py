@@ -284,15 +284,20 @@ def test_teach_in_interaction_matrix_is_five_dimensional(sim5):
     assert np.linalg.matrix_rank(L @ sim.twist_basis()) == 5
 
 
-@pytest.mark.parametrize("level", [True, False])
-def test_one_row_down_converges_with_the_level_arm(run_task, level):
+@pytest.mark.parametrize(
+    ("controller", "level"), [("moments", True), ("moments", False), ("epipolar", False)]
+)
+def test_one_row_down_converges_with_the_level_arm(run_task, controller, level):
     """One row (5 cm) down: the moments cannot tell a pitch from the vertical shift it
-    compensates. Held level, the arm arrives; allowed to pitch (all five joints), it drifts
-    along that direction and is still a centimetre off after 150 cycles."""
+    compensates. Held level, the arm arrives with the moments law; allowed to pitch (all five
+    joints), the moments law drifts along that direction and is still a centimetre off after
+    150 cycles. The epipolar controller sees the pitch (E's rotation, the points' rows) and
+    arrives with all five joints too."""
     result, _ = run_task(
         [
             "+experiment=cylinder",
             "strategy=fixed",
+            f"controller={controller}",
             "simulator.columns=2",
             "simulator.rows=2",
             f"simulator.keep_level={str(level).lower()}",
@@ -302,9 +307,9 @@ def test_one_row_down_converges_with_the_level_arm(run_task, level):
             "recording.enabled=false",
             "workers=1",
         ],
-        name=f"level_{level}",
+        name=f"level_{controller}_{level}",
     )
-    if level:
+    if level or controller == "epipolar":
         assert result["status"] == "converged", result["reason"]
         assert result["final_error"]["translation_m"] < 0.002
         assert result["final_error"]["rotation_deg"] < 1.0

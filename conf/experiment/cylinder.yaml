@@ -5,6 +5,8 @@
 # (strategy=distance or static for the others).
 #   python -m framework run +experiment=cylinder
 #   python -m framework run -m +experiment=cylinder strategy=cost_optimal,distance,static
+#   python -m framework run +experiment=cylinder job=edge_study  # one transition, 60 edges
+# The controller is the default, epipolar (controller=moments: the paper's law).
 defaults:
   - override /simulator: cylinder
   - override /strategy: cost_optimal

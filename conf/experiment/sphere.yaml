@@ -3,6 +3,9 @@
 # reference view of the globe, switching among reference views on a 30 x 30 degree grid.
 #   python -m framework run +experiment=sphere                       # cost-optimal (default)
 #   python -m framework run -m +experiment=sphere strategy=cost_optimal,distance,static
+#   python -m framework run +experiment=sphere job=edge_study    # one transition, 60 edges
+# The controller is the default, epipolar (controller=moments: the paper's law; README,
+# Controllers).
 defaults:
   - override /strategy: cost_optimal
 experiment: sphere
@@ -21,7 +24,7 @@ graph:
 # the working distance and 5 degrees off) to one of the 15 views nearest the start that share
 # n_min features with it (neighbours, and some two grid steps away that mostly fail). The study
 # trains on starts all around the globe instead, which predicts better on held-out runs, but
-# with that network (session 5's) this route diverged near the south pole (README, Measured).
+# with the network trained that way this route diverged near the south pole (README, Measured).
 training:
   runs: 200
   candidates: 15
