@@ -8,6 +8,13 @@
 #   python -m framework run +experiment=sphere_cost study.ceiling.probes=3   # + the noise ceiling
 experiment: sphere_cost
 job: cost_study
+# The paper's law: the study reproduces section III-B, whose costs are the moments law's. With
+# the default controller instead (`controller=epipolar`, its own 800 runs: 8 min) the f+c
+# network reaches r_test 0.89 and r_cv 0.86 (f network 0.79 / 0.78, linear f+c 0.88 / 0.85,
+# linear f 0.77 / 0.71): c(I) adds more there (0.11), the time of a transition is harder to
+# tell from f(I) alone.
+defaults:
+  - override /controller: moments
 # The globe scene of the navigation experiment (conf/experiment/sphere.yaml): a 30 x 30 degree
 # grid of reference views; the 300 strongest SIFT features per image, so that views two grid
 # steps apart rarely share the 15 features an edge needs (neighbours over land share 40 and
