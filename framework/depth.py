@@ -11,8 +11,8 @@ keypoints, and each match of keypoint ``i`` seen from a probe at the relative po
 
 each linear in ``Z``: ``Z (r_1 . b - x_p r_3 . b) = r_1 . t - x_p r_3 . t`` (and so for
 ``y``). Every row whose coefficient (the probe's parallax) is large enough gives one estimate;
-a keypoint's raw depth is their median, kept when enough rows agree and it lies within
-``[min_ratio, max_ratio]`` x the working distance.
+a keypoint's raw depth is their median, kept when there are at least ``min_rows`` rows and it
+lies within ``[min_ratio, max_ratio]`` x the working distance.
 
 The raw depths are then smoothed (:func:`smooth`): each keypoint's depth is a robust plane fit,
 in the image, to the raw depths of its nearest triangulated neighbours, which also gives a
@@ -20,8 +20,11 @@ depth to the keypoints that could not be triangulated. Why: point-feature IBVS t
 x-translation from a y-rotation (and y from x) only through the variation of depth across the
 image, so per-keypoint noise of 1-2 % in the raw depths doubled the error of the camera offset
 the points imply (globe, lat+30_lon+015, 20 displacements of 1 % wd and 0.5 deg: median
-relative error 0.42 raw, 0.08 smoothed, 0.08 with the scene's true depths). Without enough
-triangulated keypoints every depth is the working distance.
+relative error 0.42 raw, 0.08 smoothed, 0.08 with the scene's true depths). Against the true
+depths the smoothed ones are off by a median 0.4 % on the globe and 0.7-0.9 % on the
+semi-cylinder (whose arm probes mix rotation into every translation); with 10 neighbours
+instead of 20 the semi-cylinder's was 0.9-1.1 %. Without enough triangulated keypoints every
+depth is the working distance.
 """
 
 from __future__ import annotations
@@ -52,7 +55,9 @@ def triangulate(
     max_ratio: float = 5.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Depths (n,) of the reference keypoints at normalised ``ref_positions`` (n, 2), and a
-    mask of those that were triangulated (the others hold ``working_distance``).
+    mask of those that were triangulated. Every depth is the smoothed one (:func:`smooth`),
+    which also fills the keypoints that were not; with fewer than ``NEIGHBOURS`` triangulated
+    keypoints every depth is ``working_distance`` and the mask is empty.
 
     A row counts when its coefficient, the probe's parallax of that keypoint (normalised image
     units), reaches ``min_coefficient`` (0.01: about 3 pixels at a focal length of 300); the
@@ -87,7 +92,7 @@ def triangulate(
 
 
 #: triangulated neighbours of each keypoint in its depth's plane fit
-NEIGHBOURS = 10
+NEIGHBOURS = 20
 
 
 def smooth(positions: np.ndarray, raw: np.ndarray, found: np.ndarray) -> np.ndarray:

@@ -24,10 +24,10 @@ from framework.dataset import worker_views
 from framework.errors import ConfigError
 from framework.geometry import pose_error
 from framework.graph import cached_overlaps
+from framework.loop import servo_to
 from framework.registry import Registry
 from framework.rig import Rig
 from framework.schema import Config
-from framework.stop import Monitor
 from framework.training import criteria_settings
 from framework.views import teach_paths
 from framework.workers import parallel_map
@@ -38,34 +38,19 @@ def servo_edge(rig: Rig, job: tuple[str, str, dict[str, str], int]) -> dict[str,
     source, target, paths, budget = job
     views = worker_views(paths)
     view = views[target]
-    sim, loop = rig.sim, rig.loop
-    wd = sim.working_distance
-    sim.set_pose(views[source].pose)
-    loop.begin()
-    monitor = Monitor(rig.stop, wd)
-    status, iterations, matches = "timeout", budget, []
-    for iteration in range(1, budget + 1):
-        cycle = loop.observe(view)
-        matches.append(len(cycle.matched))
-        if cycle.lost:
-            status, iterations = "lost", iteration
-            break
-        monitor.update(cycle.command.offset, cycle.command.arrivable)
-        if monitor.settled:
-            status, iterations = "converged", iteration
-            break
-        if monitor.diverged:
-            status, iterations = "diverged", iteration
-            break
-        loop.act(cycle)
-    translation, rotation = pose_error(sim.get_pose(), view.pose)
+    rig.sim.set_pose(views[source].pose)
+    arrival = servo_to(rig.loop, view, rig.stop, budget)
+    translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
     return {
         "from": source,
         "to": target,
-        "status": status,
-        "iterations": iterations,
-        "min_matches": int(min(matches)),
-        "final_error": {"translation_rel": translation / wd, "rotation_deg": rotation},
+        "status": arrival.status,
+        "iterations": arrival.iterations,
+        "min_matches": int(min(arrival.matches)),
+        "final_error": {
+            "translation_rel": translation / rig.sim.working_distance,
+            "rotation_deg": rotation,
+        },
     }
 
 
@@ -100,13 +85,7 @@ def summarise(rows: list[dict[str, Any]], budget: int, controller: str) -> dict[
 
 
 def run_edge_study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
-    s = cfg.edge_study
-    if s.edges < 1 or s.budget < 1:
-        raise ConfigError(
-            f"edge_study.edges: {s.edges}, edge_study.budget: {s.budget}; allowed: 1 or more each"
-        )
-    if s.seed < 0:
-        raise ConfigError(f"edge_study.seed: {s.seed}; allowed: 0 or more")
+    s = cfg.edge_study  # its values are checked with the config (framework.schema)
     cache = Cache(cfg.cache_dir)
     with Rig.build(cfg, registry) as rig:
         paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)

@@ -20,6 +20,7 @@ from framework.extractor import Extractor
 from framework.matching import Matcher
 from framework.moments import feature_error
 from framework.simulator import Simulator
+from framework.stop import Monitor, StopRule
 from framework.types import Features, Frame, MatchedSet, ReferenceView
 
 
@@ -93,3 +94,39 @@ class Loop:
         """Apply the cycle's twist for one control period."""
         if cycle.command is not None:
             self.sim.apply_twist(cycle.command.twist)
+
+
+@dataclass
+class Arrival:
+    """How one servo run to a single view ended (:func:`servo_to`): ``status`` converged,
+    lost, diverged or timeout, the cycles it took, and per cycle the match count and the
+    controller's phase."""
+
+    status: str
+    iterations: int
+    matches: list[int]
+    phases: list[str]
+
+
+def servo_to(loop: Loop, view: ReferenceView, rule: StopRule, budget: int) -> Arrival:
+    """Servo from the simulator's current state to ``view`` under the stop rule
+    (:class:`framework.stop.Monitor`: settled, diverged; lost below the loop's least matches)
+    within ``budget`` cycles. The navigation run applies the same rule at every view it
+    servoes to, with a strategy choosing the view (:mod:`framework.runner`)."""
+    loop.begin()
+    monitor = Monitor(rule, loop.sim.working_distance)
+    matches: list[int] = []
+    phases: list[str] = []
+    for iteration in range(1, budget + 1):
+        cycle = loop.observe(view)
+        matches.append(len(cycle.matched))
+        if cycle.lost:
+            return Arrival("lost", iteration, matches, phases)
+        phases.append(cycle.command.phase)
+        monitor.update(cycle.command.offset, cycle.command.arrivable)
+        if monitor.settled:
+            return Arrival("converged", iteration, matches, phases)
+        if monitor.diverged:
+            return Arrival("diverged", iteration, matches, phases)
+        loop.act(cycle)
+    return Arrival("timeout", budget, matches, phases)

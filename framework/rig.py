@@ -9,7 +9,7 @@ from the same (picklable) config.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,8 @@ class Rig:
     stop: StopRule
     #: the one control cycle every servo loop steps through
     loop: Loop
+    #: the controller's name and validated settings (:meth:`controller_key`)
+    controller_settings: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def build(cls, cfg: Config, registry: Registry | None = None) -> Rig:
@@ -43,18 +45,19 @@ class Rig:
             matcher = Matcher(
                 extractor.norm, sim.intrinsics, MatcherSettings(**asdict(cfg.matcher))
             )
-            controller = registry.create(
-                "controller",
-                cfg.controller,
-                working_distance=sim.working_distance,
-                intrinsics=sim.intrinsics,
+            spec, settings = registry.settings("controller", cfg.controller)
+            controller = spec.factory(
+                settings, working_distance=sim.working_distance, intrinsics=sim.intrinsics
             )
         except BaseException:
             sim.close()
             raise
         stop = cfg.stop
         loop = Loop(sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches)
-        return cls(cfg, sim, extractor, matcher, controller, stop, loop)
+        # the validated settings, defaults filled in: the same law has the same key however
+        # its config was written
+        key = {"name": spec.name, **(asdict(settings) if settings is not None else {})}
+        return cls(cfg, sim, extractor, matcher, controller, stop, loop, key)
 
     @property
     def max_points(self) -> int:
@@ -63,7 +66,7 @@ class Rig:
     def controller_key(self) -> dict[str, Any]:
         """The controller's name and settings: part of the key of everything learned from
         servoing (training runs, networks, edge costs), so that each controller has its own."""
-        return dict(self.cfg.controller)
+        return dict(self.controller_settings)
 
     def view_key(self) -> dict[str, Any]:
         """Every setting that changes a taught reference view."""

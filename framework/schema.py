@@ -8,6 +8,7 @@ anything runs: a wrong type or an unknown key is one clear line.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +27,12 @@ class TeachConfig:
 
     probe_translation: float = 0.04
     probe_rotation_deg: float = 3.0
+
+    def check(self) -> None:
+        for name in ("probe_translation", "probe_rotation_deg"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"teach.{name}: {value:g}; allowed: a finite number > 0")
 
 
 @dataclass
@@ -148,6 +155,13 @@ class EdgeStudyConfig:
     #: iterations a transition may take
     budget: int = 80
 
+    def check(self) -> None:
+        for name, least in (("edges", 1), ("seed", 0), ("budget", 1)):
+            if getattr(self, name) < least:
+                raise ConfigError(
+                    f"edge_study.{name}: {getattr(self, name)}; allowed: {least} or more"
+                )
+
 
 @dataclass
 class RecordingConfig:
@@ -166,7 +180,7 @@ class Config:
     extractor: dict[str, Any] = field(default_factory=lambda: {"name": "sift"})
     strategy: dict[str, Any] = field(default_factory=lambda: {"name": "fixed"})
     estimator: dict[str, Any] = field(default_factory=lambda: {"name": "mlp"})
-    controller: dict[str, Any] = field(default_factory=lambda: {"name": "moments"})
+    controller: dict[str, Any] = field(default_factory=lambda: {"name": "epipolar"})
     stop: StopRule = field(default_factory=StopRule)
     teach: TeachConfig = field(default_factory=TeachConfig)
     moments: MomentsConfig = field(default_factory=MomentsConfig)
@@ -203,6 +217,8 @@ def validate(cfg: DictConfig | dict) -> Config:
         key = getattr(exc, "full_key", None) or "?"
         raise ConfigError(f"{key}: {str(exc).splitlines()[0]}") from None
     cfg.stop.check()
+    cfg.teach.check()
+    cfg.edge_study.check()
     if cfg.moments.max_points < 3:
         raise ConfigError(f"moments.max_points: {cfg.moments.max_points}; allowed: 3 or more")
     return cfg

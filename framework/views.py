@@ -73,7 +73,7 @@ def teach_view(
     def measure(twist: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         sim.restore_state(state)
         sim.apply_twist(twist)
-        rel = np.linalg.inv(pose) @ sim.get_pose()
+        rel = np.linalg.inv(pose) @ sim.get_pose()  # the probe camera in the view's frame
         matched = matcher.match(features, extractor.detect(sim.render()))
         sightings.append(Sighting(rel, matched.ref_index, matched.positions))
         produced = relative_twist(pose, sim.get_pose())
@@ -107,7 +107,7 @@ def save_view(path: Path, view: ReferenceView) -> None:
             scales=view.features.scales,
             descriptors=view.features.descriptors,
             interaction=view.interaction,
-            depths=view.depths,
+            depths=np.zeros(0) if view.depths is None else view.depths,
         )
 
 
@@ -116,8 +116,9 @@ def load_view(path: Path) -> ReferenceView:
         if int(z["format"]) != FORMAT:
             raise ValueError(f"{path}: view format {int(z['format'])}, expected {FORMAT}")
         features = Features(z["positions"], z["angles"], z["scales"], z["descriptors"])
+        depths = z["depths"] if z["depths"].size else None
         return ReferenceView(
-            str(z["id"]), z["pose"], z["image"], features, z["interaction"], z["depths"]
+            str(z["id"]), z["pose"], z["image"], features, z["interaction"], depths
         )
 
 

@@ -54,17 +54,25 @@ def true_depths(cfg, sim, view) -> np.ndarray:
 
 
 @pytest.mark.parametrize(
-    ("overrides", "views", "median_tol", "p90_tol"),
+    ("overrides", "views", "median_tol", "p90_tol", "min_r"),
     [
         # globe: 1.75 radii off the surface, depths 1.75-2.16 across the image
-        (["simulator.lat_step_deg=30", "simulator.lon_step_deg=30"], [0, 20, 40], 0.01, 0.03),
+        (["simulator.lat_step_deg=30", "simulator.lon_step_deg=30"], [0, 20, 40], 0.01, 0.03, 0.9),
         # the arm's camera 0.2 m from the concave wall (depths 0.19-0.20): the arm's four probe
         # motions mix rotation into every translation, fewer rows per keypoint
-        (["simulator=cylinder", "simulator.columns=3", "simulator.rows=2"], [0, 4], 0.02, 0.04),
+        (
+            ["simulator=cylinder", "simulator.columns=3", "simulator.rows=2"],
+            [0, 4],
+            0.02,
+            0.04,
+            0.7,
+        ),
     ],
     ids=["globe", "cylinder"],
 )
-def test_triangulated_depths_match_the_scene(cache_dir, overrides, views, median_tol, p90_tol):
+def test_triangulated_depths_match_the_scene(
+    cache_dir, overrides, views, median_tol, p90_tol, min_r
+):
     cfg = validate(compose_config([f"cache_dir={cache_dir}", *overrides]))
     with Rig.build(cfg) as rig:
         grid = rig.sim.reference_grid()
@@ -72,8 +80,13 @@ def test_triangulated_depths_match_the_scene(cache_dir, overrides, views, median
             view = teach_view(
                 rig.sim, rig.extractor, rig.matcher, grid[index], cfg.teach, rig.max_points
             )
-            error = np.abs(view.depths - true_depths(cfg, rig.sim, view))
-            rel = error / true_depths(cfg, rig.sim, view)
+            truth = true_depths(cfg, rig.sim, view)
+            rel = np.abs(view.depths - truth) / truth
+            # what the working distance alone would give (no triangulation)
+            flat = np.abs(rig.sim.working_distance - truth) / truth
             assert len(view.features) > 50
             assert np.median(rel) < median_tol, grid[index].id
             assert np.percentile(rel, 90) < p90_tol, grid[index].id
+            # the variation of depth across the image is there (what point IBVS needs)
+            assert np.percentile(rel, 90) < 0.5 * np.percentile(flat, 90), grid[index].id
+            assert np.corrcoef(view.depths, truth)[0, 1] > min_r, grid[index].id

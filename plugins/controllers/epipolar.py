@@ -27,7 +27,8 @@ stall a degree or two off. The matched keypoints say more than their moments:
   depths ``Z*`` of the keypoints (triangulated at teach-in, :mod:`framework.depth`). It
   separates x-translation from y-rotation, which the moments do not.
 
-Arrival is the points' first-order offset ``L_s*^+ (s - s*)``, only in the near phase.
+Arrival is the points' first-order offset ``L_s*^+ (s - s*)``, in any cycle that is not a
+far-phase one (the near phase, or a cycle without a trusted E).
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ class EpipolarConfig:
     handover_rotation_deg: float = 1.5
     #: ... and the derotated parallax (normalised image units, about t / Z) below this
     handover_parallax: float = 0.02
-    #: an arm (fewer motions than the far phase's six rows): weigh each row by its norm
+    #: an arm (fewer motions than the far phase's six rows): weigh each row by the inverse of
+    #: its norm
     normalise_rows: bool = True
 
     def check(self) -> None:
@@ -132,8 +134,10 @@ def relative_rotation(
         return None
     count, R, _, pose_mask = cv2.recoverPose(E[:3], p_ref, p_cur, K, mask=mask.copy())
     keep = pose_mask.ravel() > 0
-    if int(keep.sum()) < max(min_inliers, ransac // 2):
+    if 2 * int(keep.sum()) < ransac:
         return Epipole(np.zeros(3), 0.0, int(keep.sum()), degenerate=True)
+    if int(keep.sum()) < min_inliers:
+        return None
     rotvec = cv2.Rodrigues(R)[0].ravel()
     b = np.column_stack((p_cur[keep], np.ones(int(keep.sum())))) @ R  # rows: R^T b_cur
     derotated = b[:, :2] / b[:, 2:3]
