@@ -23,12 +23,11 @@ from framework.cache import Cache, atomic_write_json
 from framework.dataset import worker_views
 from framework.errors import ConfigError
 from framework.geometry import pose_error
-from framework.graph import cached_overlaps
 from framework.loop import servo_to
+from framework.planning import scene_overlaps
 from framework.registry import Registry
 from framework.rig import Rig
 from framework.schema import Config
-from framework.training import criteria_settings
 from framework.views import teach_paths
 from framework.workers import parallel_map
 
@@ -91,16 +90,7 @@ def run_edge_study(cfg: Config, registry: Registry, output_dir: Path) -> dict[st
         paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
         str_paths = {vid: str(p) for vid, p in paths.items()}
         views = worker_views(str_paths)
-        overlaps = cached_overlaps(
-            views,
-            rig.matcher,
-            rig.sim.intrinsics,
-            criteria_settings(cfg),
-            cfg.graph.min_shared,
-            rig.max_points,
-            cache,
-            rig.view_key(),
-        )
+        overlaps = scene_overlaps(cfg, rig, views, cache)
         if len(overlaps.edges) == 0:
             raise ConfigError(
                 f"edge_study: the view graph has no edge (no two views share >= "

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from framework.cache import Cache
 from framework.errors import ConfigError
 from framework.estimator import Estimator
-from framework.graph import ViewGraph, cached_overlaps, edge_costs
+from framework.graph import Overlaps, ViewGraph, cached_overlaps, edge_costs
 from framework.registry import Registry
 from framework.rig import Rig
 from framework.schema import Config
@@ -37,15 +37,12 @@ def build_estimator(
     )
 
 
-def build_graph(
-    cfg: Config,
-    rig: Rig,
-    views: Mapping[str, ReferenceView],
-    estimator: Estimator,
-    goal: str,
-    cache: Cache,
-) -> ViewGraph:
-    overlaps = cached_overlaps(
+def scene_overlaps(
+    cfg: Config, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
+) -> Overlaps:
+    """The views' pairwise shared features and the graph's edges (``graph.min_shared``),
+    cached."""
+    return cached_overlaps(
         views,
         rig.matcher,
         rig.sim.intrinsics,
@@ -55,6 +52,17 @@ def build_graph(
         cache,
         rig.view_key(),
     )
+
+
+def build_graph(
+    cfg: Config,
+    rig: Rig,
+    views: Mapping[str, ReferenceView],
+    estimator: Estimator,
+    goal: str,
+    cache: Cache,
+) -> ViewGraph:
+    overlaps = scene_overlaps(cfg, rig, views, cache)
     saved = rig.sim.save_state()
 
     def state_at(view: ReferenceView):
