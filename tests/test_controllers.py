@@ -91,6 +91,22 @@ def test_a_pure_rotation_makes_the_essential_matrix_degenerate():
     assert epi is not None and epi.degenerate
 
 
+def test_e_is_trusted_only_while_its_roll_agrees_with_the_keypoints():
+    """The rotation vector's optical-axis part is the roll to make; f_gamma (eq. 1), the mean
+    change of the SIFT orientations, measures the same roll (both -theta for a camera rolled
+    by theta, measured on the globe). A far-off E is caught by it, across the +-pi wrap too."""
+    from framework.types import Intrinsics
+    from plugins.controllers.epipolar import EpipolarConfig, EpipolarController, Epipole
+
+    c = EpipolarController(EpipolarConfig(), 1.0, Intrinsics.from_fov(320, 240, 55.0))
+    error = np.zeros(6)
+    error[5] = np.radians(-100.0)
+    assert c.agrees(Epipole(np.radians([1.0, 2.0, -95.0]), 0.1, 30), error)
+    assert not c.agrees(Epipole(np.radians([1.0, 2.0, -10.0]), 0.1, 30), error)
+    error[5] = np.radians(179.0)
+    assert c.agrees(Epipole(np.radians([0.0, 0.0, -175.0]), 0.1, 30), error)
+
+
 def test_the_loop_resets_the_controller_when_the_target_changes(cache_dir):
     import controller_for_tests as flat
 

@@ -44,6 +44,21 @@ def test_hysteresis_stops_a_two_view_flip_flop():
     assert strategy.select(scene.observe(70, current)) == "b"
 
 
+def test_cost_optimal_leaves_a_settled_view_whose_plan_is_out_of_sight():
+    """The cheapest path from a goes on to g, but g is not visible from a (below
+    min_matches); b, visible, scores worse than staying. Unsettled the strategy waits at a;
+    settled there, it moves on to b instead of waiting for ever."""
+    scene = diamond(cost_a=5.0, cost_b=30.0)
+    scene.counts.update(s=0, a=200, b=30, g=3)
+    scene.estimator.costs.update(a=0.5, b=20.0)
+    strategy = CostOptimalStrategy(CostOptimalConfig(every=5, confirmations=2, neighbourhood=0))
+    assert strategy.start(scene.nav) == "a"
+    for it in (5, 10, 15):
+        assert strategy.select(scene.observe(it, "a", settled=False)) == "a"
+    assert strategy.select(scene.observe(20, "a", settled=True)) == "a"  # first win of b
+    assert strategy.select(scene.observe(25, "a", settled=True)) == "b"
+
+
 def test_cost_optimal_evaluates_only_every_fifth_cycle():
     scene = diamond()
     scene.counts.update(s=40, a=30, b=30, g=10)

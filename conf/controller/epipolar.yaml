@@ -7,7 +7,8 @@ gain: 0.3
 max_translation: 0.05        # twist saturation per control period (one common factor)
 max_rotation_deg: 4.0
 ransac_px: 1.0               # RANSAC threshold of the essential matrix, pixels
-min_inliers: 20              # E's rotation is trusted with this many inliers
+min_inliers: 12              # E's rotation is trusted with this many inliers ...
+roll_agreement_deg: 20.0     # ... while its roll agrees with the keypoints' f_gamma
 handover_rotation_deg: 1.5   # hand over to point IBVS when E's rotation is below this ...
 handover_parallax: 0.02      # ... and the derotated parallax (about t / Z) below this
 normalise_rows: true

@@ -11,9 +11,12 @@ stall a degree or two off. The matched keypoints say more than their moments:
   and the reference camera, ``omega = lambda theta-u(R)``. The translation comes from the
   moments' centroid and scale rows (eq. 1-2) with the rotation's effect taken out through the
   blocks of L: ``v = L_tv^-1 (-lambda e_xyz - L_tw omega)`` (on an arm: the achievable twist
-  that best makes both, :func:`framework.controller.solve_in_subspace`). E needs
-  ``min_inliers`` RANSAC inliers before it is trusted; a cycle without a trusted E uses the
-  near law.
+  that best makes both, :func:`framework.controller.solve_in_subspace`). E is trusted with
+  ``min_inliers`` RANSAC inliers whose pose puts them in front of both cameras, and only while
+  its roll agrees with the keypoints' own change of orientation (f_gamma of eq. 1, within
+  ``roll_agreement_deg``): from few inliers E can be far off (a 15-match edge with 105
+  degrees of roll gave a first estimate 91 degrees wrong), and the SIFT orientations measure
+  the roll independently. A cycle without a trusted E uses the near law.
 * **Hand-over**, latched, decided by E itself: E's rotation below ``handover_rotation_deg`` and
   the derotated parallax (the image motion left once R is undone, about t/Z) below
   ``handover_parallax``, or E degenerate: enough RANSAC inliers, but the pose recovered from
@@ -55,8 +58,11 @@ class EpipolarConfig:
     max_rotation_deg: float = 4.0
     #: RANSAC threshold of the essential matrix, pixels
     ransac_px: float = 1.0
-    #: fewest RANSAC inliers for which E's rotation is trusted (far phase)
-    min_inliers: int = 20
+    #: fewest RANSAC inliers for which E's rotation is trusted (far phase) ...
+    min_inliers: int = 12
+    #: ... and only while its roll agrees within this many degrees with the keypoints' own
+    #: change of orientation (f_gamma, eq. 1): two independent measures of the same rotation
+    roll_agreement_deg: float = 20.0
     #: hand over to point IBVS when E's rotation is below this (degrees) ...
     handover_rotation_deg: float = 1.5
     #: ... and the derotated parallax (normalised image units, about t / Z) below this
@@ -73,6 +79,7 @@ class EpipolarConfig:
             "ransac_px",
             "handover_rotation_deg",
             "handover_parallax",
+            "roll_agreement_deg",
         )
         for name in positive:
             value = getattr(self, name)
@@ -164,6 +171,14 @@ class EpipolarController(Controller):
             return np.full(len(matched), self.wd)
         return np.asarray(view.depths, dtype=float)[matched.ref_index]
 
+    def agrees(self, epi: Epipole, error: np.ndarray) -> bool:
+        """Whether E's roll (the rotation vector's optical-axis part, which is the roll to
+        make) matches f_gamma, the mean change of the keypoints' orientations (eq. 1), within
+        ``roll_agreement_deg``: a wrong E from few or clustered inliers is caught by the
+        keypoints themselves."""
+        gap = (epi.rotvec[2] - error[5] + np.pi) % (2 * np.pi) - np.pi
+        return bool(abs(np.degrees(gap)) <= self.cfg.roll_agreement_deg)
+
     def point_offset(
         self, matched: MatchedSet, view: ReferenceView, basis: np.ndarray
     ) -> np.ndarray:
@@ -181,6 +196,8 @@ class EpipolarController(Controller):
             epi = relative_rotation(
                 matched.ref_positions, matched.positions, self._threshold, cfg.min_inliers
             )
+            if epi is not None and not epi.degenerate and not self.agrees(epi, error):
+                epi = None  # E's rotation contradicts the keypoints' orientations
             if epi is not None:
                 small = np.degrees(np.linalg.norm(epi.rotvec)) < cfg.handover_rotation_deg
                 self.near = epi.degenerate or bool(small and epi.parallax < cfg.handover_parallax)

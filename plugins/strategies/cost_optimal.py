@@ -22,7 +22,10 @@ whole cost-to-go, far more than any transition's estimated cost, so it jumps to 
 view nearer the goal however poor its features (measured on the globe: two grid steps from the
 pole, diverged). A better view is taken only when it wins ``confirmations`` (two) consecutive
 evaluations: the hysteresis that keeps the controller out of a limit cycle around the
-switching point.
+switching point. Once the camera has settled at a view that is not the goal, that view is no
+candidate any more: its cost-to-go may run over an edge the current image no longer supports
+(on the globe a two-step edge of exactly 15 shared features, 14 matches online), and staying
+would then win every evaluation for ever.
 """
 
 from __future__ import annotations
@@ -79,12 +82,16 @@ class CostOptimalStrategy(Strategy):
         self.cfg = cfg
         self.diagnostics: dict[str, float] = {}
 
-    def _best(self, features, views, current=None) -> tuple[str | None, float, int]:
+    def _best(
+        self, features, views, current=None, leave: bool = False
+    ) -> tuple[str | None, float, int]:
         nav = self.nav
         scored = [
             (score(nav, c, self.cfg.weighting, current), c)
             for c in nav.candidates(features, views, self.cfg.min_matches)
-            if nav.graph.reachable(c.view) and np.isfinite(c.cost)
+            if nav.graph.reachable(c.view)
+            and np.isfinite(c.cost)
+            and not (leave and c.view == current)
         ]
         if not scored:
             return None, float("nan"), 0
@@ -117,7 +124,11 @@ class CostOptimalStrategy(Strategy):
             # would add a route back (estimates of a settled camera's small errors are noise)
             return obs.current_view
         area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
-        best, best_score, n = self._best(obs.features, area, obs.current_view)
+        # Settled at a view that is not the goal: staying can only be best while its planned
+        # next view is out of sight (its cost-to-go runs over an edge whose matches are now
+        # just below min_matches), and then it is best forever. Move on to the best view in
+        # sight, as static would to its next planned one.
+        best, best_score, n = self._best(obs.features, area, obs.current_view, obs.settled)
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
         if best is None or best == obs.current_view:
             self._pending, self._wins = None, 0
