@@ -31,7 +31,7 @@ SMALL = [
     "+experiment=sphere_cost",
     "simulator.lat_step_deg=45",
     "simulator.lon_step_deg=45",
-    "training.runs=30",
+    "training.runs=16",
     "workers=2",
     # on a few hundred samples early stopping rarely fires: cap the study's 12 network fits
     "estimator.max_epochs=200",
