@@ -265,7 +265,7 @@ def pairs() -> list[str]:
         "| --- | --- | --- | ---: | ---: | --- |",
     ]
     for s in stats:
-        ran = int(s["tasks"])
+        ran = int(s["tasks"]) - int(s["errors"])
         ratio = (
             f"{float(s['ratio_vs_static']):.2f} over {s['ratio_pairs']}"
             if s["ratio_vs_static"]
