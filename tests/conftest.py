@@ -1,4 +1,4 @@
-"""Shared fixtures: composing configs the way the CLI does, and one artefact cache per session
+"""Shared fixtures: composing configs the way the CLI does, and one artefact cache per test run
 (the prefiltered texture and taught views are reused across tests)."""
 
 from __future__ import annotations

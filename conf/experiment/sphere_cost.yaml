@@ -29,9 +29,9 @@ graph:
 # Training runs from anywhere around the globe (Simulator.random_pose: any direction, the
 # reference distance +-10%, rolled up to 20 and tilted up to 4 degrees) to one of the 15 views
 # nearest the start that share n_min features with it. 800 runs: the f+c network's r_test
-# 0.91, cross-validated r_cv 0.89; 1600 runs are no better (0.89, 0.89). With the network
-# before session 6, these starts gave r_cv 0.85 at 200 runs and 0.88 at 800 where starts near
-# the reference views (the navigation's training, `training.starts=views`) gave 0.79 and 0.85
+# 0.91, cross-validated r_cv 0.89; 1600 runs are no better (0.89, 0.89). With the full-batch
+# tanh network, these starts gave r_cv 0.85 at 200 runs and 0.88 at 800 where starts near the
+# reference views (the navigation's training, `training.starts=views`) gave 0.79 and 0.85
 # (README, Measured).
 training:
   runs: 800

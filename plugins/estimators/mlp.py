@@ -6,13 +6,13 @@ needed, normalised by the largest in the training data as the paper's costs (Tab
 converged training runs, with early stopping on the validation runs. Back-propagation steps
 through small batches of samples in a new random order every epoch, with Adam's adaptive step:
 closer to the paper's "standard back-propagation" (a step per sample) than one step on all
-samples per epoch (``batch_size: 0``, this plugin until session 6). The target is the cost
+samples per epoch (``batch_size: 0``, the full-batch variant). The target is the cost
 itself (``target: iterations``): what Pearson's r (eq. 10) and the planner's expected cost are
 about; ``target: log1p`` fits ``log(1 + iterations)`` instead.
 
 Measured on the globe's 800 task-space training runs (5-fold cross-validation by run, r of the
 f+c network on the held-out runs, eq. 10): one full-batch Adam step per epoch with tanh units
-and weight decay 0.01 (this plugin until session 6) stopped at 0.877, hardly above least
+and weight decay 0.01 (the full-batch variant) stopped at 0.877, hardly above least
 squares (0.871), and its error on the training runs was that on the held-out runs (RMSE 0.108
 and 0.106 of the largest cost): under-fitted, not short of data. Batches of 256 samples with
 ReLU units: 0.890; with tanh units 0.881. A stand-alone script of the same training: ELU and
