@@ -16,12 +16,16 @@ import argparse
 import csv
 import importlib.resources
 import json
+import math
 import os
 import shlex
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "runs" / "results"
@@ -93,8 +97,7 @@ def edges() -> list[str]:
         "more, the semi-cylinder's 20 (`graph.min_shared`). The relief map and the second",
         "panorama are scenes nobody tuned anything on.",
         "",
-        "| scene | " + " | ".join(f"`{c}`" for c in CONTROLLERS) + " |",
-        "| --- | " + " | ".join("---" for _ in CONTROLLERS) + " |",
+        *controller_columns("scene"),
     ]
     commands = []
     for name, label, extra in scenes:
@@ -129,9 +132,15 @@ def edges() -> list[str]:
     ]
 
 
-def median(values: list[float]) -> float:
-    import numpy as np
+def controller_columns(first: str) -> list[str]:
+    """The header of a table with one column per controller."""
+    return [
+        f"| {first} | " + " | ".join(f"`{c}`" for c in CONTROLLERS) + " |",
+        "| --- | " + " | ".join("---" for _ in CONTROLLERS) + " |",
+    ]
 
+
+def median(values: list[float]) -> float:
     return float(np.median(values)) if values else float("nan")
 
 
@@ -143,8 +152,7 @@ def local() -> list[str]:
         "directions. Converged / 10, median iterations (range), median final error (working",
         "distances / degrees).",
         "",
-        "| experiment | " + " | ".join(f"`{c}`" for c in CONTROLLERS) + " |",
-        "| --- | " + " | ".join("---" for _ in CONTROLLERS) + " |",
+        *controller_columns("experiment"),
     ]
     commands = []
     for name, args in (
@@ -230,10 +238,6 @@ def navigation(experiment: str, title: str, text: list[str]) -> list[str]:
 
 def fewest(job: Path, row: dict[str, str]) -> int:
     """Cycles the camera's path needs at the saturated speed."""
-    import math
-
-    from omegaconf import OmegaConf
-
     step = OmegaConf.load(job / ".hydra" / "config.yaml").controller.max_translation
     wd = float(row["translation_m"]) / float(row["translation_rel"])
     return math.ceil(float(row["path_length_m"]) / (step * wd))
