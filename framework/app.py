@@ -214,7 +214,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             header["recording_id"] = recorder.recording_id  # in result.json, also on failure
             pm.register(recorder)
         try:
-            servo = Servo(rig.loop, strategy, rig.stop, hook=pm.hook)
+            servo = Servo(rig.loop, strategy, rig.stop, hook=pm.hook, navigation=cfg.navigation)
             result = servo.run(info, nav)
         finally:
             pm.unregister(tracer)

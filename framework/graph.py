@@ -131,10 +131,29 @@ class ViewGraph:
             a, b = self.ids[i], self.ids[j]
             g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=int(overlaps.shared[i, j]))
         self.g = g
-        # Dijkstra from the goal on the reversed graph: every view's cost-to-go and path.
-        dist, paths = nx.single_source_dijkstra(g.reverse(copy=False), goal, weight="cost")
+        self._plan()
+
+    def _plan(self) -> None:
+        """Dijkstra from the goal on the reversed graph: every view's cost-to-go and path."""
+        reverse = self.g.reverse(copy=False)
+        dist, paths = nx.single_source_dijkstra(reverse, self.goal, weight="cost")
         self.cost_to_go: dict[str, float] = {v: float(d) for v, d in dist.items()}
         self._paths = {v: list(reversed(p)) for v, p in paths.items()}
+
+    def forbid(self, a: str, b: str) -> None:
+        """The transition from ``a`` to ``b`` failed: no edge there any more; re-plan."""
+        if self.g.has_edge(a, b):
+            self.g.remove_edge(a, b)
+            self._plan()
+
+    def learn(self, a: str, b: str, iterations: float) -> None:
+        """The transition from ``a`` to ``b`` took ``iterations``: that is its cost now (an
+        edge the estimator had ruled out is added); re-plan."""
+        if a == b or a not in self.g or b not in self.g:
+            return
+        shared = int(self.shared[self.ids.index(a), self.ids.index(b)])
+        self.g.add_edge(a, b, cost=float(max(iterations, 1e-3)), shared=shared)
+        self._plan()
 
     def reachable(self, view: str) -> bool:
         return view in self.cost_to_go

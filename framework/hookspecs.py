@@ -74,5 +74,11 @@ def on_switch(run: RunInfo, step: StepRecord, previous: str, chosen: str) -> Non
 
 
 @hookspec
+def on_recovery(run: RunInfo, iteration: int, event: dict[str, Any]) -> None:
+    """The transition to view ``event["failed"]`` failed (``event["cause"]``) and the run went
+    back to ``event["to"]`` (:class:`framework.recovery.Event` as a dict)."""
+
+
+@hookspec
 def on_run_end(run: RunInfo, result: dict[str, Any]) -> None:
     """The run ended (any status); ``result`` is what ``result.json`` holds."""

@@ -39,7 +39,8 @@ Entity path                             Archetype                       When
 ``timing_ms/<stage>``                   Scalars, ``runner.STAGES``      every step
 ``view/current``                        Scalars, index in ``run.views`` every step
 ``view/id``                             TextLog, the current view's id  when it changes
-``events``                              TextLog: start, switches, end   on events
+``events``                              TextLog: start, switches,       on events
+                                        recoveries, end
 ``world/graph``                         LineStrips3D, the view graph    static, with a graph
 ``world/plan``                          LineStrips3D, Dijkstra path     at start and switches
 ``world/reference``                     Points3D, current ref. view     when it changes
@@ -423,6 +424,19 @@ class RerunRecorder:
         rec.set_time(TIMELINE, sequence=int(step.iteration))
         rec.log("events", rr.TextLog(f"switch {previous} -> {chosen}", level=rr.TextLogLevel.INFO))
         self._log_plan(rec, run, chosen)
+
+    @hookimpl
+    def on_recovery(self, run: RunInfo, iteration: int, event: dict[str, Any]) -> None:
+        rec = self._stream
+        if rec is None:
+            return
+        rec.set_time(TIMELINE, sequence=int(iteration))
+        text = (
+            f"recovery: {event['cause']} at {event['failed']} ({event['matches']} matches); "
+            f"back to {event['to']} ({event['to_matches']} matches)"
+        )
+        rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.WARN))
+        self._log_plan(rec, run, event["to"])
 
     @hookimpl
     def on_run_end(self, run: RunInfo, result: dict[str, Any]) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +20,8 @@ import numpy as np
 
 from framework.geometry import pose_error
 from framework.loop import Loop
+from framework.recovery import Event, Recovery
+from framework.schema import NavigationConfig
 from framework.simulator import Simulator
 from framework.stop import Monitor, StopRule
 from framework.strategy import Navigation, Observation, Strategy
@@ -65,12 +68,25 @@ class StepRecord:
     phase: str = ""
 
 
-class Servo:
-    """Runs the loop for one task with the parts it is given."""
+def _count(nav: Navigation, features: Features, view: str) -> int:
+    return len(nav.match(features, view))
 
-    def __init__(self, loop: Loop, strategy: Strategy, stop: StopRule, hook: Any = None):
+
+class Servo:
+    """Runs the loop for one task with the parts it is given, under the stop rule and the
+    navigation's rules (recovery, costs learned on the way: :mod:`framework.recovery`)."""
+
+    def __init__(
+        self,
+        loop: Loop,
+        strategy: Strategy,
+        stop: StopRule,
+        hook: Any = None,
+        navigation: NavigationConfig | None = None,
+    ):
         self.loop, self.strategy, self.stop = loop, strategy, stop
         self.hook = hook
+        self.navigation = navigation or NavigationConfig()
 
     def _emit(self, name: str, **kwargs: Any) -> None:
         if self.hook is not None:
@@ -87,12 +103,17 @@ class Servo:
         phases: dict[str, int] = {}
         status, reason = "timeout", ""
         monitor = Monitor(stop, wd)  # the arrival and divergence tests at the current view
+        recovery = Recovery(self.navigation.recovery, nav.least_matches())
+        learned: list[dict[str, Any]] = []
         iteration = 0
         try:
             current = self.strategy.start(nav)
         except RuntimeError as exc:
             current, status, reason = info.goal, "lost", f"at the start: {exc}"
         sequence = [current]
+        # the current transition: the view it started from ("" at the start or after a
+        # recovery: no edge of the graph), the iteration it began, whether it has settled
+        origin, began, arrived = "", 0, False
         info.extras["initial_view"] = current
         self._emit("on_run_start", run=info)
         cycles = range(1, stop.max_iterations + 1) if status != "lost" else range(0)
@@ -101,59 +122,81 @@ class Servo:
                 cycle = loop.observe(views[current])
                 matched = cycle.matched
                 match_counts.append(len(matched))
-                if cycle.lost:
-                    status = "lost"
-                    reason = (
-                        f"{len(matched)} matches with view {current} at iteration {iteration}"
-                        f" (fewer than {loop.least_matches})"
-                    )
-                    break
                 command = cycle.command
-                phases[command.phase] = phases.get(command.phase, 0) + 1
-                monitor.update(command.offset, command.arrivable)
-                pose = sim.get_pose()
-                record = StepRecord(
-                    iteration,
-                    current,
-                    pose,
-                    cycle.frame,
-                    cycle.features,
-                    matched,
-                    cycle.error,
-                    command.offset,
-                    command.twist,
-                    pose_error(pose, info.goal_pose),
-                    dict(cycle.timings_ms),
-                    dict(getattr(self.strategy, "diagnostics", {})),
-                    command.phase,
-                )
-                if current == info.goal and monitor.settled:
-                    status = "converged"
-                    reason = f"settled at view {current}"
-                    self._record_timings(record, timings, 0.0)
-                    self._emit("on_step", run=info, step=record)
-                    break
-                t = time.perf_counter()
-                chosen = self.strategy.select(
-                    Observation(
+                chosen = current
+                if command is not None:
+                    phases[command.phase] = phases.get(command.phase, 0) + 1
+                    monitor.update(command.offset, command.arrivable)
+                    pose = sim.get_pose()
+                    record = StepRecord(
+                        iteration,
+                        current,
+                        pose,
+                        cycle.frame,
+                        cycle.features,
+                        matched,
+                        cycle.error,
+                        command.offset,
+                        command.twist,
+                        pose_error(pose, info.goal_pose),
+                        dict(cycle.timings_ms),
+                        dict(getattr(self.strategy, "diagnostics", {})),
+                        command.phase,
+                    )
+                    if current == info.goal and monitor.settled:
+                        status = "converged"
+                        reason = f"settled at view {current}"
+                        self._record_timings(record, timings, 0.0)
+                        self._emit("on_step", run=info, step=record)
+                        break
+                    t = time.perf_counter()
+                    seen = Observation(
                         iteration, current, matched, cycle.error, monitor.settled, cycle.features
                     )
-                )
-                self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
-                self._emit("on_step", run=info, step=record)
-                if monitor.diverged:
-                    status = "diverged"
-                    reason = (
-                        f"offset grew {monitor.growth:.1f}x over {stop.diverge_steps} cycles "
-                        f"at view {current}"
-                    )
-                    break
+                    chosen = self.strategy.select(seen)
+                    self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
+                    self._emit("on_step", run=info, step=record)
+                cause = recovery.cause(len(matched), cycle.lost, monitor.diverged)
+                if cause is not None:
+                    back = None
+                    if recovery.left > 0:
+                        back = recovery.fallback(
+                            sequence,
+                            current,
+                            partial(_count, nav, cycle.features),
+                            list(views),
+                        )
+                    if back is None:
+                        status, reason = self._failure(cause, recovery, current, matched, monitor)
+                        reason = f"{reason} at iteration {iteration}"
+                        break
+                    event = Event(iteration, current, origin, cause, len(matched), *back)
+                    recovery.events.append(event)
+                    nav.failed.add((origin, current))
+                    if nav.graph is not None and origin:
+                        nav.graph.forbid(origin, current)
+                    self.strategy.recovered(event.to)
+                    self._emit("on_recovery", run=info, iteration=iteration, event=event.as_dict())
+                    current, origin, began, arrived = event.to, "", iteration, False
+                    monitor.reset()
+                    recovery.switched()
+                    sequence.append(current)
+                    continue  # this cycle's twist led away: not applied
+                if monitor.settled and not arrived:
+                    arrived = True
+                    if self.navigation.learn_costs and origin and nav.graph is not None:
+                        nav.graph.learn(origin, current, iteration - began)
+                        learned.append(
+                            {"from": origin, "to": current, "iterations": iteration - began}
+                        )
                 if chosen != current:
                     if chosen not in views:
                         raise KeyError(f"strategy chose unknown view '{chosen}'")
                     self._emit("on_switch", run=info, step=record, previous=current, chosen=chosen)
+                    origin, began, arrived = current, iteration, False
                     current = chosen
                     monitor.reset()
+                    recovery.switched()
                     sequence.append(current)
                 loop.act(cycle)
         except KeyboardInterrupt:
@@ -177,9 +220,36 @@ class Servo:
                 "final": int(match_counts[-1]) if match_counts else 0,
             },
             "phases": phases,
+            "recoveries": [e.as_dict() for e in recovery.events],
+            "learned_costs": learned,
         }
         self._emit("on_run_end", run=info, result=result)
         return result
+
+    def _failure(
+        self, cause: str, recovery: Recovery, current: str, matched: MatchedSet, monitor: Monitor
+    ) -> tuple[str, str]:
+        """The status and reason of a run whose transition failed with no recovery left."""
+        spent = (
+            f" (after {len(recovery.events)} recoveries, navigation.recovery.budget)"
+            if self.navigation.recovery.enabled
+            else ""
+        )
+        if cause == "diverged":
+            return "diverged", (
+                f"offset grew {monitor.growth:.1f}x over {self.stop.diverge_steps} cycles at "
+                f"view {current}{spent}"
+            )
+        if recovery.left > 0:  # recovery was possible, but no view matches any more
+            return "lost", (
+                f"no reference view shares {recovery.least} features with the image any more "
+                f"({len(matched)} matches with view {current})"
+            )
+        return "lost", (
+            f"{len(matched)} matches with view {current} (fewer than "
+            f"{self.loop.least_matches if cause == 'lost' else self.navigation.recovery.below})"
+            f"{spent}"
+        )
 
     @staticmethod
     def _record_timings(record: StepRecord, timings: dict, plan_ms: float) -> None:

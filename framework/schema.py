@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from framework.errors import ConfigError
+from framework.recovery import RecoveryRule
 from framework.stop import StopRule
 
 
@@ -95,6 +96,17 @@ class GraphConfig:
 
     #: an edge joins two views sharing at least this many features
     min_shared: int = 5
+
+
+@dataclass
+class NavigationConfig:
+    """Rules of the navigation beyond the paper, for every strategy (both off: the paper)."""
+
+    #: going back when a transition fails (framework/recovery.py)
+    recovery: RecoveryRule = field(default_factory=RecoveryRule)
+    #: a transition that arrives (settles) sets its view-graph edge's cost to the iterations
+    #: it took, and the graph re-plans: later plans of the run use what was seen
+    learn_costs: bool = True
 
 
 @dataclass
@@ -189,6 +201,7 @@ class Config:
     recording: RecordingConfig = field(default_factory=RecordingConfig)
     criteria: CriteriaConfig = field(default_factory=CriteriaConfig)
     graph: GraphConfig = field(default_factory=GraphConfig)
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
     training: TrainingConfig = field(default_factory=TrainingConfig)
     study: StudyConfig = field(default_factory=StudyConfig)
     edge_study: EdgeStudyConfig = field(default_factory=EdgeStudyConfig)
@@ -217,6 +230,7 @@ def validate(cfg: DictConfig | dict) -> Config:
         key = getattr(exc, "full_key", None) or "?"
         raise ConfigError(f"{key}: {str(exc).splitlines()[0]}") from None
     cfg.stop.check()
+    cfg.navigation.recovery.check()
     cfg.teach.check()
     cfg.edge_study.check()
     if cfg.moments.max_points < 3:

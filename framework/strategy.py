@@ -65,6 +65,9 @@ class Navigation:
     #: the simulator's current state (for estimators that simulate, such as the oracle)
     state: Callable[[], Any] = field(default=lambda: None)
     max_points: int = 200
+    #: transitions (from view, to view) that failed in this run (:mod:`framework.recovery`):
+    #: never a candidate again from that view
+    failed: set[tuple[str, str]] = field(default_factory=set)
 
     def locate(self, features: Features) -> str:
         """The reference view sharing the most features with ``features``: where the camera
@@ -90,14 +93,21 @@ class Navigation:
         )
 
     def candidates(
-        self, features: Features, views: Iterable[str], min_matches: int = 0
+        self,
+        features: Features,
+        views: Iterable[str],
+        min_matches: int = 0,
+        current: str | None = None,
     ) -> list[Candidate]:
         """The views among ``views`` sharing at least ``min_matches`` (and never fewer than
         ``n_min``) features with ``features``, with the estimated cost of servoing there (when
-        there is an estimator)."""
+        there is an estimator). A view whose transition from ``current`` failed in this run
+        is none."""
         found, sets = [], []
         least = self.least_matches(min_matches)
         for vid in views:
+            if (current, vid) in self.failed:
+                continue
             m = self.match(features, vid)
             if len(m) >= least and np.all(np.isfinite(self.views[vid].interaction)):
                 found.append(Candidate(vid, len(m)))
@@ -132,3 +142,9 @@ class Strategy(ABC):
     @abstractmethod
     def select(self, observation: Observation) -> str:
         """The reference view for the next control cycle (the current one to stay)."""
+
+    def recovered(self, view: str) -> None:
+        """The run went back to ``view`` after a failed transition (:mod:`framework.recovery`);
+        the view graph has lost that edge and re-planned. A strategy that keeps a plan makes a
+        new one from ``view`` here; by default nothing."""
+        return None

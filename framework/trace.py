@@ -7,6 +7,8 @@ it. ``trace.json`` holds parallel lists, one entry per cycle::
     {"iteration": [...], "view": [...], "translation_m": [...], "rotation_deg": [...],
      "matches": [...], "position": [[x, y, z], ...]}
 
+and ``recoveries``, one entry per recovery (:class:`framework.recovery.Event`: ``iteration``,
+``failed``, ``origin``, ``cause``, ``matches``, ``to``, ``to_matches``).
 ``position`` is the camera position in world coordinates; the task-space errors are those of
 ``result.json`` (to the goal pose), measured before the cycle's twist is applied. The switches
 go into ``result.json`` (``switches``: ``iteration``, ``from``, ``to``) together with
@@ -31,6 +33,7 @@ class Tracer:
     def __init__(self) -> None:
         self.trace: dict[str, list] = {k: [] for k in TRACE_KEYS}
         self.switches: list[dict[str, Any]] = []
+        self.trace["recoveries"] = []
 
     @hookimpl
     def on_step(self, run: RunInfo, step: StepRecord) -> None:
@@ -45,6 +48,10 @@ class Tracer:
     @hookimpl
     def on_switch(self, run: RunInfo, step: StepRecord, previous: str, chosen: str) -> None:
         self.switches.append({"iteration": int(step.iteration), "from": previous, "to": chosen})
+
+    @hookimpl
+    def on_recovery(self, run: RunInfo, iteration: int, event: dict[str, Any]) -> None:
+        self.trace["recoveries"].append(dict(event))
 
     def path_length(self, end: np.ndarray | None = None) -> float:
         """Length of the camera path through the traced positions (and ``end``)."""

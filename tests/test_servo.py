@@ -73,7 +73,12 @@ def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
         )
         result = servo.run(RunInfo(tmp_path, {}, rig.sim, views, looking_away, goal.id), nav)
     assert result["status"] == "lost"
-    assert result["reason"] == f"0 matches with view {goal.id} at iteration 1 (fewer than 3)"
+    # recovery looked for any other view first: lost only when none matches
+    assert result["reason"] == (
+        f"no reference view shares 5 features with the image any more (0 matches with view "
+        f"{goal.id}) at iteration 1"
+    )
+    assert result["recoveries"] == []
 
 
 def test_start_on_the_far_side_fails_and_says_where(run_task):

@@ -88,7 +88,7 @@ class CostOptimalStrategy(Strategy):
         nav = self.nav
         scored = [
             (score(nav, c, self.cfg.weighting, current), c)
-            for c in nav.candidates(features, views, self.cfg.min_matches)
+            for c in nav.candidates(features, views, self.cfg.min_matches, current)
             if nav.graph.reachable(c.view)
             and np.isfinite(c.cost)
             and not (leave and c.view == current)
@@ -117,6 +117,9 @@ class CostOptimalStrategy(Strategy):
             raise nav.no_start_view(self.cfg.min_matches)
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
         return view
+
+    def recovered(self, view: str) -> None:
+        self._pending, self._wins = None, 0  # a confirmation counts from the new view on
 
     def select(self, obs: Observation) -> str:
         if obs.iteration % self.cfg.every != 0 or obs.current_view == self.nav.goal:

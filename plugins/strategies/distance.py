@@ -75,8 +75,9 @@ class DistanceStrategy(Strategy):
             return float(self._to_goal.get(view, np.inf))
         return float(np.linalg.norm(self._position(view) - self._position(self.nav.goal)))
 
-    def _nearest(self, features, views) -> str | None:
-        seen = [c.view for c in self.nav.candidates(features, views, self.cfg.min_matches)]
+    def _nearest(self, features, views, current: str | None = None) -> str | None:
+        nav = self.nav
+        seen = [c.view for c in nav.candidates(features, views, self.cfg.min_matches, current)]
         # min() keeps the first of equally near views: the grid order, not feature quality
         seen = [v for v in seen if np.isfinite(self._distance(v))]
         return min(seen, key=self._distance) if seen else None
@@ -92,11 +93,15 @@ class DistanceStrategy(Strategy):
         self.diagnostics = {"goal_distance": self._distance(view)}
         return view
 
+    def recovered(self, view: str) -> None:
+        if self.cfg.metric == "path":  # the graph has lost the failed edge
+            self._to_goal = self._route_lengths(self.nav)
+
     def select(self, obs: Observation) -> str:
         if obs.iteration % self.cfg.every != 0:
             return obs.current_view
         area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
-        best = self._nearest(obs.features, area)
+        best = self._nearest(obs.features, area, obs.current_view)
         if best is not None and self._distance(best) < self._distance(obs.current_view) - 1e-9:
             self.diagnostics = {"goal_distance": self._distance(best)}
             return best

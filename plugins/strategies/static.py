@@ -22,6 +22,7 @@ class StaticStrategy(Strategy):
         self.path: list[str] = []
 
     def start(self, nav: Navigation) -> str:
+        self.nav = nav
         graph = nav.graph
         area = nav.around(nav.locate(nav.start_features), 1)
         found = [c for c in nav.candidates(nav.start_features, area) if graph.reachable(c.view)]
@@ -31,6 +32,12 @@ class StaticStrategy(Strategy):
         self.path = graph.path(first.view)
         self.diagnostics = {"planned_cost": first.cost + graph.cost_to_go[first.view]}
         return self.path[0]
+
+    def recovered(self, view: str) -> None:
+        """A new fixed path: the graph's cheapest from the view the run went back to (the
+        failed edge removed)."""
+        graph = self.nav.graph
+        self.path = graph.path(view) if graph.reachable(view) else [view]
 
     def select(self, obs: Observation) -> str:
         if obs.settled and obs.current_view in self.path:

@@ -1,0 +1,135 @@
+"""Recovery from a failing transition (beyond the paper): go back, mark, re-plan.
+
+The paper's navigation ends a run the first time a transition fails: the features of the view
+being servoed to are lost, or the camera moves away from it. A transition can fail for reasons
+no estimate foresaw (a view chosen on 15 matches shares 2 a few cycles later; the ocean).
+Recovery makes the run survive such a transition, whatever the strategy:
+
+* **When.** The run is *losing* its current view when the matches with it fall below
+  ``below`` and below ``fraction`` of the most it had there (a view chosen on few matches is
+  not losing while it keeps them), when they fall below the stop rule's ``lost_below``, or
+  when the stop rule's divergence test fires.
+* **Where to.** Back to the most recent view of the run's route that still shares
+  ``min_matches`` features with the current image; when none does, the view (of all) sharing
+  the most, if it shares enough to servo on (the candidates' least, n_min).
+* **What it learns.** The transition that failed (the view it was servoed to, from the view
+  before it) is marked failed for the rest of the run: no strategy is offered it again as a
+  candidate from that view, and the view graph loses that edge (Dijkstra re-plans).
+
+A run ends ``lost`` only when no reference view matches any more and ``diverged`` only when
+the recoveries are exhausted (``budget``). ``navigation.recovery.enabled=false`` gives the
+paper's behaviour. Every recovery is an event (:class:`Event`): ``recoveries`` in
+``result.json``, a column of ``summary.csv``, an entry in ``trace.json`` and in the Rerun
+recording.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+
+from framework.errors import ConfigError
+
+
+@dataclass
+class RecoveryRule:
+    """Settings of recovery (config group ``navigation.recovery``)."""
+
+    enabled: bool = True
+    #: recoveries a run may make; the next failure ends it (lost or diverged)
+    budget: int = 5
+    #: losing: fewer matches than this with the current view ...
+    below: int = 8
+    #: ... and fewer than this fraction of the most it had at this view
+    fraction: float = 0.5
+    #: a view of the route to go back to must share this many features with the image
+    min_matches: int = 12
+
+    def check(self) -> None:
+        for name, least in (("budget", 0), ("below", 0), ("min_matches", 3)):
+            if getattr(self, name) < least:
+                raise ConfigError(
+                    f"navigation.recovery.{name}: {getattr(self, name)}; allowed: {least} or more"
+                )
+        if not (math.isfinite(self.fraction) and 0.0 <= self.fraction <= 1.0):
+            raise ConfigError(
+                f"navigation.recovery.fraction: {self.fraction:g}; allowed: between 0 and 1"
+            )
+
+
+@dataclass
+class Event:
+    """One recovery: at ``iteration`` the transition to ``failed`` (from ``origin``, empty for
+    the start) failed for ``cause`` (losing, lost, diverged) with ``matches`` matches left;
+    the run went back to ``to``, which shared ``to_matches`` features with the image."""
+
+    iteration: int
+    failed: str
+    origin: str
+    cause: str
+    matches: int
+    to: str
+    to_matches: int
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class Recovery:
+    """The recovery rule applied through one run: :meth:`cause` tells whether the current
+    transition is failing, :meth:`fallback` where to go back to."""
+
+    def __init__(self, rule: RecoveryRule, least: int):
+        self.rule = rule
+        #: the fewest matches a view needs to be servoed to at all
+        self.least = max(int(least), 3)
+        self.events: list[Event] = []
+        self.peak = 0
+
+    @property
+    def left(self) -> int:
+        return self.rule.budget - len(self.events) if self.rule.enabled else 0
+
+    def switched(self) -> None:
+        """A new target view: its match count starts afresh."""
+        self.peak = 0
+
+    def cause(self, matches: int, lost: bool, diverged: bool) -> str | None:
+        """``losing``, ``lost`` or ``diverged`` when the transition fails this cycle."""
+        self.peak = max(self.peak, matches)
+        if lost:
+            return "lost"
+        if diverged:
+            return "diverged"
+        rule = self.rule
+        if rule.enabled and matches < rule.below and matches < rule.fraction * self.peak:
+            return "losing"
+        return None
+
+    def fallback(
+        self,
+        route: Sequence[str],
+        failed: str,
+        count: Callable[[str], int],
+        views: Iterable[str],
+        excluded: Callable[[str], bool] = lambda v: False,
+    ) -> tuple[str, int] | None:
+        """The view to go back to, and its matches with the current image: the most recent of
+        ``route`` sharing ``min_matches``, else the best of ``views`` sharing ``least``; never
+        ``failed`` nor an ``excluded`` one. ``None`` when no view matches."""
+        tried: dict[str, int] = {}
+
+        def matches(v: str) -> int:
+            if v not in tried:
+                tried[v] = count(v)
+            return tried[v]
+
+        for v in reversed(route):
+            if v != failed and not excluded(v) and matches(v) >= self.rule.min_matches:
+                return v, tried[v]
+        others = [v for v in views if v != failed and not excluded(v)]
+        if not others:
+            return None
+        best = max(others, key=matches)
+        return (best, tried[best]) if tried[best] >= self.least else None
