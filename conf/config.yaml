@@ -58,9 +58,25 @@ criteria:
   n_max: 40
   bins: 10
 
-# The view graph: an edge where two reference views share >= min_shared features
+# The view graph: an edge where two reference views share >= min_shared features (the
+# paper's five), costed by the estimator's expected iterations, failures included
+# (framework/estimator.py); the same for every scene. Online, a view is a candidate with
+# >= min_shared matches and an estimated success >= navigation.min_success.
 graph:
   min_shared: 5
+
+# The navigation's rules beyond the paper, for every strategy (framework/recovery.py).
+# The paper: navigation.recovery.enabled=false navigation.learn_costs=false
+# navigation.min_success=0
+navigation:
+  recovery:
+    enabled: true
+    budget: 5          # recoveries a run may make
+    below: 8           # losing: fewer matches than this with the current view ...
+    fraction: 0.5      # ... and fewer than this fraction of its most there
+    min_matches: 12    # a view of the route to go back to shares this many with the image
+  learn_costs: true    # an arrived transition's iterations become its edge's cost
+  min_success: 0.5     # a candidate's estimated probability of converging, at least
 
 # Training runs for the estimators (section III-B); cached under runs/cache/datasets/
 training:
@@ -92,12 +108,14 @@ study:
     rotation_deg: 0.2
     runs: 0          # only the first this many converged runs (0: all)
 
-# job=edge_study: `edges` directed view-graph edges drawn with `seed`, each servoed from the
-# source view's pose to the target within `budget` iterations (edge_report.json)
+# job=edge_study: `edges` directed view-graph edges drawn with `seed` among those whose views
+# share >= `min_shared` features (neighbours), each servoed from the source view's pose to the
+# target within `budget` iterations (edge_report.json)
 edge_study:
   edges: 60
   seed: 0
   budget: 80
+  min_shared: 15
 
 recording:
   enabled: true

@@ -27,6 +27,7 @@ from framework.planning import build_estimator, build_graph, check_reachable
 from framework.registry import Registry, load_registry
 from framework.rig import Rig
 from framework.runner import RunInfo, Servo
+from framework.scene import write_diagnostics
 from framework.schema import Config, validate
 from framework.strategy import Navigation
 from framework.tasks import random_pair
@@ -77,7 +78,7 @@ def execute(
         ):
             registry.settings(kind, group)
             header[kind] = group["name"]
-        if cfg.job == "servo":
+        if cfg.job in ("servo", "scene"):
             result = _run(cfg, registry, output_dir, header)
         elif cfg.job == "cost_study":
             result = _study(cfg, registry, output_dir)
@@ -86,7 +87,7 @@ def execute(
 
             result = run_edge_study(cfg, registry, output_dir)
         else:
-            raise ConfigError(f"job: '{cfg.job}'; allowed: servo, cost_study, edge_study")
+            raise ConfigError(f"job: '{cfg.job}'; allowed: servo, scene, cost_study, edge_study")
     except UserError as exc:
         atomic_write_json(output_dir / "result.json", _failed(header, "error", str(exc), started))
         raise
@@ -143,13 +144,15 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             start_pose = goal_pose @ random_perturbation(
                 rng, cfg.task.perturb_translation * wd, cfg.task.perturb_rotation_deg
             )
-        needed = strategy.views_needed(cfg.task.goal, list(grid))
+        needed = (
+            list(grid) if cfg.job == "scene" else strategy.views_needed(cfg.task.goal, list(grid))
+        )
         views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
         if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
             raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
         log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)
         graph, estimator = None, None
-        if strategy.needs_graph:
+        if strategy.needs_graph or cfg.job == "scene":
             estimator = build_estimator(cfg, registry, rig, views, cache)
             log.info(
                 "estimator %s ready after %.1f s", cfg.estimator["name"], time.time() - started
@@ -162,12 +165,16 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
                 len(graph.ids),
                 time.time() - started,
             )
+        # before the reachability check: a scene whose goal is out of reach is what they show
+        write_diagnostics(output_dir, views, graph, cfg.graph.min_shared)
+        if cfg.job == "scene":
+            return _scene_result(views, graph)
+        if graph is not None:
             sim.set_pose(start_pose)
             start_features = rig.extractor.detect(sim.render())
             check_reachable(
                 graph, start_features, rig, views, cfg.criteria.n_min, cfg.graph.min_shared
             )
-        _write_views_json(output_dir / "views.json", views, graph)
         info = RunInfo(
             output_dir,
             OmegaConf.to_container(OmegaConf.structured(cfg)),
@@ -188,6 +195,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             estimator,
             sim.save_state,
             rig.max_points,
+            min_success=cfg.navigation.min_success,
         )
         pm = registry.pm
         tracer = Tracer()
@@ -227,6 +235,23 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
     result["start"] = cfg.task.start or f"{cfg.task.goal} perturbed (seed {cfg.seed})"
     result["goal"] = cfg.task.goal
     return result
+
+
+def _scene_result(views: dict, graph: ViewGraph) -> dict[str, Any]:
+    """job=scene: the diagnostics are written; the result says what they show."""
+    poor = sorted(views.values(), key=lambda v: len(v.features))[:3]
+    return {
+        "status": "completed",
+        "reason": (
+            f"{len(views)} views, {graph.n_edges()} edges, {len(graph.cost_to_go)} views reach "
+            f"the goal; fewest features: "
+            + ", ".join(f"{v.id} ({len(v.features)})" for v in poor)
+            + "; views.json, views.png"
+        ),
+        "views": len(views),
+        "edges": graph.n_edges(),
+        "reach_goal": len(graph.cost_to_go),
+    }
 
 
 def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
@@ -324,34 +349,6 @@ def _print_report(report: dict[str, Any]) -> None:
 def _write_trace(path: Path, trace: dict) -> None:
     """``trace.json`` (see :mod:`framework.trace`), compact: one line, written atomically."""
     atomic_write(path, lambda tmp: tmp.write_text(json.dumps(trace, separators=(",", ":"))))
-
-
-def _write_views_json(path: Path, views: dict, graph: ViewGraph | None) -> None:
-    atomic_write_json(
-        path,
-        {
-            "views": [
-                {
-                    "id": v.id,
-                    "pose": np.round(v.pose, 9).tolist(),
-                    "features": len(v.features),
-                    "neighbours": graph.neighbours(v.id) if graph is not None else [],
-                    **(
-                        {
-                            "cost_to_go": graph.cost_to_go.get(v.id),
-                            "shared": {
-                                n: int(graph.g.edges[v.id, n]["shared"])
-                                for n in graph.g.successors(v.id)
-                            },
-                        }
-                        if graph is not None
-                        else {}
-                    ),
-                }
-                for v in views.values()
-            ]
-        },
-    )
 
 
 def hydra_main() -> None:

@@ -91,12 +91,16 @@ def run_edge_study(cfg: Config, registry: Registry, output_dir: Path) -> dict[st
         str_paths = {vid: str(p) for vid, p in paths.items()}
         views = worker_views(str_paths)
         overlaps = scene_overlaps(cfg, rig, views, cache)
-        if len(overlaps.edges) == 0:
+        least = max(s.min_shared, cfg.graph.min_shared)
+        edges = np.array(
+            [(i, j) for i, j in overlaps.edges if overlaps.shared[i, j] >= least], dtype=int
+        ).reshape(-1, 2)
+        if len(edges) == 0:
             raise ConfigError(
-                f"edge_study: the view graph has no edge (no two views share >= "
-                f"{cfg.graph.min_shared} features, graph.min_shared)"
+                f"edge_study: no edge of the view graph joins views sharing >= {least} "
+                "features (edge_study.min_shared, graph.min_shared)"
             )
-        chosen = sample_edges(overlaps.edges, s.edges, s.seed)
+        chosen = sample_edges(edges, s.edges, s.seed)
         ids = overlaps.ids
         jobs = [(ids[i], ids[j], str_paths, s.budget) for i, j in chosen]
         rows = parallel_map(cfg, servo_edge, jobs, cfg.workers, "edge study", rig=rig)

@@ -23,7 +23,7 @@ import numpy as np
 
 from framework.cache import Cache, digest
 from framework.criteria import CriteriaSettings, control_criteria
-from framework.estimator import Estimator, Start
+from framework.estimator import Estimate, Estimator, Start
 from framework.matching import Matcher
 from framework.moments import feature_error
 from framework.types import Intrinsics, ReferenceView
@@ -119,17 +119,30 @@ def cached_overlaps(
 class ViewGraph:
     """Views, weighted directed edges, and shortest paths to one goal view."""
 
-    def __init__(self, overlaps: Overlaps, costs: np.ndarray, goal: str):
+    def __init__(
+        self,
+        overlaps: Overlaps,
+        costs: np.ndarray,
+        goal: str,
+        success: np.ndarray | None = None,
+    ):
         self.ids = overlaps.ids
         self.shared = overlaps.shared
         self.goal = goal
+        if success is None:
+            success = np.where(np.isfinite(costs), 1.0, 0.0)
+        #: every candidate edge (i, j) -> (shared, estimated success, cost), also those the
+        #: estimator ruled out (infinite cost): what the scene diagnostics show
+        self.estimates: dict[tuple[str, str], tuple[int, float, float]] = {}
         g = nx.DiGraph()
         g.add_nodes_from(self.ids)
-        for (i, j), cost in zip(overlaps.edges, costs, strict=True):
+        for (i, j), cost, p in zip(overlaps.edges, costs, success, strict=True):
+            a, b = self.ids[i], self.ids[j]
+            shared = int(overlaps.shared[i, j])
+            self.estimates[a, b] = (shared, float(p), float(cost))
             if not np.isfinite(cost):
                 continue  # the estimator says this transition does not converge
-            a, b = self.ids[i], self.ids[j]
-            g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=int(overlaps.shared[i, j]))
+            g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=shared)
         self.g = g
         self._plan()
 
@@ -187,16 +200,17 @@ class ViewGraph:
         return self.g.number_of_edges()
 
 
-def edge_costs(
+def edge_estimates(
     overlaps: Overlaps,
     estimator: Estimator,
     views: Mapping[str, ReferenceView],
     state_at: Any,
-) -> np.ndarray:
-    """Estimated iterations of every directed edge, in one batch. ``state_at(view)`` gives
-    the simulator state at a view's pose (only estimators that simulate use it)."""
+) -> Estimate:
+    """The estimate of every directed edge, in one batch (its expected iterations are the
+    edge's cost). ``state_at(view)`` gives the simulator state at a view's pose (only
+    estimators that simulate use it)."""
     if len(overlaps.edges) == 0:
-        return np.zeros(0)
+        return Estimate(np.zeros(0), np.zeros(0))
     ids = overlaps.ids
     starts = [Start(state_at(views[ids[i]]), ids[j]) for i, j in overlaps.edges]
-    return np.asarray(estimator.predict(overlaps.f, overlaps.c, starts), dtype=float)
+    return estimator.estimate(overlaps.f, overlaps.c, starts)

@@ -10,12 +10,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
+
 from framework.cache import Cache
 from framework.errors import ConfigError
 from framework.estimator import Estimator
-from framework.graph import Overlaps, ViewGraph, cached_overlaps, edge_costs
+from framework.graph import Overlaps, ViewGraph, cached_overlaps, edge_estimates
 from framework.registry import Registry
 from framework.rig import Rig
+from framework.scene import unreachable
 from framework.schema import Config
 from framework.training import criteria_settings, load_training, trained_transition
 from framework.types import Features, ReferenceView
@@ -69,27 +72,24 @@ def build_graph(
         rig.sim.set_pose(view.pose)
         return rig.sim.save_state()
 
-    costs = edge_costs(overlaps, estimator, views, state_at)
+    estimate = edge_estimates(overlaps, estimator, views, state_at)
     rig.sim.restore_state(saved)
-    return ViewGraph(overlaps, costs, goal)
+    return ViewGraph(overlaps, estimate.expected, goal, np.asarray(estimate.success, float))
 
 
 def check_reachable(
     graph: ViewGraph, start_features: Features, rig: Rig, views, n_min: int, min_shared: int
 ):
     """Fail before the run when no view the start image shares features with leads to the
-    goal."""
+    goal, saying which part of the scene breaks the chain (:func:`framework.scene.unreachable`)."""
     seen = [
         vid
         for vid in graph.ids
         if len(rig.matcher.match(views[vid].features, start_features)) >= max(n_min, 3)
     ]
     if not any(graph.reachable(v) for v in seen):
-        connected = sum(graph.reachable(v) for v in graph.ids)
         raise ConfigError(
-            f"task.goal: '{graph.goal}' cannot be reached from the start in the view graph "
-            f"(the start shares >= {n_min} features with {len(seen)} views, none on a path to "
-            f"the goal; {connected} of {len(graph.ids)} views lead to it through edges of "
-            f">= {min_shared} shared features, graph.min_shared; a finer grid of views or a "
-            "lower graph.min_shared adds edges)"
+            f"task.goal: '{graph.goal}' cannot be reached from the start: "
+            f"{unreachable(graph, seen, min_shared)} (views.json and views.png in the run "
+            "directory show every view's features and every edge)"
         )

@@ -29,6 +29,8 @@ from framework.cache import atomic_write
 from framework.summary import Job, MethodStats
 
 MAX_PANELS = 20
+#: views.png names this many of the feature-poorest views
+LABELLED = 6
 COLUMNS = 5
 
 
@@ -322,5 +324,104 @@ def plot_statistics(methods: Sequence[MethodStats], palette: Palette, path: Path
         "iterations, converged (mean, 95% t)",
     )
     right.set_ylim(bottom=0)
+    _save(fig, path)
+    return True
+
+
+def plot_views(data: dict[str, Any], path: Path) -> bool:
+    """``views.png``: the reference views at their azimuth and elevation about the scene
+    centre, coloured by feature count, and the view graph's candidate edges coloured by the
+    estimated success of the better direction (``views.json``, :mod:`framework.scene`)."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+
+    views = data.get("views") or []
+    if not views:
+        return False
+    ids = [v["id"] for v in views]
+    poses = [np.asarray(v["pose"], float).reshape(4, 4) for v in views]
+    xy = angles(np.array([p[:3, 3] for p in poses]), scene_centre(poses))
+    at = dict(zip(ids, xy, strict=True))
+    best: dict[tuple[str, str], tuple[float, int]] = {}
+    for e in data.get("edges") or []:
+        key = tuple(sorted((e["from"], e["to"])))
+        p = float(e["success"])
+        if key not in best or p > best[key][0]:
+            best[key] = (p, int(e["shared"]))
+    segments, success, widths = [], [], []
+    for (a, b), (p, shared) in best.items():
+        if a not in at or b not in at:
+            continue
+        pa, pb = at[a].copy(), at[b].copy()
+        # a view above a pole has no azimuth: its edges leave it straight up or down
+        if abs(pa[1]) > 89.0:
+            pa[0] = pb[0]
+        if abs(pb[1]) > 89.0:
+            pb[0] = pa[0]
+        if abs(pb[0] - pa[0]) > 180.0:  # across the +-180 seam: the short way round
+            pb[0] += -360.0 if pb[0] > pa[0] else 360.0
+        segments.append([pa, pb])
+        success.append(p)
+        widths.append(0.4 + 0.6 * np.log1p(shared) / np.log1p(200))
+    fig = Figure(figsize=(8.6, 5.0), layout="constrained")
+    ax = fig.subplots()
+    edge_map, view_map = colormaps["RdYlGn"], colormaps["viridis"]
+    if segments:
+        ax.add_collection(
+            LineCollection(
+                segments,
+                colors=edge_map(np.clip(success, 0, 1)),
+                linewidths=np.array(widths) * 2.0,
+                alpha=0.7,
+                zorder=1,
+            )
+        )
+    counts = np.array([v["features"] for v in views], float)
+    norm = Normalize(0, max(float(counts.max()), 1.0))
+    ax.scatter(
+        xy[:, 0],
+        xy[:, 1],
+        c=counts,
+        cmap=view_map,
+        norm=norm,
+        s=70,
+        zorder=2,
+        edgecolors="black",
+        linewidths=0.5,
+    )
+    # the goal named; the feature-poorest views' counts written (where a navigation is at risk)
+    poorest = set(np.array(ids)[np.argsort(counts, kind="stable")[:LABELLED]])
+    for vid, (x, y), n in zip(ids, xy, counts, strict=True):
+        if vid == data.get("goal") or vid in poorest:
+            text = f"goal {vid}" if vid == data.get("goal") else str(int(n))
+            ax.annotate(
+                text,
+                (x, y),
+                fontsize=6,
+                ha="center",
+                va="bottom",
+                xytext=(0, 6),
+                textcoords="offset points",
+            )
+    fig.colorbar(ScalarMappable(norm, view_map), ax=ax, label="features per view", pad=0.01)
+    fig.colorbar(
+        ScalarMappable(Normalize(0, 1), edge_map),
+        ax=ax,
+        pad=0.01,
+        label=f"estimated success of an edge (>= {data.get('min_shared', '?')} shared)",
+    )
+    ax.set_xlabel("azimuth about the scene centre (deg)", fontsize=8)
+    ax.set_ylabel("elevation (deg)", fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.set_title(
+        f"{len(views)} reference views, {len(best)} view pairs sharing >= "
+        f"{data.get('min_shared', '?')} features",
+        fontsize=9,
+    )
+    ax.autoscale_view()
+    if ax.get_xlim()[1] - ax.get_xlim()[0] > 360.0:
+        ax.set_xlim(-190.0, 190.0)
     _save(fig, path)
     return True

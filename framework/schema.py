@@ -107,6 +107,17 @@ class NavigationConfig:
     #: a transition that arrives (settles) sets its view-graph edge's cost to the iterations
     #: it took, and the graph re-plans: later plans of the run use what was seen
     learn_costs: bool = True
+    #: a view is a candidate online only when the estimator gives its transition at least
+    #: this probability of converging (the view graph's edges keep every transition the
+    #: estimator does not rule out, at its expected cost); 0: the paper (matches only)
+    min_success: float = 0.5
+
+    def check(self) -> None:
+        self.recovery.check()
+        if not (math.isfinite(self.min_success) and 0.0 <= self.min_success <= 1.0):
+            raise ConfigError(
+                f"navigation.min_success: {self.min_success:g}; allowed: between 0 and 1"
+            )
 
 
 @dataclass
@@ -166,9 +177,11 @@ class EdgeStudyConfig:
     seed: int = 0
     #: iterations a transition may take
     budget: int = 80
+    #: only edges whose views share at least this many features (neighbouring views)
+    min_shared: int = 15
 
     def check(self) -> None:
-        for name, least in (("edges", 1), ("seed", 0), ("budget", 1)):
+        for name, least in (("edges", 1), ("seed", 0), ("budget", 1), ("min_shared", 3)):
             if getattr(self, name) < least:
                 raise ConfigError(
                     f"edge_study.{name}: {getattr(self, name)}; allowed: {least} or more"
@@ -230,7 +243,7 @@ def validate(cfg: DictConfig | dict) -> Config:
         key = getattr(exc, "full_key", None) or "?"
         raise ConfigError(f"{key}: {str(exc).splitlines()[0]}") from None
     cfg.stop.check()
-    cfg.navigation.recovery.check()
+    cfg.navigation.check()
     cfg.teach.check()
     cfg.edge_study.check()
     if cfg.moments.max_points < 3:

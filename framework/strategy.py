@@ -68,6 +68,9 @@ class Navigation:
     #: transitions (from view, to view) that failed in this run (:mod:`framework.recovery`):
     #: never a candidate again from that view
     failed: set[tuple[str, str]] = field(default_factory=set)
+    #: a candidate needs at least this estimated probability of converging (with an
+    #: estimator; ``navigation.min_success``)
+    min_success: float = 0.0
 
     def locate(self, features: Features) -> str:
         """The reference view sharing the most features with ``features``: where the camera
@@ -101,7 +104,8 @@ class Navigation:
     ) -> list[Candidate]:
         """The views among ``views`` sharing at least ``min_matches`` (and never fewer than
         ``n_min``) features with ``features``, with the estimated cost of servoing there (when
-        there is an estimator). A view whose transition from ``current`` failed in this run
+        there is an estimator, whose estimated probability of converging must then be at
+        least ``min_success``). A view whose transition from ``current`` failed in this run
         is none."""
         found, sets = [], []
         least = self.least_matches(min_matches)
@@ -116,9 +120,11 @@ class Navigation:
             f = np.array([feature_error(m, self.max_points) for m in sets])
             c = np.array([control_criteria(m, self.intrinsics, self.criteria) for m in sets])
             state = self.state()
-            costs = self.estimator.predict(f, c, [Start(state, x.view) for x in found])
-            for cand, cost in zip(found, costs, strict=True):
+            estimate = self.estimator.estimate(f, c, [Start(state, x.view) for x in found])
+            success = np.asarray(estimate.success, dtype=float)
+            for cand, cost in zip(found, estimate.expected, strict=True):
                 cand.cost = float(cost)
+            found = [x for x, p in zip(found, success, strict=True) if p >= self.min_success]
         return found
 
 

@@ -17,13 +17,8 @@ extractor:
 # apart share 20-155 features, except across the thin stretch (columns 2-4: 20-40 in rows 1-3,
 # 1-20 in rows 0, 4, 5) and between columns 7 and 8 (the launch photo's night sky: 1-4 in
 # rows 0-3, 26-36 in rows 4-5); one row apart 60-210 (8-10 in the sky-only top views); two
-# columns apart 0-40. An edge needs 20: it joins neighbours and views up to three rows apart,
-# few two columns apart, and crosses the sparse stretches only through the rows that see
-# scenery (866 edges). Chosen when the arm could still pitch and half the training transitions
-# failed (converged: 2 of 12 starting with 5-10 shared features, 9 of 18 with 20-30, 24 of 33
-# with more); with the level arm (simulator.keep_level) 97 of 100 converge.
-graph:
-  min_shared: 20
+# columns apart 0-40. The view graph is the default's, as for every scene: the paper's five
+# shared features, costed by the estimator (conf/config.yaml, graph and navigation).
 # Training runs in this scene (starts near random reference views): 100 runs take about 40 s
 # on two cores.
 training:

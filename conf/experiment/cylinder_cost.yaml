@@ -12,8 +12,6 @@ defaults:
 # the study's training data and network are the navigation's.
 extractor:
   n_features: 300
-graph:
-  min_shared: 20
 moments:
   max_points: 300
 training:

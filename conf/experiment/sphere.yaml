@@ -10,16 +10,15 @@ defaults:
   - override /strategy: cost_optimal
 experiment: sphere
 # The globe scene (the estimation study, conf/experiment/sphere_cost.yaml, uses the same): a
-# 30 x 30 degree grid of reference views; the 300 strongest SIFT features per image, so that
-# views two grid steps apart rarely share the 15 features an edge needs (neighbours over land
-# share 40 and more, over the South Pacific 10 to 15: the Pacific problem).
+# 30 x 30 degree grid of reference views; the 300 strongest SIFT features per image
+# (neighbours over land share 40 and more, over the South Pacific 10 to 15: the Pacific
+# problem). The view graph is the default's, as for every scene: the paper's five shared
+# features, costed by the estimator (conf/config.yaml, graph and navigation).
 simulator:
   lat_step_deg: 30.0
   lon_step_deg: 30.0
 extractor:
   n_features: 300
-graph:
-  min_shared: 15
 # Training runs as a navigation meets its transitions: from near a reference view (up to 25% of
 # the working distance and 5 degrees off) to one of the 15 views nearest the start that share
 # n_min features with it (neighbours, and some two grid steps away that mostly fail). The study

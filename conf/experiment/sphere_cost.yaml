@@ -24,8 +24,6 @@ simulator:
   lon_step_deg: 30.0
 extractor:
   n_features: 300
-graph:
-  min_shared: 15
 # Training runs from anywhere around the globe (Simulator.random_pose: any direction, the
 # reference distance +-10%, rolled up to 20 and tilted up to 4 degrees) to one of the 15 views
 # nearest the start that share n_min features with it. 800 runs: the f+c network's r_test
