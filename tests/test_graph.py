@@ -82,3 +82,103 @@ def test_a_direction_predicted_not_to_converge_has_no_edge():
     g = ViewGraph(o, np.array([np.inf, 10.0, 10.0]), goal="c")
     assert not g.g.has_edge("a", "c")
     assert g.path("a") == ["a", "b", "c"] and g.cost_to_go["a"] == 20.0
+
+
+# ----------------------------------------------------------------------- the one edge rule
+
+
+def scene_graph(shared_pairs, estimates, goal, min_shared=5):
+    """A constructed scene: the shared counts of some pairs; every pair sharing >= min_shared
+    is a candidate edge (both ways), costed from ``estimates[(a, b)] = (time, success)``
+    through the planner's expected cost (failures waste the 80-iteration budget)."""
+    from framework.estimator import Estimate
+
+    ids = sorted({v for pair in shared_pairs for v in pair})
+    index = {v: i for i, v in enumerate(ids)}
+    n = len(ids)
+    shared = np.zeros((n, n), dtype=int)
+    for (a, b), s in shared_pairs.items():
+        shared[index[a], index[b]] = shared[index[b], index[a]] = s
+    edges = [(i, j) for i in range(n) for j in range(n) if i != j and shared[i, j] >= min_shared]
+    m = len(edges)
+    overlaps = Overlaps(
+        ids, shared, np.array(edges).reshape(-1, 2), np.zeros((m, 6)), np.zeros((m, 7))
+    )
+    time, success = zip(*(estimates[ids[i], ids[j]] for i, j in edges), strict=True)
+    est = Estimate(np.array(time, float), np.array(success, float), failure_cost=80.0)
+    return ViewGraph(overlaps, est.expected, goal, est.success)
+
+
+def both_ways(table):
+    return {**table, **{(b, a): v for (a, b), v in table.items()}}
+
+
+def test_an_unreliable_shortcut_costs_more_than_a_reliable_detour():
+    # s -> g directly shares 6 features (20 iterations, 20 % success); through m, 60 each way
+    graph = scene_graph(
+        {("s", "g"): 6, ("s", "m"): 60, ("m", "g"): 60},
+        both_ways({("s", "g"): (20.0, 0.2), ("s", "m"): (30.0, 0.95), ("m", "g"): (30.0, 0.95)}),
+        goal="g",
+    )
+    # the shortcut is an edge (>= 5 shared: the paper's floor) at its expected cost ...
+    assert graph.edge_cost("s", "g") == pytest.approx(20.0 + 80.0 * 0.8 / 0.2)
+    # ... but the plan takes the detour, and the shortcut stays for when nothing else is left
+    assert graph.path("s") == ["s", "m", "g"]
+    graph.forbid("s", "m")
+    assert graph.path("s") == ["s", "g"]
+
+
+def test_a_chain_of_five_shared_features_is_reachable():
+    graph = scene_graph(
+        {("s", "m"): 5, ("m", "g"): 5},
+        both_ways({("s", "m"): (40.0, 0.3), ("m", "g"): (40.0, 0.3)}),
+        goal="g",
+    )
+    assert graph.reachable("s")
+    assert graph.estimates["s", "m"][:2] == (5, pytest.approx(0.3))
+
+
+def test_the_unreachable_error_names_the_break_in_the_chain():
+    from framework.scene import unreachable
+
+    graph = scene_graph(
+        {("a", "b"): 30, ("b", "c"): 3, ("c", "d"): 40, ("a", "d"): 1},
+        both_ways({("a", "b"): (10.0, 0.9), ("c", "d"): (10.0, 0.9)}),
+        goal="d",
+    )
+    assert not graph.reachable("a")
+    msg = unreachable(graph, ["a"], 5)
+    assert "no chain of views sharing >= 5 features joins the start's 2 views" in msg
+    assert "the best pair across the break, b and c, shares 3" in msg
+
+
+def test_the_unreachable_error_names_the_edges_the_estimator_rules_out():
+    from framework.scene import unreachable
+
+    graph = scene_graph(
+        {("a", "b"): 30, ("b", "c"): 9},
+        both_ways({("a", "b"): (10.0, 0.9), ("b", "c"): (10.0, 0.0)}),
+        goal="c",
+    )
+    assert not graph.reachable("a")
+    msg = unreachable(graph, ["a"], 5)
+    assert "the estimator rules out b -> c (9 shared, estimated success 0.00)" in msg
+
+
+def test_candidates_need_the_estimated_success():
+    from strategy_fixtures import Scene
+
+    from framework.estimator import Estimate, Estimator
+
+    class Table(Estimator):
+        def estimate(self, f, c, starts=None):
+            p = {"a": 0.9, "b": 0.3}
+            return Estimate(np.full(len(starts), 10.0), np.array([p[s.target] for s in starts]))
+
+    graph = chain_graph(["a", "b"], {("a", "b"): 10.0}, "b")
+    scene = Scene(["a", "b"], [(0, 0, 0), (1, 0, 0)], graph, "b")
+    scene.counts.update(a=30, b=30)
+    scene.nav.estimator = Table()
+    assert {c.view for c in scene.nav.candidates(None, ["a", "b"])} == {"a", "b"}
+    scene.nav.min_success = 0.5
+    assert [c.view for c in scene.nav.candidates(None, ["a", "b"])] == ["a"]

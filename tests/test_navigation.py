@@ -33,10 +33,8 @@ def test_short_navigation_switches_views_and_converges(run_task):
     assert (out / "run.rrd").stat().st_size > 10_000
 
 
-def test_unreachable_goal_fails_before_the_run(run_task):
-    with pytest.raises(
-        ConfigError, match="cannot be reached from the start in the view graph"
-    ) as err:
+def test_unreachable_goal_fails_before_the_run_and_says_where_the_chain_breaks(run_task, tmp_path):
+    with pytest.raises(ConfigError, match="cannot be reached from the start") as err:
         run_task(
             [
                 *COARSE,
@@ -45,4 +43,25 @@ def test_unreachable_goal_fails_before_the_run(run_task):
                 "graph.min_shared=100000",
             ]
         )
-    assert "edges of >= 100000 shared features, graph.min_shared" in str(err.value)
+    # which views are on either side of the break, and how many features the best pair shares
+    assert "no chain of views sharing >= 100000 features" in str(err.value)
+    assert "the best pair across the break" in str(err.value)
+    # the diagnostics are written before the check: they show why
+    assert (tmp_path / "run" / "views.png").stat().st_size > 10_000
+
+
+def test_scene_job_writes_the_diagnostics_without_servoing(run_task):
+    result, out = run_task([*COARSE, "job=scene"])
+    assert result["status"] == "completed"
+    data = json.loads((out / "views.json").read_text())
+    assert data["min_shared"] == 5 and len(data["views"]) == 62
+    edges = data["edges"]
+    # every edge has its shared count (>= the floor) and an estimated success in [0, 1]
+    assert edges and all(e["shared"] >= 5 and 0.0 <= e["success"] <= 1.0 for e in edges)
+    # neighbours over land share more than views over the South Pacific
+    by_pair = {(e["from"], e["to"]): e["shared"] for e in edges}
+    assert by_pair[("lat+00_lon+000", "lat+00_lon+030")] > by_pair.get(
+        ("lat-30_lon-150", "lat-30_lon-120"), 0
+    )
+    assert (out / "views.png").stat().st_size > 10_000
+    assert not (out / "trace.json").exists()

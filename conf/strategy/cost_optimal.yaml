@@ -7,6 +7,6 @@ confirmations: 2
 # nodes to the goal (literal; jumps to any visible view nearer the goal); none: unweighted
 weighting: relative
 neighbourhood: 1      # candidates: views within this many graph edges of the current (0: all)
-# A view is a candidate once it shares this many features with the current image: the view
-# graph's edge threshold, as for distance and as static's planned edges (n_min at the least).
+# A view is a candidate once it shares this many features with the current image (the view
+# graph's floor, as static's planned edges) and the estimator gives it navigation.min_success.
 min_matches: ${graph.min_shared}

@@ -2,9 +2,11 @@
 name: distance
 every: 5
 neighbourhood: 1
-# A view is a candidate once it shares this many features with the current image: by default
-# the view graph's edge threshold (what the framework deems enough to servo on).
-min_matches: ${graph.min_shared}
+# A view is a candidate once it shares this many features with the current image (and the
+# estimator gives it navigation.min_success). Fifteen, not the graph's floor of five: the
+# strategy weighs no cost, so any view five matches reach is "nearest the goal"; with five,
+# pole to pole on the globe jumped to such views until its five recoveries were spent.
+min_matches: 15
 # Distance to the goal: "path", the task-space length of the shortest route through the view
 # graph (the poses of the views are known); "straight", the straight line to the goal pose.
 metric: path

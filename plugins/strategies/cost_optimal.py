@@ -3,14 +3,11 @@
 Every ``every``-th control cycle the current image is matched against the reference views
 around the current one in the view graph (at the start: around the view the start image shares
 most features with); each view sharing at least ``min_matches`` features is a candidate, unless
-the estimator says the transition there does not converge. The paper's threshold is n_min; the
-config sets ``min_matches`` to the view graph's edge threshold (``graph.min_shared``), the
-number of shared features the planner deems enough for a transition, so an online switch needs
-what an edge of the plan needs (as for ``distance``, and ``static`` only takes planned edges).
-On the semi-cylinder (edges need 20) the network's estimates for eight to fifteen matches were
-as low as for thirty: with n_min it crossed the thin stretch to r1_c03 on eight matches (the
-run's minimum 18, against 20 for the other strategies, 181 iterations); with the edge threshold
-the run's minimum was 21, in 206 iterations. The globe (15) is unchanged: 159 iterations.
+the estimator gives the transition there less than ``navigation.min_success`` probability of
+converging (:class:`framework.strategy.Navigation`). The config sets ``min_matches`` to the
+view graph's floor (``graph.min_shared``, the paper's five), so an online switch needs what an
+edge of the plan needs, in every scene; the estimator's success probability and its expected
+cost (which counts the failures) decide the rest.
 
 A candidate's score is the estimated cost of servoing to it plus its Dijkstra cost-to-go to
 the goal, the latter weighted by the number of nodes on its path to the goal (so views nearer

@@ -14,10 +14,11 @@ takes the straight line to the goal pose instead; it walks into dead ends. On th
 it went down to the bottom row inside the feature-poor stretch (r5_c03), whose only neighbours
 are the views above it, and stayed there for the whole run.
 
-The minimal number is the view graph's edge threshold (``graph.min_shared``, the number the
-framework deems enough to servo on) unless set: with n_min (5) the strategy jumps to any view
-five features reach. On the semi-cylinder it then went three rows down into the feature-poor
-ground (r2_c01 -> r5_c02) and was lost in 20 iterations.
+The minimal number is 15 in ``conf/strategy/distance.yaml``, above the view graph's floor of
+five (the paper's n_min): the strategy weighs no cost, so with five it jumps to any view five
+features reach. Pole to pole on the globe it then went from view to view that five matches
+reached and lost each within a few cycles, until its recoveries were spent; on the
+semi-cylinder it went three rows down into the feature-poor ground (r2_c01 -> r5_c02).
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ class DistanceConfig:
     every: int = 5
     #: graph distance around the current view searched for candidates (0: every view)
     neighbourhood: int = 1
-    #: matches a view needs with the current image to be a candidate (the config sets it to
-    #: the graph's edge threshold; n_min at the least, and 0 means n_min)
+    #: matches a view needs with the current image to be a candidate (n_min at the least, and
+    #: 0 means n_min; the config sets 15)
     min_matches: int = 0
     #: distance to the goal: ``path`` through the view graph, or the ``straight`` line
     metric: str = "path"

@@ -1,0 +1,263 @@
+"""Recovery and costs learned on the way (framework/recovery.py), on constructed navigations:
+a scripted loop whose match counts and offsets per view the test sets, through the real
+navigation run (runner.Servo), strategies and view graph."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from strategy_fixtures import Scene, chain_graph, matched
+
+from framework.controller import Command
+from framework.errors import ConfigError
+from framework.loop import Cycle
+from framework.recovery import RecoveryRule
+from framework.runner import RunInfo, Servo
+from framework.schema import NavigationConfig, validate
+from framework.stop import StopRule
+from framework.types import Features, Frame
+from plugins.strategies.cost_optimal import CostOptimalConfig, CostOptimalStrategy
+from plugins.strategies.static import StaticStrategy
+
+IDS = ["s", "a", "b", "g"]
+POSITIONS = [(0, 0, 0), (1, 1, 0), (1, -1, 0), (2, 0, 0)]
+#: the diamond's neighbours: each sees the other with 40 matches (whatever the graph learns)
+NEIGHBOURS = [{"s", "a"}, {"s", "b"}, {"a", "g"}, {"b", "g"}]
+FAR = np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0])  # an offset that never settles nor grows
+
+
+class ScriptedSim:
+    working_distance = 1.0
+
+    def __init__(self):
+        self.pose = np.eye(4)
+
+    def set_pose(self, pose):
+        self.pose = np.asarray(pose, float)
+
+    def get_pose(self):
+        return self.pose
+
+    def render(self):
+        return Frame(np.zeros((2, 2, 3), np.uint8))
+
+    def save_state(self):
+        return None
+
+
+class ScriptedLoop:
+    """A loop whose cycles match ``matches(view, k)`` features with the target view at its
+    k-th cycle there, with the offset ``offset(view, k)``."""
+
+    least_matches = 3
+
+    def __init__(self, scene: Scene, matches, offset, seen=None):
+        self.sim, self.scene = ScriptedSim(), scene
+        self.extractor = type("E", (), {"detect": staticmethod(lambda frame: Features.empty())})
+        self.matches, self.offset = matches, offset
+        #: matches of the other views while servoing to one: its graph neighbours share 40
+        self.seen = seen or (
+            lambda target, view: 40 if scene.nav.graph.g.has_edge(target, view) else 0
+        )
+        self.target, self.k = None, 0
+
+    def begin(self):
+        self.target = None
+
+    def observe(self, view) -> Cycle:
+        self.k = self.k + 1 if view.id == self.target else 1
+        self.target = view.id
+        n = self.matches(view.id, self.k)
+        # what the navigation sees of every view right now (strategies and recovery ask)
+        for other in self.scene.counts:
+            self.scene.counts[other] = n if other == view.id else self.seen(view.id, other)
+        command = None
+        if n >= self.least_matches:
+            command = Command(np.zeros(6), np.asarray(self.offset(view.id, self.k), float))
+        return Cycle(
+            Frame(np.zeros((2, 2, 3), np.uint8)),
+            Features.empty(),
+            matched(n),
+            None,
+            command,
+            {s: 0.0 for s in ("render", "extract", "match", "control")},
+        )
+
+    def act(self, cycle):
+        pass
+
+
+def diamond(cost_a=10.0, cost_b=20.0) -> Scene:
+    graph = chain_graph(
+        IDS, {("s", "a"): cost_a, ("s", "b"): cost_b, ("a", "g"): cost_a, ("b", "g"): cost_b}, "g"
+    )
+    scene = Scene(IDS, POSITIONS, graph, "g")
+    scene.counts.update(s=60, a=0, b=0, g=0)  # the start sees s only
+    scene.estimator.costs.update(s=1.0, a=cost_a, b=cost_b, g=cost_a)
+    return scene
+
+
+def navigate(scene, strategy, matches, offset, navigation=None, max_iterations=200, seen=None):
+    loop = ScriptedLoop(scene, matches, offset, seen)
+    servo = Servo(loop, strategy, StopRule(max_iterations=max_iterations), navigation=navigation)
+    info = RunInfo(Path("."), {}, loop.sim, scene.nav.views, np.eye(4), "g")
+    return servo.run(info, scene.nav)
+
+
+def at_once(view, k):
+    return np.zeros(6)  # settles after the stop rule's settle steps
+
+
+def a_fades(view, k):
+    """View a loses its features after a few cycles; every other view keeps 40."""
+    if view == "a":
+        return max(30 - 6 * k, 0)
+    return 40
+
+
+def test_a_transition_losing_its_features_goes_back_and_replans():
+    scene = diamond()
+    result = navigate(
+        scene, StaticStrategy(), a_fades, lambda v, k: FAR if v == "a" else np.zeros(6)
+    )
+    assert result["status"] == "converged", result["reason"]
+    # planned s -> a -> g; a fades, back to s (the route's last view that still matches),
+    # the edge s -> a is gone, and the new plan goes round through b
+    assert result["view_sequence"] == ["s", "a", "s", "b", "g"]
+    (event,) = result["recoveries"]
+    assert (event["failed"], event["origin"], event["to"], event["cause"]) == (
+        "a",
+        "s",
+        "s",
+        "losing",
+    )
+    assert event["matches"] < 8 and event["to_matches"] >= 12
+    assert not scene.nav.graph.g.has_edge("s", "a")
+    assert ("s", "a") in scene.nav.failed
+
+
+def test_an_exhausted_recovery_budget_ends_lost():
+    scene = diamond()
+
+    def both_fade(view, k):
+        return max(30 - 6 * k, 0) if view in ("a", "b") else 40
+
+    navigation = NavigationConfig(recovery=RecoveryRule(budget=1))
+    offset = lambda v, k: FAR if v in ("a", "b") else np.zeros(6)  # noqa: E731
+    result = navigate(scene, StaticStrategy(), both_fade, offset, navigation)
+    assert result["status"] == "lost"
+    assert len(result["recoveries"]) == 1
+    assert "navigation.recovery.budget" in result["reason"]
+
+
+def test_without_recovery_the_run_ends_at_the_first_failure_as_in_the_paper():
+    scene = diamond()
+    navigation = NavigationConfig(recovery=RecoveryRule(enabled=False), learn_costs=False)
+    result = navigate(
+        scene, StaticStrategy(), a_fades, lambda v, k: FAR if v == "a" else np.zeros(6), navigation
+    )
+    assert result["status"] == "lost"
+    assert result["recoveries"] == []
+    assert result["view_sequence"] == ["s", "a"]
+    assert result["reason"].startswith("0 matches with view a (fewer than 3)")
+
+
+def test_a_diverging_transition_is_recovered_too():
+    scene = diamond()
+
+    def grows(view, k):
+        return np.array([0.05 * 1.5**k, 0, 0, 0, 0, 0]) if view == "a" else np.zeros(6)
+
+    result = navigate(scene, StaticStrategy(), lambda v, k: 40, grows)
+    assert result["status"] == "converged", result["reason"]
+    assert [e["cause"] for e in result["recoveries"]] == ["diverged"]
+    assert result["view_sequence"] == ["s", "a", "s", "b", "g"]
+
+
+def test_lost_only_when_no_view_matches_any_more():
+    scene = diamond()
+
+    def all_gone(view, k):
+        return 40 if (view == "s" and k < 5) else 0
+
+    def no_view(view, k):
+        return FAR
+
+    # s is servoed to and then every view loses every feature: nothing to go back to
+    result = navigate(scene, StaticStrategy(), all_gone, no_view, seen=lambda t, v: 0)
+    assert result["status"] == "lost"
+    assert result["recoveries"] == []
+    assert result["reason"].startswith("no reference view shares 5 features")
+
+
+def test_costs_learned_on_the_way_replace_the_estimate_and_replan():
+    scene = diamond(cost_a=10.0, cost_b=20.0)
+
+    def slow_at_a(view, k):
+        return FAR if (view == "a" and k < 30) else np.zeros(6)
+
+    result = navigate(scene, StaticStrategy(), lambda v, k: 40, slow_at_a)
+    assert result["status"] == "converged", result["reason"]
+    learned = {(x["from"], x["to"]): x["iterations"] for x in result["learned_costs"]}
+    # a took 32 cycles to settle (29 far, then the stop rule's 3 settle steps)
+    assert learned[("s", "a")] == 32
+    graph = scene.nav.graph
+    assert graph.edge_cost("s", "a") == 32
+    # the graph re-planned with what was seen: from s, the route through b is cheaper now
+    assert graph.path("s") == ["s", "b", "g"]
+    assert graph.cost_to_go["s"] == pytest.approx(40.0)
+
+
+def test_costs_are_not_learned_when_switched_off():
+    scene = diamond()
+    navigation = NavigationConfig(learn_costs=False)
+    result = navigate(scene, StaticStrategy(), lambda v, k: 40, at_once, navigation)
+    assert result["status"] == "converged"
+    assert result["learned_costs"] == []
+    assert scene.nav.graph.edge_cost("s", "a") == 10.0
+
+
+def test_cost_optimal_is_not_offered_the_failed_transition_again():
+    scene = diamond(cost_a=5.0, cost_b=50.0)
+    strategy = CostOptimalStrategy(CostOptimalConfig(every=5, confirmations=1, neighbourhood=0))
+
+    def a_fades_late(view, k):
+        if view == "a":
+            return max(40 - 4 * k, 0)
+        return 40
+
+    def seen(target, view):  # from a, only s is in sight: the camera cannot move on to g
+        if target == "a":
+            return 40 if view == "s" else 0
+        return 40 if {target, view} in NEIGHBOURS else 0
+
+    offset = lambda v, k: FAR if v == "a" else np.zeros(6)  # noqa: E731
+    result = navigate(scene, strategy, a_fades_late, offset, seen=seen)
+    assert result["status"] == "converged", result["reason"]
+    assert result["recoveries"][0]["failed"] == "a"
+    after = result["view_sequence"][result["view_sequence"].index("a") + 1 :]
+    assert "a" not in after  # never chosen from s again
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("navigation.recovery.budget=-1", "navigation.recovery.budget: -1; allowed: 0 or more"),
+        ("navigation.recovery.fraction=2", "navigation.recovery.fraction: 2; allowed: between"),
+        ("navigation.recovery.min_matches=1", "navigation.recovery.min_matches: 1; allowed: 3"),
+        ("navigation.min_success=nan", "navigation.min_success: nan; allowed: between 0 and 1"),
+    ],
+)
+def test_bad_navigation_settings_are_one_line(override, message):
+    key, value = override.split("=")
+    section, *rest = key.split(".")
+    raw: dict = {}
+    node = raw
+    for part in [section, *rest[:-1]]:
+        node = node.setdefault(part, {})
+    node[rest[-1]] = float(value) if "." in value or value == "nan" else int(value)
+    with pytest.raises(ConfigError) as err:
+        validate(raw)
+    assert message in str(err.value)
