@@ -20,7 +20,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from framework.cache import Cache, atomic_write, atomic_write_json
-from framework.errors import ConfigError, UserError
+from framework.errors import ConfigError, UnreachableGoal, UserError
 from framework.geometry import random_perturbation
 from framework.graph import ViewGraph
 from framework.planning import build_estimator, build_graph, check_reachable
@@ -89,7 +89,10 @@ def execute(
         else:
             raise ConfigError(f"job: '{cfg.job}'; allowed: servo, scene, cost_study, edge_study")
     except UserError as exc:
-        atomic_write_json(output_dir / "result.json", _failed(header, "error", str(exc), started))
+        failed = _failed(header, "error", str(exc), started)
+        if isinstance(exc, UnreachableGoal):  # sweeps count a task no chain reaches apart
+            failed["goal_connected"] = exc.connected
+        atomic_write_json(output_dir / "result.json", failed)
         raise
     except KeyboardInterrupt:
         atomic_write_json(

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from framework.cache import Cache
-from framework.errors import ConfigError
+from framework.errors import UnreachableGoal
 from framework.estimator import Estimator
 from framework.graph import Overlaps, ViewGraph, cached_overlaps, edge_estimates
 from framework.registry import Registry
@@ -88,8 +88,9 @@ def check_reachable(
         if len(rig.matcher.match(views[vid].features, start_features)) >= max(n_min, 3)
     ]
     if not any(graph.reachable(v) for v in seen):
-        raise ConfigError(
-            f"task.goal: '{graph.goal}' cannot be reached from the start: "
-            f"{unreachable(graph, seen, min_shared)} (views.json and views.png in the run "
-            "directory show every view's features and every edge)"
+        why, connected = unreachable(graph, seen, min_shared)
+        raise UnreachableGoal(
+            f"task.goal: '{graph.goal}' cannot be reached from the start: {why} (views.json "
+            "and views.png in the run directory show every view's features and every edge)",
+            connected,
         )

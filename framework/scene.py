@@ -88,8 +88,9 @@ def write_diagnostics(
     return written
 
 
-def unreachable(graph: ViewGraph, seen: Sequence[str], min_shared: int) -> str:
-    """Why no view in ``seen`` (those the start image shares features with) leads to the goal.
+def unreachable(graph: ViewGraph, seen: Sequence[str], min_shared: int) -> tuple[str, bool]:
+    """Why no view in ``seen`` (those the start image shares features with) leads to the goal,
+    and whether a chain of views sharing ``min_shared`` joins them (the estimator broke it).
 
     Either the views sharing >= ``min_shared`` features form no chain from ``seen`` to the goal
     (then: the two sides of the break, and the best pair across it with its shared count), or
@@ -103,7 +104,7 @@ def unreachable(graph: ViewGraph, seen: Sequence[str], min_shared: int) -> str:
             if shared[i, j] >= min_shared:
                 chain.add_edge(ids[i], ids[j], shared=int(shared[i, j]))
     if not seen:
-        return "the start image shares too few features with every reference view"
+        return "the start image shares too few features with every reference view", False
     goal_side = nx.node_connected_component(chain, goal)
     starts = [v for v in seen if v in goal_side]
     if not starts:
@@ -120,7 +121,7 @@ def unreachable(graph: ViewGraph, seen: Sequence[str], min_shared: int) -> str:
             f"{len(start_side)} views (e.g. {', '.join(sorted(start_side)[:3])}) to the goal's "
             f"{len(goal_side)}; the best pair across the break, {pair[0]} and {pair[1]}, "
             f"shares {best}"
-        )
+        ), False
     path = nx.shortest_path(chain, starts[0], goal)
     ruled = [
         f"{a} -> {b} ({graph.estimates.get((a, b), (0, 0.0, 0.0))[0]} shared, estimated "
@@ -132,4 +133,4 @@ def unreachable(graph: ViewGraph, seen: Sequence[str], min_shared: int) -> str:
         f"views sharing >= {min_shared} features join the start to the goal "
         f"({' -> '.join(path)}), but the estimator rules out "
         + ("; ".join(ruled) if ruled else "a transition on every such chain")
-    )
+    ), True

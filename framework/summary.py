@@ -10,9 +10,11 @@ every run, also a failed one). The statistics group the rows by *method* and pai
   except those that only change speed or recording (``workers``, ``cache_dir``,
   ``recording.*``).
 
-Per method: the success rate (status ``converged``, over the tasks that ran: a job with status
-``error`` never started servoing, e.g. a goal the view graph cannot reach, and is counted
-apart) with a 95% Wilson interval, the mean
+Per method: the success rate (status ``converged``, over the tasks; a task whose start and goal
+no chain of views sharing the graph's floor of features joins, ``goal_connected: false`` in its
+``result.json``, is outside what any strategy could do and is counted apart; every other
+failure, an unreachable goal the estimator cut off included, counts) with a 95% Wilson
+interval, the mean
 iterations over the converged tasks with a 95% Student-t interval, and the paired ratio of
 iterations against the ``static`` method with the same other overrides, over the tasks both
 converged on: the geometric mean of the per-task ratios, with a 95% t-interval of the mean
@@ -193,6 +195,8 @@ class MethodStats:
     iterations: Interval
     median_iterations: float
     wall_time_s: float
+    #: tasks whose start and goal no chain of shared features joins (not in ``success``)
+    unconnected: int = 0
     #: geometric mean of iterations / the baseline's, over the tasks both converged on
     ratio: Interval | None = None
     statuses: dict[str, int] = field(default_factory=dict)
@@ -205,6 +209,7 @@ class MethodStats:
             "tasks": self.tasks,
             "converged": self.converged,
             "errors": self.errors,
+            "unconnected": self.unconnected,
             "success_rate": self.success.value,
             "success_ci_low": self.success.low,
             "success_ci_high": self.success.high,
@@ -285,6 +290,7 @@ def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
                 mine[t] / theirs[t] for t in mine if t in theirs and theirs[t] > 0 and mine[t] > 0
             ]
             ratio = ratio_interval(ratios) if ratios else Interval(math.nan, n=0)
+        apart = sum(j.result.get("goal_connected") is False for j in group)
         out.append(
             MethodStats(
                 label=_label(strategy, rest, common),
@@ -293,7 +299,8 @@ def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
                 tasks=len(group),
                 converged=len(its),
                 errors=statuses.get("error", 0),
-                success=rate_interval(len(its), len(group) - statuses.get("error", 0)),
+                unconnected=apart,
+                success=rate_interval(len(its), len(group) - apart),
                 iterations=mean_interval(its),
                 median_iterations=float(np.median(its)) if its else math.nan,
                 wall_time_s=float(np.mean(walls)) if walls else math.nan,
@@ -403,23 +410,23 @@ def markdown(
     if methods and any(m.tasks > 1 for m in methods):
         lines += ["", "## Per strategy", ""]
         lines.append(
-            "Success: converged / tasks that ran, i.e. without the errors (95% Wilson "
-            "interval). Iterations: mean over the "
+            "Success: converged / tasks, without those whose start and goal no chain of "
+            "shared features joins (unconnected; 95% Wilson interval). Iterations: mean over the "
             "converged tasks (95% t-interval). Ratio: geometric mean of iterations / static's "
             "on the tasks both converged on (95% t-interval of the mean log-ratio)."
         )
         lines.append("")
         lines.append(
             "| method | tasks | converged | success | iterations | median | ratio vs static "
-            "(pairs) | errors |"
+            "(pairs) | errors | unconnected |"
         )
-        lines.append("| --- | ---: | ---: | --- | --- | ---: | --- | ---: |")
+        lines.append("| --- | ---: | ---: | --- | --- | ---: | --- | ---: | ---: |")
         for m in methods:
             ratio = "–" if m.ratio is None else f"{_ci(m.ratio, 2)} ({m.ratio.n})"
             lines.append(
                 f"| `{_md_escape(m.label)}` | {m.tasks} | {m.converged} "
                 f"| {_ci(m.success, 0, True)} | {_ci(m.iterations)} "
-                f"| {_fmt(m.median_iterations, 1)} | {ratio} | {m.errors} |"
+                f"| {_fmt(m.median_iterations, 1)} | {ratio} | {m.errors} | {m.unconnected} |"
             )
     if figures:
         lines += ["", "## Figures", ""]

@@ -147,7 +147,8 @@ def test_the_unreachable_error_names_the_break_in_the_chain():
         goal="d",
     )
     assert not graph.reachable("a")
-    msg = unreachable(graph, ["a"], 5)
+    msg, connected = unreachable(graph, ["a"], 5)
+    assert not connected
     assert "no chain of views sharing >= 5 features joins the start's 2 views" in msg
     assert "the best pair across the break, b and c, shares 3" in msg
 
@@ -161,7 +162,8 @@ def test_the_unreachable_error_names_the_edges_the_estimator_rules_out():
         goal="c",
     )
     assert not graph.reachable("a")
-    msg = unreachable(graph, ["a"], 5)
+    msg, connected = unreachable(graph, ["a"], 5)
+    assert connected
     assert "the estimator rules out b -> c (9 shared, estimated success 0.00)" in msg
 
 

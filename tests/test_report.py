@@ -57,7 +57,8 @@ def write_job(job_dir: Path, strategy: str, pair: int, views: list[dict]) -> Non
     overrides = [*COMMON, f"strategy={strategy}", f"task.pair={pair}"]
     result = {"overrides": overrides, "seed": 0, "experiment": "sphere", "strategy": strategy}
     if status == "error":
-        result.update(status="error", reason="task.goal: too few features", iterations=0)
+        result.update(status="error", reason="task.goal: cannot be reached", iterations=0)
+        result.update(goal_connected=False)  # no chain of shared features joins the pair
         result.update(view_sequence=[], final_error=None, matches={"min": 0, "median": 0.0})
         atomic_write_json(job_dir / "result.json", {**result, "wall_time_s": 0.5})
         return
@@ -155,8 +156,9 @@ def test_statistics_per_strategy_with_intervals_and_paired_ratios(reported):
     assert list(stats_rows) == ["cost_optimal", "distance", "static"]
     co, dist, static = stats_rows["cost_optimal"], stats_rows["distance"], stats_rows["static"]
     assert (co["tasks"], co["converged"], float(co["success_rate"])) == ("3", "3", 1.0)
-    # an error (never servoed) is counted apart: 1 of the 2 tasks that ran
+    # a pair no chain of shared features joins is counted apart: 1 of the 2 other tasks
     assert (dist["converged"], dist["errors"], float(dist["success_rate"])) == ("1", "1", 0.5)
+    assert dist["unconnected"] == "1"
     # mean iterations over the converged tasks, Student-t 95%
     its = np.array([100, 80, 60])
     low, high = stats.t.interval(0.95, 2, loc=its.mean(), scale=stats.sem(its))
@@ -290,3 +292,16 @@ def test_random_pairs_are_seeded_distinct_and_prefix_stable():
     assert pairs != [random_pair(ids, 20, i, seed=1) for i in range(20)]
     with pytest.raises(ConfigError, match=r"task.pair: 20 is not in 0..19"):
         random_pair(ids, 20, 20, seed=0)
+
+
+def test_an_unreachable_goal_that_a_chain_joins_counts_as_a_failure(sweep):
+    from framework.summary import find_jobs, method_statistics
+
+    path = sweep / "5" / "result.json"
+    result = json.loads(path.read_text())
+    assert result["status"] == "error"
+    result["goal_connected"] = True  # the estimator, not the scene, cut the pair off
+    path.write_text(json.dumps(result))
+    jobs, _ = find_jobs(sweep)
+    dist = {m.strategy: m for m in method_statistics(jobs)}["distance"]
+    assert (dist.converged, dist.success.n, dist.unconnected) == (1, 3, 0)
