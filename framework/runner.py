@@ -156,7 +156,9 @@ class Servo:
                     chosen = self.strategy.select(seen)
                     self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
                     self._emit("on_step", run=info, step=record)
-                cause = recovery.cause(len(matched), cycle.lost, monitor.diverged)
+                cause = recovery.cause(
+                    len(matched), cycle.lost, monitor.diverged, iteration - began, arrived
+                )
                 if cause is not None:
                     back = None
                     if recovery.left > 0:
@@ -235,6 +237,10 @@ class Servo:
             if self.navigation.recovery.enabled
             else ""
         )
+        if cause == "stalled":
+            return "timeout", (
+                f"{self.navigation.recovery.stall} cycles at view {current} without arriving{spent}"
+            )
         if cause == "diverged":
             return "diverged", (
                 f"offset grew {monitor.growth:.1f}x over {self.stop.diverge_steps} cycles at "

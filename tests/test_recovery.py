@@ -261,3 +261,16 @@ def test_bad_navigation_settings_are_one_line(override, message):
     with pytest.raises(ConfigError) as err:
         validate(raw)
     assert message in str(err.value)
+
+
+def test_a_stalled_transition_is_recovered():
+    """a keeps its features but the camera never arrives there: after ``stall`` cycles the
+    run goes back and takes the other route."""
+    scene = diamond()
+    navigation = NavigationConfig(recovery=RecoveryRule(stall=20))
+    offset = lambda v, k: FAR if v == "a" else np.zeros(6)  # noqa: E731
+    result = navigate(scene, StaticStrategy(), lambda v, k: 40, offset, navigation)
+    assert result["status"] == "converged", result["reason"]
+    (event,) = result["recoveries"]
+    assert (event["failed"], event["cause"], event["to"]) == ("a", "stalled", "s")
+    assert result["view_sequence"] == ["s", "a", "s", "b", "g"]
