@@ -8,9 +8,10 @@ Recovery makes the run survive such a transition, whatever the strategy:
 * **When.** The run is *losing* its current view when the matches with it fall below
   ``below`` and below ``fraction`` of the most it had there (a view chosen on few matches is
   not losing while it keeps them), when they fall below the stop rule's ``lost_below``, when
-  the stop rule's divergence test fires, or when it has *stalled*: ``stall`` cycles at the view
-  without arriving (a law that holds the camera near the view but never within the stop
-  rule's tolerances, or a strategy with no candidate to move on to).
+  the stop rule's divergence test fires, or when it has *stalled*: ``stall`` cycles at a view
+  that is not the goal (a law that holds the camera near the view but never within the stop
+  rule's tolerances, or a view the strategy finds no way on from: arrived there, it is a dead
+  end, and the transition that led there is marked failed).
 * **Where to.** Back to the most recent view of the run's route that still shares
   ``min_matches`` features with the current image; when none does, the view (of all) sharing
   the most, if it shares enough to servo on (the candidates' least, n_min).
@@ -47,7 +48,7 @@ class RecoveryRule:
     fraction: float = 0.5
     #: a view of the route to go back to must share this many features with the image
     min_matches: int = 12
-    #: stalled: this many cycles at one view without arriving there (0: never)
+    #: stalled: this many cycles at one view that is not the goal (0: never)
     stall: int = 200
 
     def check(self) -> None:
@@ -99,11 +100,9 @@ class Recovery:
         """A new target view: its match count starts afresh."""
         self.peak = 0
 
-    def cause(
-        self, matches: int, lost: bool, diverged: bool, cycles: int = 0, arrived: bool = False
-    ) -> str | None:
+    def cause(self, matches: int, lost: bool, diverged: bool, cycles: int = 0) -> str | None:
         """``losing``, ``lost``, ``diverged`` or ``stalled`` when the transition fails this
-        cycle, its ``cycles``-th at the view (``arrived``: it has settled there)."""
+        cycle, its ``cycles``-th at the view."""
         self.peak = max(self.peak, matches)
         if lost:
             return "lost"
@@ -114,7 +113,7 @@ class Recovery:
             return None
         if matches < rule.below and matches < rule.fraction * self.peak:
             return "losing"
-        if rule.stall and not arrived and cycles >= rule.stall:
+        if rule.stall and cycles >= rule.stall:
             return "stalled"
         return None
 

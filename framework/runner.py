@@ -156,9 +156,8 @@ class Servo:
                     chosen = self.strategy.select(seen)
                     self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
                     self._emit("on_step", run=info, step=record)
-                cause = recovery.cause(
-                    len(matched), cycle.lost, monitor.diverged, iteration - began, arrived
-                )
+                here = iteration - began if current != info.goal else 0
+                cause = recovery.cause(len(matched), cycle.lost, monitor.diverged, here)
                 if cause is not None:
                     back = None
                     if recovery.left > 0:

@@ -274,3 +274,23 @@ def test_a_stalled_transition_is_recovered():
     (event,) = result["recoveries"]
     assert (event["failed"], event["cause"], event["to"]) == ("a", "stalled", "s")
     assert result["view_sequence"] == ["s", "a", "s", "b", "g"]
+
+
+def test_a_dead_end_is_left_after_the_stall_budget():
+    """distance arrives at a, from which the goal is out of sight: it would wait there for
+    ever. After ``stall`` cycles the run goes back, and the route through b arrives."""
+    from plugins.strategies.distance import DistanceConfig, DistanceStrategy
+
+    scene = diamond()
+
+    def seen(target, view):  # from a the goal is out of sight
+        if target == "a":
+            return 40 if view == "s" else 0
+        return 40 if {target, view} in NEIGHBOURS else 0
+
+    navigation = NavigationConfig(recovery=RecoveryRule(stall=30))
+    strategy = DistanceStrategy(DistanceConfig(min_matches=5, neighbourhood=0))
+    result = navigate(scene, strategy, lambda v, k: 40, at_once, navigation, seen=seen)
+    assert result["status"] == "converged", result["reason"]
+    assert [(e["failed"], e["cause"]) for e in result["recoveries"]] == [("a", "stalled")]
+    assert result["view_sequence"][-2:] == ["b", "g"]

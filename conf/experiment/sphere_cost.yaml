@@ -16,9 +16,8 @@ job: cost_study
 defaults:
   - override /controller: moments
 # The globe scene of the navigation experiment (conf/experiment/sphere.yaml): a 30 x 30 degree
-# grid of reference views; the 300 strongest SIFT features per image, so that views two grid
-# steps apart rarely share the 15 features an edge needs (neighbours over land share 40 and
-# more, over the South Pacific 10 to 15: the Pacific problem).
+# grid of reference views; the 300 strongest SIFT features per image (neighbours over land
+# share 40 and more, over the South Pacific 10 to 15: the Pacific problem).
 simulator:
   lat_step_deg: 30.0
   lon_step_deg: 30.0
@@ -29,8 +28,7 @@ extractor:
 # nearest the start that share n_min features with it. 800 runs: the f+c network's r_test
 # 0.91, cross-validated r_cv 0.89; 1600 runs are no better (0.89, 0.89). With the full-batch
 # tanh network, these starts gave r_cv 0.85 at 200 runs and 0.88 at 800 where starts near the
-# reference views (the navigation's training, `training.starts=views`) gave 0.79 and 0.85
-# (README, Measured).
+# reference views (the navigation's training, `training.starts=views`) gave 0.79 and 0.85.
 training:
   runs: 800
   starts: scene
