@@ -238,7 +238,7 @@ class Servo:
         )
         if cause == "stalled":
             return "timeout", (
-                f"{self.navigation.recovery.stall} cycles at view {current} without arriving{spent}"
+                f"{self.navigation.recovery.stall} cycles at view {current} without a way on{spent}"
             )
         if cause == "diverged":
             return "diverged", (

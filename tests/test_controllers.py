@@ -223,3 +223,12 @@ def test_everything_learned_is_keyed_by_the_controller(cache_dir):
             views[controller] = json.dumps(rig.view_key(), sort_keys=True, default=str)
     assert len(set(keys.values())) == 3
     assert len(set(views.values())) == 1
+
+
+def test_epipolar_survives_the_image_of_its_own_view():
+    """At the reference pose itself (a random pair starts there) the matched points do not
+    move: OpenCV's five-point solver asserts on that sample. No trusted E: the near law."""
+    from plugins.controllers.epipolar import relative_rotation
+
+    points = np.random.default_rng(0).uniform(-0.3, 0.3, (40, 2))
+    assert relative_rotation(points, points.copy(), 1e-3, 12) is None

@@ -133,13 +133,16 @@ def relative_rotation(
     K = np.eye(3)
     p_ref = np.ascontiguousarray(ref, dtype=np.float64)
     p_cur = np.ascontiguousarray(cur, dtype=np.float64)
-    E, mask = cv2.findEssentialMat(p_ref, p_cur, K, cv2.RANSAC, 0.999, threshold)
-    if E is None or mask is None or E.shape[0] < 3:
+    try:
+        E, mask = cv2.findEssentialMat(p_ref, p_cur, K, cv2.RANSAC, 0.999, threshold)
+        if E is None or mask is None or E.shape[0] < 3:
+            return None
+        ransac = int(mask.sum())
+        if ransac < min_inliers:
+            return None
+        count, R, _, pose_mask = cv2.recoverPose(E[:3], p_ref, p_cur, K, mask=mask.copy())
+    except cv2.error:  # a degenerate sample (the five-point solver's polynomial vanishes)
         return None
-    ransac = int(mask.sum())
-    if ransac < min_inliers:
-        return None
-    count, R, _, pose_mask = cv2.recoverPose(E[:3], p_ref, p_cur, K, mask=mask.copy())
     keep = pose_mask.ravel() > 0
     if 2 * int(keep.sum()) < ransac:
         return Epipole(np.zeros(3), 0.0, int(keep.sum()), degenerate=True)
