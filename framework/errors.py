@@ -1,5 +1,7 @@
 """Errors that are the user's to fix: reported as one line and a non-zero exit, no traceback."""
 
+import math
+
 
 class UserError(Exception):
     """Bad input: a config value, a name, a path. The message says what is wrong and what is
@@ -22,3 +24,31 @@ class UnreachableGoal(ConfigError):
     def __init__(self, message: str, connected: bool):
         super().__init__(message)
         self.connected = connected
+
+
+def check_range(
+    key: str,
+    value: float,
+    low: float | None = None,
+    high: float | None = None,
+    *,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> None:
+    """:class:`ConfigError` unless ``value`` is a finite number within ``[low, high]`` (open
+    at an end when said): ``key: value; allowed: a finite number > 0 and <= 100``."""
+    ok = math.isfinite(value)
+    bounds = []
+    if low is not None:
+        ok = ok and (value > low if low_open else value >= low)
+        bounds.append(f"{'>' if low_open else '>='} {low:g}")
+    if high is not None:
+        ok = ok and (value < high if high_open else value <= high)
+        bounds.append(f"{'<' if high_open else '<='} {high:g}")
+    if not ok:
+        what = (
+            "an integer"
+            if isinstance(value, int) and not isinstance(value, bool)
+            else ("a finite number")
+        )
+        raise ConfigError(f"{key}: {value:g}; allowed: {what} {' and '.join(bounds)}".rstrip())

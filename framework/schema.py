@@ -15,7 +15,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from framework.errors import ConfigError
+from framework.errors import ConfigError, check_range
 from framework.recovery import RecoveryRule
 from framework.stop import StopRule
 
@@ -246,6 +246,75 @@ def validate(cfg: DictConfig | dict) -> Config:
     cfg.navigation.check()
     cfg.teach.check()
     cfg.edge_study.check()
-    if cfg.moments.max_points < 3:
-        raise ConfigError(f"moments.max_points: {cfg.moments.max_points}; allowed: 3 or more")
+    check_ranges(cfg)
     return cfg
+
+
+#: (key, low, high) of every number the core's schema holds; None: no bound; a tuple bound is
+#: open (excluded). Plugin groups check their own (``check()`` of their settings).
+RANGES = (
+    ("seed", 0, None),
+    ("workers", 0, None),
+    ("moments.max_points", 3, None),
+    ("matcher.ratio", (0.0,), 1.0),
+    ("matcher.ransac_px", (0.0,), None),
+    ("matcher.ransac_min", 8, None),
+    ("matcher.consistency_deg", 0.0, 180.0),
+    ("matcher.consistency_scale", 0.0, None),
+    ("task.perturb_translation", 0.0, None),
+    ("task.perturb_rotation_deg", 0.0, 180.0),
+    ("task.pairs", 0, None),
+    ("task.pair", 0, None),
+    ("task.pair_seed", 0, None),
+    ("recording.jpeg_quality", 1, 100),
+    ("recording.image_every", 1, None),
+    ("criteria.n_min", 3, None),
+    ("criteria.n_max", 4, None),
+    ("criteria.bins", 1, None),
+    ("graph.min_shared", 3, None),
+    ("training.runs", 1, None),
+    ("training.seed", 0, None),
+    ("training.candidates", 0, None),
+    ("training.spread_translation", 0.0, None),
+    ("training.spread_rotation_deg", 0.0, 180.0),
+    ("training.max_iterations", 1, None),
+    ("training.convergence_ratio", (0.0,), (1.0,)),
+    ("training.validation_fraction", 0.0, (1.0,)),
+    ("training.test_fraction", 0.0, (1.0,)),
+    ("study.ceiling.probes", 0, None),
+    ("study.ceiling.translation", 0.0, None),
+    ("study.ceiling.rotation_deg", 0.0, None),
+    ("study.ceiling.runs", 0, None),
+)
+
+
+def check_ranges(cfg: Config) -> None:
+    """Every number of :data:`RANGES` within its range, or one :class:`ConfigError` line."""
+    for key, low, high in RANGES:
+        value: Any = cfg
+        for part in key.split("."):
+            value = getattr(value, part)
+        check_range(
+            key,
+            value,
+            low[0] if isinstance(low, tuple) else low,
+            high[0] if isinstance(high, tuple) else high,
+            low_open=isinstance(low, tuple),
+            high_open=isinstance(high, tuple),
+        )
+    if cfg.criteria.n_max <= cfg.criteria.n_min:
+        raise ConfigError(
+            f"criteria.n_max: {cfg.criteria.n_max}; allowed: more than criteria.n_min "
+            f"({cfg.criteria.n_min})"
+        )
+    if cfg.training.starts not in ("views", "scene"):
+        raise ConfigError(f"training.starts: '{cfg.training.starts}'; allowed: views, scene")
+    if 0 < cfg.matcher.consistency_scale < 1:
+        raise ConfigError(
+            f"matcher.consistency_scale: {cfg.matcher.consistency_scale:g}; allowed: 0 (off) "
+            "or a factor >= 1"
+        )
+    if cfg.task.pairs and cfg.task.pair >= cfg.task.pairs:
+        raise ConfigError(
+            f"task.pair: {cfg.task.pair}; allowed: 0 to {cfg.task.pairs - 1} (task.pairs)"
+        )

@@ -16,6 +16,10 @@ import numpy as np
 from framework.geometry import apply_twist, random_perturbation
 from framework.types import Frame, GridView, Intrinsics
 
+#: The largest image a simulator renders, in pixels across (a 20000-pixel-wide image would
+#: allocate gigabytes before anything failed).
+MAX_IMAGE = 4096
+
 
 class Simulator(ABC):
     """Base class of every simulator plugin."""

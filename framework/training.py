@@ -31,8 +31,6 @@ def training_plan(cfg: Config) -> TrainingPlan:
     t = cfg.training
     criteria = criteria_settings(cfg)
     transition = TransitionSettings(t.convergence_ratio, t.max_iterations, criteria)
-    if t.starts not in ("views", "scene"):
-        raise ConfigError(f"training.starts: '{t.starts}'; allowed: views, scene")
     return TrainingPlan(
         runs=t.runs,
         seed=t.seed,

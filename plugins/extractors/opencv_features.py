@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from framework import hookimpl
+from framework.errors import check_range
 from framework.extractor import Extractor
 from framework.types import Features, Frame
 
@@ -29,6 +30,14 @@ class SiftConfig:
     sigma: float = 1.6
     mask_margin_px: int = 6
 
+    def check(self) -> None:
+        check_range("extractor.n_features", self.n_features, 0, None)
+        check_range("extractor.n_octave_layers", self.n_octave_layers, 1, 10)
+        check_range("extractor.contrast_threshold", self.contrast_threshold, 0.0, 1.0)
+        check_range("extractor.edge_threshold", self.edge_threshold, 0.0, None, low_open=True)
+        check_range("extractor.sigma", self.sigma, 0.0, 10.0, low_open=True)
+        check_range("extractor.mask_margin_px", self.mask_margin_px, 0, 100)
+
 
 @dataclass
 class OrbConfig:
@@ -39,6 +48,13 @@ class OrbConfig:
     n_levels: int = 8
     fast_threshold: int = 12
     mask_margin_px: int = 6
+
+    def check(self) -> None:
+        check_range("extractor.n_features", self.n_features, 1, None)
+        check_range("extractor.scale_factor", self.scale_factor, 1.0, 4.0, low_open=True)
+        check_range("extractor.n_levels", self.n_levels, 1, 32)
+        check_range("extractor.fast_threshold", self.fast_threshold, 1, 255)
+        check_range("extractor.mask_margin_px", self.mask_margin_px, 0, 100)
 
 
 class OpenCVExtractor(Extractor):

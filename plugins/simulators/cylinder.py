@@ -57,9 +57,9 @@ from scipy.spatial.transform import Rotation
 
 from framework import hookimpl
 from framework.cache import atomic_write, digest
-from framework.errors import ConfigError
+from framework.errors import ConfigError, check_range
 from framework.geometry import look_at, make_pose
-from framework.simulator import Simulator
+from framework.simulator import MAX_IMAGE, Simulator
 from framework.types import Frame, GridView, Intrinsics
 from plugins.simulators import panorama
 from plugins.simulators.tiny_renderer import projection_matrix, render_unlit
@@ -112,6 +112,9 @@ class CylinderConfig:
     #: (measured at r1_c00: 4.3 cm and 11.5 degrees off left |f(I)| < 0.004), so a controller
     #: allowed to pitch drifts along it and loses the wall; false: all five joints.
     keep_level: bool = True
+
+    def check(self) -> None:
+        validate(self)
 
 
 def urdf_path() -> Path:
@@ -187,8 +190,19 @@ def texture_file(cfg: CylinderConfig, cache_dir: Path) -> Path:
 
 
 def validate(cfg: CylinderConfig) -> None:
-    if cfg.arc_length <= 0 or cfg.wall_height <= 0:
-        raise ConfigError("simulator.arc_length and simulator.wall_height must be > 0 (metres)")
+    """Every setting in range, one :class:`ConfigError` line otherwise (the registry calls this
+    through :meth:`CylinderConfig.check` before anything is built)."""
+    for key in ("arc_length", "wall_height"):
+        check_range(f"simulator.{key}", getattr(cfg, key), 0.0, 100.0, low_open=True)
+    check_range("simulator.width", cfg.width, 16, MAX_IMAGE)
+    check_range("simulator.height", cfg.height, 16, MAX_IMAGE)
+    check_range("simulator.texture_width", cfg.texture_width, 64, 16384)
+    check_range("simulator.hfov_deg", cfg.hfov_deg, 1.0, 170.0, low_open=True, high_open=True)
+    check_range("simulator.damping", cfg.damping, 0.0, None, low_open=True)
+    check_range("simulator.col_step_deg", cfg.col_step_deg, 0.0, 180.0)
+    check_range("simulator.row_step", cfg.row_step, 0.0, None)
+    check_range("simulator.panorama_seed", cfg.panorama_seed, 0, None)
+    check_range("simulator.distance", cfg.distance, 0.0, None, low_open=True)
     if not 0 < cfg.distance < radius(cfg):
         raise ConfigError(
             f"simulator.distance must be in (0, {radius(cfg):.3f}) m (the cylinder's radius),"

@@ -1,0 +1,89 @@
+"""Out-of-range values are one line before anything runs (the bad-input review's cases 19-41):
+every number of the core's schema and of the plugins' settings is checked for its range."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import compose_config
+
+from framework.errors import ConfigError
+from framework.registry import load_registry
+from framework.schema import validate
+
+KINDS = ("simulator", "extractor", "controller", "strategy", "estimator")
+
+
+def check(overrides: list[str]) -> None:
+    """What ``execute`` checks before it builds anything."""
+    cfg = validate(compose_config(["+experiment=sphere_local", *overrides]))
+    registry = load_registry(cfg.plugins)
+    for kind in KINDS:
+        registry.settings(kind, getattr(cfg, kind))
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [
+        ("controller.gain=0", "controller.gain: 0; allowed: a finite number > 0"),
+        ("controller.gain=-0.3", "controller.gain: -0.3; allowed"),
+        ("controller.gain=nan", "controller.gain: nan; allowed"),
+        ("controller.gain=inf", "controller.gain: inf; allowed"),
+        ("stop.max_iterations=0", "stop.max_iterations: 0; allowed: 1 or more"),
+        ("stop.max_iterations=-5", "stop.max_iterations: -5; allowed: 1 or more"),
+        ("simulator.texture_width=0", "simulator.texture_width: 0; allowed: an integer >= 64"),
+        ("simulator.texture_width=-2048", "simulator.texture_width: -2048; allowed"),
+        ("simulator.distance=inf", "simulator.distance: inf; allowed: a finite number > 1"),
+        ("simulator.radius=nan", "simulator.radius: nan; allowed: a finite number > 0"),
+        ("simulator.width=20000", "simulator.width: 20000; allowed: an integer >= 16 and <= 4096"),
+        ("simulator.hfov_deg=nan", "simulator.hfov_deg: nan; allowed"),
+        ("simulator.lat_step_deg=0", "simulator.lat_step_deg: 0; allowed"),
+        ("task.perturb_translation=nan", "task.perturb_translation: nan; allowed"),
+        ("seed=-1", "seed: -1; allowed: an integer >= 0"),
+        ("recording.jpeg_quality=500", "recording.jpeg_quality: 500; allowed: an integer >= 1"),
+        ("criteria.bins=0", "criteria.bins: 0; allowed: an integer >= 1"),
+        ("criteria.n_max=3", "criteria.n_max: 3; allowed: an integer >= 4"),
+        ("criteria.n_max=5", "criteria.n_max: 5; allowed: more than criteria.n_min (5)"),
+        ("matcher.ratio=nan", "matcher.ratio: nan; allowed: a finite number > 0 and <= 1"),
+        ("matcher.ratio=1.5", "matcher.ratio: 1.5; allowed"),
+        ("matcher.consistency_scale=0.5", "matcher.consistency_scale: 0.5; allowed: 0 (off)"),
+        ("workers=-3", "workers: -3; allowed: an integer >= 0"),
+        ("graph.min_shared=0", "graph.min_shared: 0; allowed: an integer >= 3"),
+        ("training.convergence_ratio=1", "training.convergence_ratio: 1; allowed"),
+        ("training.starts=everywhere", "training.starts: 'everywhere'; allowed: views, scene"),
+        ("task=random_pairs task.pairs=-3", "task.pairs: -3; allowed: an integer >= 0"),
+        ("extractor.n_features=-1", "extractor.n_features: -1; allowed: an integer >= 0"),
+        ("extractor.sigma=0", "extractor.sigma: 0; allowed"),
+    ],
+)
+def test_out_of_range_values_are_one_line(override, message):
+    with pytest.raises(ConfigError) as err:
+        check(override.split())
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_the_defaults_and_every_experiment_pass_the_checks():
+    for experiment in (
+        "sphere",
+        "sphere_local",
+        "cylinder",
+        "cylinder_local",
+        "sphere_relief",
+        "cylinder_panorama1",
+        "sphere_cost",
+        "cylinder_cost",
+    ):
+        cfg = validate(compose_config([f"+experiment={experiment}"]))
+        registry = load_registry(cfg.plugins)
+        for kind in KINDS:
+            registry.settings(kind, getattr(cfg, kind))
+
+
+def test_a_bad_value_on_the_command_line_is_one_line_and_exit_2(cli, tmp_path, cache_dir):
+    proc = cli(
+        "run", "+experiment=sphere_local", "controller.gain=nan", f"cache_dir={cache_dir}",
+        f"hydra.run.dir={tmp_path / 'bad'}",
+    )  # fmt: skip
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert lines == ["error: controller.gain: nan; allowed: a finite number > 0"]
