@@ -3,13 +3,14 @@
 A key is a digest of every setting that changes the artefact, so a changed setting builds a
 new artefact and an unchanged one is reused. Writers build into a temporary file and rename it
 into place under a file lock: parallel jobs never build the same artefact twice and never read
-a half-written one.
+a half-written one. No file is trusted: one that does not load is rebuilt.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import tempfile
 from collections.abc import Callable
@@ -19,6 +20,7 @@ from typing import Any, TypeVar
 from filelock import FileLock
 
 T = TypeVar("T")
+log = logging.getLogger(__name__)
 
 
 def digest(*parts: Any) -> str:
@@ -80,12 +82,40 @@ class Cache:
         build: Callable[[Path], None],
         load: Callable[[Path], T],
     ) -> T:
-        """Load the artefact, building it first (once, under a lock) when it is missing."""
+        """Load the artefact, building it first (once, under a lock) when it is missing or
+        cannot be loaded (truncated, garbled, of another format: one warning naming the file,
+        then it is rebuilt). Temporary files a killed writer left beside it are removed."""
         path = self.path(kind, key, suffix)
         if path.is_file():
-            return load(path)
+            loaded = _try_load(path, load)
+            if loaded is not _FAILED:
+                return loaded
         path.parent.mkdir(parents=True, exist_ok=True)
         with FileLock(str(path) + ".lock"):
-            if not path.is_file():
-                atomic_write(path, build)
+            # another process may have (re)built it while this one waited for the lock
+            if path.is_file() and (loaded := _try_load(path, load, warn=False)) is not _FAILED:
+                return loaded
+            path.unlink(missing_ok=True)
+            for stale in path.parent.glob(f".{path.name}.*"):  # a killed writer's leftovers
+                stale.unlink(missing_ok=True)
+            atomic_write(path, build)
         return load(path)
+
+
+_FAILED = object()
+
+
+def _try_load(path: Path, load: Callable[[Path], T], warn: bool = True) -> Any:
+    """``load(path)``, or :data:`_FAILED` (with a warning) when the file cannot be loaded."""
+    try:
+        return load(path)
+    except Exception as exc:  # a corrupt or foreign file, whatever the loader raises
+        if warn:
+            first = (str(exc).splitlines() or [""])[0][:200]
+            log.warning(
+                "cache: %s cannot be loaded (%s: %s); rebuilding it",
+                path,
+                type(exc).__name__,
+                first,
+            )
+        return _FAILED

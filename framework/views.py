@@ -9,6 +9,7 @@ triangulated from the same probe images (:mod:`framework.depth`). Views are cach
 
 from __future__ import annotations
 
+import logging
 import os
 import random
 from collections.abc import Iterable
@@ -32,6 +33,7 @@ from framework.workers import parallel_map
 if TYPE_CHECKING:
     from framework.rig import Rig
 
+log = logging.getLogger(__name__)
 FORMAT = 2
 
 
@@ -122,6 +124,22 @@ def load_view(path: Path) -> ReferenceView:
         )
 
 
+def _loads(path: Path) -> bool:
+    """Whether a cached view file is there and loads; one that does not is removed (with a
+    warning) so that it is taught again."""
+    if not path.is_file():
+        return False
+    try:
+        load_view(path)
+        return True
+    except Exception as exc:  # truncated, garbled, another format: teach it again
+        log.warning(
+            "cache: %s cannot be loaded (%s); teaching the view again", path, type(exc).__name__
+        )
+        path.unlink(missing_ok=True)
+        return False
+
+
 def _teach_into_cache(rig: Rig, job: tuple[Path, GridView]) -> Path:
     path, gv = job
 
@@ -147,7 +165,7 @@ def teach_paths(
         (cache.path("views", digest(FORMAT, key, gv.id, np.round(gv.pose, 9).tolist()), ".npz"), gv)
         for gv in grid_views
     ]
-    missing = [job for job in jobs if not job[0].is_file()]
+    missing = [job for job in jobs if not _loads(job[0])]
     # Parallel jobs teaching the same grid take the missing views in different orders, so
     # they share the work instead of queueing on the same view's lock (each view is still
     # built once, under its lock).

@@ -133,3 +133,97 @@ def test_two_jobs_teaching_the_same_grid_teach_each_view_once(tmp_path):
     assert len(taught) == len(set(taught)) == 6  # 2 poles + 4 on the equator, each once
     for out in outs:
         assert sorted(out.read_text().split()) == sorted(taught)
+
+
+def _npz_build(tmp: Path) -> None:
+    import numpy as np
+
+    with open(tmp, "wb") as fh:
+        np.savez(fh, format=1, values=np.arange(1000))
+
+
+def _npz_load(path: Path):
+    import numpy as np
+
+    with np.load(path) as z:
+        if int(z["format"]) != 1:
+            raise ValueError(f"{path}: format {int(z['format'])}, expected 1")
+        return z["values"].sum()
+
+
+@pytest.mark.parametrize("damage", ["truncated", "garbled", "empty", "format 99"])
+def test_a_corrupt_or_foreign_artefact_is_rebuilt_with_one_warning(tmp_path, caplog, damage):
+    import numpy as np
+
+    cache = Cache(tmp_path)
+    assert cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load) == 499500
+    path = cache.path("things", "k", ".npz")
+    data = path.read_bytes()
+    if damage == "truncated":
+        path.write_bytes(data[: len(data) // 2])
+    elif damage == "garbled":
+        middle = len(data) // 2
+        path.write_bytes(data[:middle] + os.urandom(64) + data[middle + 64 :])
+    elif damage == "empty":
+        path.write_bytes(b"")
+    else:
+        with open(path, "wb") as fh:
+            np.savez(fh, format=99, values=np.arange(3))
+    with caplog.at_level("WARNING", logger="framework.cache"):
+        assert cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load) == 499500
+    warnings = [r.getMessage() for r in caplog.records if r.levelname == "WARNING"]
+    assert len(warnings) == 1 and str(path) in warnings[0] and "rebuilding" in warnings[0]
+    # the next run trusts the rebuilt file, silently
+    caplog.clear()
+    assert cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load) == 499500
+    assert not caplog.records
+
+
+def test_a_killed_writers_temporary_files_are_removed_when_the_artefact_is_built(tmp_path):
+    cache = Cache(tmp_path)
+    leftover = tmp_path / "things" / ".k.npz.abc123.npz"
+    leftover.parent.mkdir(parents=True)
+    leftover.write_bytes(b"")
+    cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load)
+    assert not leftover.exists()
+
+
+def test_a_truncated_view_is_taught_again(tmp_path):
+    from conftest import compose_config
+
+    from framework.rig import Rig
+    from framework.schema import validate
+    from framework.views import teach, teach_paths
+
+    cfg = validate(compose_config(["+experiment=sphere_local", f"cache_dir={tmp_path}"]))
+    with Rig.build(cfg) as rig:
+        gv = rig.sim.reference_grid()[20]
+        (path,) = teach_paths(rig, [gv], Cache(tmp_path)).values()
+        good = path.read_bytes()
+        path.write_bytes(good[: len(good) // 3])
+        view = teach(rig, [gv], Cache(tmp_path))[gv.id]
+    assert len(view.features) > 50 and path.read_bytes() == good  # taught the same again
+
+
+def test_a_texture_edited_in_place_is_a_new_scene(tmp_path):
+    import cv2
+    import numpy as np
+    from conftest import compose_config
+
+    from framework.rig import Rig
+    from framework.schema import validate
+
+    texture = tmp_path / "mine.png"
+    rng = np.random.default_rng(0)
+    cv2.imwrite(str(texture), rng.integers(0, 255, (64, 128, 3), dtype=np.uint8))
+    overrides = [
+        "+experiment=sphere_local",
+        f"cache_dir={tmp_path}",
+        f"simulator.texture={texture}",
+    ]
+    keys = []
+    for _ in range(2):
+        with Rig.build(validate(compose_config(overrides))) as rig:
+            keys.append(rig.view_key())
+        cv2.imwrite(str(texture), rng.integers(0, 255, (64, 128, 3), dtype=np.uint8))
+    assert keys[0] != keys[1]  # same path, other pixels: nothing taught on the old one is used

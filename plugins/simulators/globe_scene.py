@@ -75,13 +75,21 @@ def texture_source(texture: str) -> Path:
     return src
 
 
+def texture_digest(texture: str) -> str | None:
+    """A digest of the bytes of a user's texture file (``None`` for the package's maps, whose
+    bytes come with the installed package): part of every cache key taught or trained on it,
+    so a file edited in place is a new scene, not a stale cache."""
+    if not texture or texture in MAPS:
+        return None
+    return hashlib.sha256(texture_source(texture).read_bytes()).hexdigest()[:20]
+
+
 def load_texture(cfg: GlobeConfig, cache_dir: Path) -> np.ndarray:
     """The prefiltered RGB texture, resized once with area averaging and cached as PNG."""
     src = texture_source(cfg.texture)
     stat = src.stat()
-    key = hashlib.sha256(
-        f"{src.resolve()}|{stat.st_size}|{stat.st_mtime_ns}|{cfg.texture_width}".encode()
-    ).hexdigest()[:16]
+    content = texture_digest(cfg.texture) or f"{stat.st_size}|{stat.st_mtime_ns}"
+    key = hashlib.sha256(f"{src.resolve()}|{content}|{cfg.texture_width}".encode()).hexdigest()[:16]
 
     def build(tmp: Path) -> None:
         image = cv2.imread(str(src), cv2.IMREAD_COLOR)
@@ -184,6 +192,11 @@ class GlobeCamera(Simulator):
         self._intrinsics = intrinsics(cfg)
         self._grid = grid(cfg)
         self._pose = self._grid[0].pose.copy()
+        self._content = texture_digest(cfg.texture)
+
+    def content_key(self):
+        """The user's texture file's bytes (the package's maps: the config says it all)."""
+        return None if self._content is None else {"texture": self._content}
 
     @property
     def intrinsics(self) -> Intrinsics:
