@@ -29,6 +29,7 @@ from framework.rig import Rig
 from framework.runner import RunInfo, Servo
 from framework.scene import write_diagnostics
 from framework.schema import Config, validate
+from framework.signals import interrupts_on_termination
 from framework.strategy import Navigation
 from framework.tasks import random_pair
 from framework.trace import Tracer
@@ -64,6 +65,11 @@ def execute(
     output_dir.mkdir(parents=True, exist_ok=True)
     started = time.time()
     header: dict[str, Any] = {"overrides": list(overrides or [])}
+    # the directory says a run is under way: a run killed outright never leaves an earlier
+    # run's result looking like its own
+    atomic_write_json(output_dir / "result.json", _failed(header, "running", "running", started))
+    for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
+        (output_dir / stale).unlink(missing_ok=True)
     try:
         cfg = validate(raw)
         header.update(seed=cfg.seed, experiment=cfg.experiment)
@@ -105,6 +111,8 @@ def execute(
         raise
     result = {**header, **result, "wall_time_s": time.time() - started}
     atomic_write_json(output_dir / "result.json", result)
+    if result.get("status") == "interrupted":  # the servo loop stopped on an interrupt
+        raise KeyboardInterrupt
     return result
 
 
@@ -354,6 +362,19 @@ def _write_trace(path: Path, trace: dict) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(json.dumps(trace, separators=(",", ":"))))
 
 
+def _report_interrupted_sweep(sweep_dir: Path, hydra_cfg: Any) -> None:
+    """The report of a sweep stopped by an interrupt (Hydra's end-of-sweep callback does not
+    run then)."""
+    from framework.report import build_report
+
+    plots = bool(OmegaConf.select(hydra_cfg, "callbacks.sweep_report.plots", default=False))
+    try:
+        report = build_report(sweep_dir, plots=plots)
+        print(f"sweep interrupted; summary in {report.sweep_dir / 'summary.md'}", file=sys.stderr)
+    except (UserError, OSError) as exc:
+        print(f"sweep interrupted; no report ({exc})", file=sys.stderr)
+
+
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
     import hydra
@@ -366,7 +387,8 @@ def hydra_main() -> None:
         out = Path(hc.runtime.output_dir)
         sweep = hc.mode == RunMode.MULTIRUN
         try:
-            result = execute(cfg, out, list(hc.overrides.task))
+            with interrupts_on_termination():
+                result = execute(cfg, out, list(hc.overrides.task))
         except UserError as exc:
             print(f"error: {exc}", file=sys.stderr)
             if sweep:  # this job's result.json says so; the other jobs go on
@@ -381,6 +403,8 @@ def hydra_main() -> None:
             return
         except KeyboardInterrupt:
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
+            if sweep:  # the sweep stops here, with the report of the jobs that ran
+                _report_interrupted_sweep(Path(str(hc.sweep.dir)), hc)
             sys.exit(130)
         log.info("result: %s", json.dumps(result))
         if result["status"] == "completed":

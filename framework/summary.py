@@ -10,11 +10,11 @@ every run, also a failed one). The statistics group the rows by *method* and pai
   except those that only change speed or recording (``workers``, ``cache_dir``,
   ``recording.*``).
 
-Per method: the success rate (status ``converged``, over the tasks; a task whose start and goal
-no chain of views sharing the graph's floor of features joins, ``goal_connected: false`` in its
-``result.json``, is outside what any strategy could do and is counted apart; every other
-failure, an unreachable goal the estimator cut off included, counts) with a 95% Wilson
-interval, the mean
+Per method: the success rate (status ``converged``, over the tasks that ran, :func:`counts`:
+jobs interrupted, killed (``missing``: no ``result.json``) or ended by an error of their own
+(a bad input, a bug, a goal no chain of shared features reaches) are counted apart; a goal
+the estimator cut off although a chain reaches it, ``goal_connected: true``, is a failure)
+with a 95% Wilson interval, the mean
 iterations over the converged tasks with a 95% Student-t interval, and the paired ratio of
 iterations against the ``static`` method with the same other overrides, over the tasks both
 converged on: the geometric mean of the per-task ratios, with a 95% t-interval of the mean
@@ -162,7 +162,29 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
             warnings.append(f"{path}: unreadable ({exc}); listed with status 'unreadable'")
             result = {"status": "unreadable", "reason": str(exc)}
         jobs.append(Job(name, path.parent, result))
+    # job directories (Hydra's .hydra/ inside) that have no result.json: killed before their
+    # run could write one
+    have = {j.path.resolve() for j in jobs}
+    for hydra in sweep_dir.rglob(".hydra"):
+        job_dir = hydra.parent
+        if job_dir.resolve() in have or job_dir == sweep_dir and jobs:
+            continue
+        rel = job_dir.relative_to(sweep_dir)
+        overrides = _overrides_of(hydra / "overrides.yaml")
+        warnings.append(f"{job_dir}: no result.json; listed with status 'missing'")
+        result = {"status": "missing", "reason": "no result.json", "overrides": overrides}
+        jobs.append(Job(str(rel) if rel.parts else ".", job_dir, result))
+    jobs.sort(key=lambda j: _sort_key(j.path.relative_to(sweep_dir)))
     return jobs, warnings
+
+
+def _overrides_of(path: Path) -> list[str]:
+    try:
+        import yaml
+
+        return [str(o) for o in yaml.safe_load(path.read_text()) or []]
+    except Exception:  # unreadable: the job is still listed
+        return []
 
 
 def common_overrides(jobs: Sequence[Job]) -> list[str]:
@@ -197,6 +219,9 @@ class MethodStats:
     wall_time_s: float
     #: tasks whose start and goal no chain of shared features joins (not in ``success``)
     unconnected: int = 0
+    #: jobs that did not run their task to an end: interrupted, killed, an error of the run
+    #: itself (not in ``success``)
+    not_run: int = 0
     #: geometric mean of iterations / the baseline's, over the tasks both converged on
     ratio: Interval | None = None
     statuses: dict[str, int] = field(default_factory=dict)
@@ -210,6 +235,7 @@ class MethodStats:
             "converged": self.converged,
             "errors": self.errors,
             "unconnected": self.unconnected,
+            "not_run": self.not_run,
             "success_rate": self.success.value,
             "success_ci_low": self.success.low,
             "success_ci_high": self.success.high,
@@ -260,13 +286,28 @@ def _label(strategy: str, rest: tuple[str, ...], common: set[str]) -> str:
     return " ".join([strategy, *varying])
 
 
+#: statuses of jobs that did not run their task to an end: never a failed task
+NOT_RUN = frozenset({"interrupted", "missing", "running", "unreadable"})
+
+
+def counts(job: Job) -> bool:
+    """Whether a job is a task a method succeeded or failed on: not one that never ran to an
+    end (interrupted, killed, unreadable), nor an error of the run itself (a bad input, a bug)
+    unless it is a goal the estimator cut off that a chain of shared features reaches
+    (``goal_connected``)."""
+    if job.status in NOT_RUN:
+        return False
+    if job.status == "error":
+        return job.result.get("goal_connected") is True
+    return True
+
+
 def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
     """One :class:`MethodStats` per method, in order of first appearance."""
     common = set(common_overrides(jobs))
     groups: dict[tuple, list[Job]] = {}
     for job in jobs:
-        if job.status != "unreadable":
-            groups.setdefault(job.method, []).append(job)
+        groups.setdefault(job.method, []).append(job)
 
     def converged_by_task(group: list[Job]) -> dict[tuple, int]:
         out: dict[tuple, int] = {}
@@ -290,7 +331,8 @@ def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
                 mine[t] / theirs[t] for t in mine if t in theirs and theirs[t] > 0 and mine[t] > 0
             ]
             ratio = ratio_interval(ratios) if ratios else Interval(math.nan, n=0)
-        apart = sum(j.result.get("goal_connected") is False for j in group)
+        apart = sum(not counts(j) for j in group)
+        unconnected = sum(j.result.get("goal_connected") is False for j in group)
         out.append(
             MethodStats(
                 label=_label(strategy, rest, common),
@@ -299,7 +341,8 @@ def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
                 tasks=len(group),
                 converged=len(its),
                 errors=statuses.get("error", 0),
-                unconnected=apart,
+                unconnected=unconnected,
+                not_run=apart - unconnected,
                 success=rate_interval(len(its), len(group) - apart),
                 iterations=mean_interval(its),
                 median_iterations=float(np.median(its)) if its else math.nan,
@@ -411,22 +454,24 @@ def markdown(
         lines += ["", "## Per strategy", ""]
         lines.append(
             "Success: converged / tasks, without those whose start and goal no chain of "
-            "shared features joins (unconnected; 95% Wilson interval). Iterations: mean over the "
-            "converged tasks (95% t-interval). Ratio: geometric mean of iterations / static's "
-            "on the tasks both converged on (95% t-interval of the mean log-ratio)."
+            "shared features joins (unconnected) and those that did not run to an end "
+            "(interrupted, killed, errors of the run; 95% Wilson interval). Iterations: mean "
+            "over the converged tasks (95% t-interval). Ratio: geometric mean of iterations / "
+            "static's on the tasks both converged on (95% t-interval of the mean log-ratio)."
         )
         lines.append("")
         lines.append(
             "| method | tasks | converged | success | iterations | median | ratio vs static "
-            "(pairs) | errors | unconnected |"
+            "(pairs) | errors | unconnected | not run |"
         )
-        lines.append("| --- | ---: | ---: | --- | --- | ---: | --- | ---: | ---: |")
+        lines.append("| --- | ---: | ---: | --- | --- | ---: | --- | ---: | ---: | ---: |")
         for m in methods:
             ratio = "–" if m.ratio is None else f"{_ci(m.ratio, 2)} ({m.ratio.n})"
             lines.append(
                 f"| `{_md_escape(m.label)}` | {m.tasks} | {m.converged} "
                 f"| {_ci(m.success, 0, True)} | {_ci(m.iterations)} "
-                f"| {_fmt(m.median_iterations, 1)} | {ratio} | {m.errors} | {m.unconnected} |"
+                f"| {_fmt(m.median_iterations, 1)} | {ratio} | {m.errors} | {m.unconnected} "
+                f"| {m.not_run} |"
             )
     if figures:
         lines += ["", "## Figures", ""]

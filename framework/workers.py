@@ -76,4 +76,15 @@ def parallel_map(
     jobs = Parallel(n_jobs=workers, return_as="generator")(
         delayed(_call)(cfg, fn, item) for item in items
     )
-    return list(tqdm(jobs, total=len(items), desc=desc, disable=not show))
+    try:
+        return list(tqdm(jobs, total=len(items), desc=desc, disable=not show))
+    except BaseException:  # an interrupt (or a failed item): no worker goes on writing
+        stop_workers()
+        raise
+
+
+def stop_workers() -> None:
+    """Kill joblib's worker processes (they would otherwise finish their items, orphaned)."""
+    from joblib.externals.loky import get_reusable_executor
+
+    get_reusable_executor().shutdown(wait=False, kill_workers=True)

@@ -1,0 +1,37 @@
+"""Termination signals as interrupts: SIGTERM and SIGHUP (what ``timeout``, docker, CI and
+Slurm's time limit send) end a run the way Ctrl-C does.
+
+Inside :func:`interrupts_on_termination` both raise :class:`KeyboardInterrupt` in the main
+thread, so the same code that handles Ctrl-C closes the run: the servo loop stops, worker
+processes are shut down, ``result.json`` says ``interrupted``, the recording is completed and
+the process exits with code 130.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+SIGNALS = tuple(s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
+
+
+def _raise(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+
+@contextmanager
+def interrupts_on_termination() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise :class:`KeyboardInterrupt` while the block runs (in the main
+    thread only: elsewhere signals cannot be handled)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, _raise) for s in SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)

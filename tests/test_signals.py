@@ -1,0 +1,87 @@
+"""Signals end a run as an interruption: result.json written, the recording completed, exit 130;
+a killed run leaves no earlier result looking current (the bad-input review's cases 93-102)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SLOW = ["+experiment=sphere_local", "controller.gain=0.02", "stop.max_iterations=100000"]
+
+
+def start_run(cache_dir: Path, run_dir: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "framework", "run", *SLOW, f"cache_dir={cache_dir}",
+         f"hydra.run.dir={run_dir}", *extra],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
+def wait_servoing(proc: subprocess.Popen, run_dir: Path, timeout: float = 120.0) -> None:
+    """Until the run's recording exists (the servo loop has started), and a little more."""
+    t0 = time.time()
+    while not (run_dir / "run.rrd").exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() - t0 < timeout, "the run did not start servoing"
+        time.sleep(0.2)
+    time.sleep(2.0)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_while_servoing_ends_the_run_as_interrupted(cache_dir, tmp_path, signum):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    # an earlier run's result in the same directory must not survive as this run's
+    (run_dir / "result.json").write_text(json.dumps({"status": "converged", "iterations": 7}))
+    proc = start_run(cache_dir, run_dir)
+    wait_servoing(proc, run_dir)
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    result = json.loads((run_dir / "result.json").read_text())
+    assert result["status"] == "interrupted" and result["iterations"] > 0
+    verify = subprocess.run(
+        [str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(run_dir / "run.rrd")],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert verify.returncode == 0, verify.stderr
+
+
+def test_a_killed_run_leaves_its_directory_marked_running(cache_dir, tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "result.json").write_text(json.dumps({"status": "converged", "iterations": 7}))
+    proc = start_run(cache_dir, run_dir, "recording.enabled=true")
+    wait_servoing(proc, run_dir)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=30)
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "running"
+
+
+def test_the_report_lists_a_job_without_result_as_missing(tmp_path):
+    from framework.summary import find_jobs, method_statistics
+
+    sweep = tmp_path / "sweep"
+    for num, status in ((0, "converged"), (1, None)):
+        job = sweep / str(num)
+        (job / ".hydra").mkdir(parents=True)
+        (job / ".hydra" / "overrides.yaml").write_text(f"- strategy=static\n- seed={num}\n")
+        if status:
+            result = {"status": status, "strategy": "static", "iterations": 10,
+                      "overrides": ["strategy=static", f"seed={num}"]}  # fmt: skip
+            (job / "result.json").write_text(json.dumps(result))
+    jobs, warnings = find_jobs(sweep)
+    assert [(j.name, j.status) for j in jobs] == [("0", "converged"), ("1", "missing")]
+    assert any("no result.json" in w for w in warnings)
+    (stats,) = method_statistics(jobs)
+    # the killed job is no failed task: one task, converged
+    assert (stats.tasks, stats.converged, stats.success.n, stats.not_run) == (2, 1, 1, 1)
