@@ -16,6 +16,10 @@ class PluginNotFound(UserError):
     """A config names a plugin that no registered plugin provides."""
 
 
+class PluginError(UserError):
+    """A plugin that cannot be used: its hook failed, or it registers something malformed."""
+
+
 class UnreachableGoal(ConfigError):
     """The view graph leads nowhere near the goal. ``connected``: whether the start and the
     goal are joined by a chain of views sharing the graph's floor of features (when not, the

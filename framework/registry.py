@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import importlib.metadata
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -19,8 +20,9 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from framework import hookspecs
-from framework.errors import ConfigError, PluginNotFound
+from framework.errors import ConfigError, PluginError, PluginNotFound, UserError
 
+log = logging.getLogger(__name__)
 KINDS = ("simulator", "extractor", "controller", "estimator", "strategy")
 PLURAL = {
     "simulator": "simulators",
@@ -53,13 +55,24 @@ class PluginSpec:
 class Registry:
     """Registered parts by kind and name, built from a pluggy plugin manager."""
 
-    def __init__(self, pm: pluggy.PluginManager):
+    def __init__(self, pm: pluggy.PluginManager, broken: dict[str, str] | None = None):
         self.pm = pm
+        #: installed plugins that failed to import: name -> why (they are left out; a config
+        #: that names what they would have registered says so)
+        self.broken = dict(broken or {})
         self._specs: dict[str, dict[str, PluginSpec]] = {k: {} for k in KINDS}
         for kind, hook_name in _HOOKS.items():
             for impl in getattr(pm.hook, hook_name).get_hookimpls():
                 source = _source(impl.plugin, _DISTS.get(id(impl.plugin)))
-                impl.function(register=self._registrar(kind, source))
+                try:
+                    impl.function(register=self._registrar(kind, source))
+                except UserError:
+                    raise
+                except Exception as exc:  # a plugin's bug, named as one line
+                    raise PluginError(
+                        f"plugin {source}: its {hook_name} hook failed "
+                        f"({type(exc).__name__}: {exc})"
+                    ) from None
 
     def _registrar(self, kind: str, source: str) -> Callable[..., None]:
         def register(
@@ -69,7 +82,10 @@ class Registry:
                 other = self._specs[kind][name].source
                 raise PluginNotFound(f"{kind} '{name}' is registered twice ({other}; {source})")
             if config is not None and not dataclasses.is_dataclass(config):
-                raise TypeError(f"{kind} '{name}': config must be a dataclass type")
+                raise PluginError(
+                    f"plugin {source}: {kind} '{name}' registers a config that is not a "
+                    "dataclass type"
+                )
             doc = description or ((factory.__doc__ or "").strip().splitlines() or [""])[0]
             self._specs[kind][name] = PluginSpec(kind, name, factory, config, source, doc)
 
@@ -86,8 +102,11 @@ class Registry:
             return self._specs[kind][name]
         except KeyError:
             available = ", ".join(self.names(kind)) or "none"
+            broken = "".join(
+                f"; plugin '{b}' failed to import ({why})" for b, why in self.broken.items()
+            )
             raise PluginNotFound(
-                f"unknown {kind} '{name}'; available {PLURAL[kind]}: {available}"
+                f"unknown {kind} '{name}'; available {PLURAL[kind]}: {available}{broken}"
             ) from None
 
     def settings(self, kind: str, group: DictConfig | dict) -> tuple[PluginSpec, Any]:
@@ -146,13 +165,15 @@ def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> 
     return f"{kind}.{key}: {msg} (allowed keys: {fields})"
 
 
-def plugin_manager(extra: list[object] | None = None) -> pluggy.PluginManager:
+def plugin_manager(
+    extra: list[object] | None = None, broken: dict[str, str] | None = None
+) -> pluggy.PluginManager:
     """A plugin manager with the hook specs, every entry-point plugin (the in-tree plugins are
     entry points of this project's own package, ``pyproject.toml``) and ``extra`` plugin
     objects (for tests and embedding).
 
-    A plugin that fails to import is a :class:`PluginNotFound` naming it and its package, not
-    a traceback from deep inside the loader.
+    An installed plugin that fails to import is left out with one warning, and recorded in
+    ``broken`` (name -> why): one broken package must not stop the runs that never use it.
     """
     pm = pluggy.PluginManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
@@ -163,14 +184,17 @@ def plugin_manager(extra: list[object] | None = None) -> pluggy.PluginManager:
             plugin = ep.load()
         except Exception as exc:
             dist = ep.dist.name if ep.dist else "unknown package"
-            raise PluginNotFound(
-                f"plugin '{ep.name}' ({ep.value}, from {dist}) failed to import: {exc}"
-            ) from None
+            why = f"{ep.value}, from {dist}: {type(exc).__name__}: {exc}"
+            log.warning("plugin '%s' failed to import and is left out (%s)", ep.name, why)
+            if broken is not None:
+                broken[ep.name] = why
+            continue
         pm.register(plugin, name=ep.name)
         if ep.dist is not None:
             _DISTS[id(plugin)] = f"{ep.dist.name} {ep.dist.version}"
     for plugin in extra or []:
         pm.register(plugin)
+    pm.check_pending()  # a misspelt hook (e.g. register_strategy) is an error, not ignored
     return pm
 
 
@@ -195,6 +219,13 @@ def load_registry(modules: list[str] | tuple[str, ...] = ()) -> Registry:
     for name in modules:
         try:
             extra.append(importlib.import_module(name))
-        except ImportError as exc:
-            raise ConfigError(f"plugins: cannot import plugin module '{name}' ({exc})") from None
-    return Registry(plugin_manager(extra))
+        except Exception as exc:  # missing, a syntax error, or raising on import
+            raise ConfigError(
+                f"plugins: cannot import plugin module '{name}' ({type(exc).__name__}: {exc})"
+            ) from None
+    broken: dict[str, str] = {}
+    try:
+        pm = plugin_manager(extra, broken)
+    except pluggy.PluginValidationError as exc:
+        raise PluginError(f"plugins: {exc}") from None
+    return Registry(pm, broken)

@@ -98,3 +98,63 @@ def test_the_readme_plugin_example_registers_and_validates(monkeypatch):
     strategy = registry.create("strategy", {"name": "mine", "patience": 3})
     assert strategy.cfg.patience == 3
     assert strategy.start(SimpleNamespace(goal="goal")) == "goal"
+
+
+PLUGIN_FAULTS = {
+    "plug_raises": ('raise RuntimeError("broken on purpose")\n', "RuntimeError: broken on purpose"),
+    "plug_syntax": ("def f(:\n    pass\n", "SyntaxError: invalid syntax"),
+    "plug_hookraises": (
+        "from framework import hookimpl\n\n@hookimpl\ndef register_strategies(register):\n"
+        "    raise ValueError('registration blew up')\n",
+        "its register_strategies hook failed (ValueError: registration blew up)",
+    ),
+    "plug_misspelt": (
+        "from framework import hookimpl\n\n@hookimpl\ndef register_strategy(register):\n    pass\n",
+        "unknown hook 'register_strategy'",
+    ),
+    "plug_badconfig": (
+        "from framework import hookimpl\n\n@hookimpl\ndef register_strategies(register):\n"
+        "    register('mine', object, config=dict)\n",
+        "registers a config that is not a dataclass type",
+    ),
+}
+
+
+@pytest.mark.parametrize("module", sorted(PLUGIN_FAULTS))
+def test_a_faulty_plugin_module_is_one_line(tmp_path, monkeypatch, module):
+    from framework.errors import UserError
+    from framework.registry import load_registry
+
+    source, message = PLUGIN_FAULTS[module]
+    (tmp_path / f"{module}.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(UserError) as err:
+        load_registry([module])
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_broken_installed_plugin_is_left_out_and_named_when_needed(monkeypatch, caplog):
+    import importlib.metadata
+
+    from framework.errors import PluginNotFound
+    from framework.registry import load_registry
+
+    real = importlib.metadata.entry_points
+
+    class Broken:
+        name, value, dist = "bad", "no_such_module_xyz", None
+
+        def load(self):
+            raise RuntimeError("broken on purpose")
+
+    def entry_points(**kwargs):
+        return [*real(**kwargs), Broken()]
+
+    monkeypatch.setattr(importlib.metadata, "entry_points", entry_points)
+    with caplog.at_level("WARNING", logger="framework.registry"):
+        registry = load_registry()
+    # every other plugin works: a run that does not need the broken one is not stopped
+    assert "cost_optimal" in registry.names("strategy")
+    assert any("plugin 'bad' failed to import" in r.getMessage() for r in caplog.records)
+    with pytest.raises(PluginNotFound, match="plugin 'bad' failed to import"):
+        registry.get("strategy", "what_bad_would_register")
