@@ -11,13 +11,14 @@ and one over the scene's own task (the paper's: pole to pole, upper left to lowe
 ``job=scene`` run first builds what the sweeps share (views, training runs, network, graph) and
 draws the scene's ``views.png``. Then ``OUT/statistics.csv`` has one row per scene, task set
 and strategy: success with its Wilson 95 % interval (a pair no chain of views sharing the
-graph's floor of features joins is counted apart, every other failure counts), mean
-iterations with a t-interval, and the paired ratio of iterations against static over the
-pairs both converged on (geometric mean, t-interval of the mean log-ratio);
+graph's floor of features joins, and a job that did not run to an end, are counted apart),
+mean iterations with a t-interval, and the paired ratio of iterations against static over
+the pairs both converged on (geometric mean, t-interval of the mean log-ratio);
 ``OUT/statistics.png`` draws the success rates and ratios per scene.
 
     .venv/bin/python benchmarks/navigation.py                     # every scene, ~40 min
     .venv/bin/python benchmarks/navigation.py --scenes sphere --pairs 10
+    .venv/bin/python benchmarks/navigation.py --report-only   # statistics of the last runs
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ COLUMNS = (
     "tasks",
     "converged",
     "unconnected",
+    "not_run",
     "success_rate",
     "success_ci_low",
     "success_ci_high",
@@ -108,6 +110,7 @@ def rows_of(scene: str, kind: str, sweep_dir: Path) -> list[dict]:
                 "tasks_kind": kind,
                 **{k: r[k] for k in r if k in COLUMNS},
                 "unconnected": m.unconnected,
+                "not_run": m.not_run,
                 "recoveries_mean": sum(recoveries) / max(len(recoveries), 1),
                 "statuses": " ".join(f"{s}:{n}" for s, n in sorted(m.statuses.items())),
             }
@@ -176,6 +179,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
     ap.add_argument("--no-task", action="store_true", help="skip each scene's own task")
     ap.add_argument("--jobs", type=int, default=2, help="joblib processes")
+    ap.add_argument(
+        "--report-only", action="store_true", help="only rebuild the statistics from OUT's sweeps"
+    )
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
     args = ap.parse_args(argv)
     scenes = [s for s in args.scenes.split(",") if s]
@@ -194,6 +200,11 @@ def main(argv: list[str] | None = None) -> int:
         started = time.time()
         k = args.pairs or SCENES.get(scene, 20)
         base = out / scene
+        if args.report_only:
+            rows += rows_of(scene, "pairs", base / "pairs")
+            if not args.no_task and (base / "task").is_dir():
+                rows += rows_of(scene, "task", base / "task")
+            continue
         base.mkdir(parents=True, exist_ok=True)
         # what every job shares, built once (in parallel workers) before the sweeps
         code = framework(
