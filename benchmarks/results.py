@@ -357,6 +357,65 @@ SECTIONS = {
 REUSE = False
 
 
+README = ROOT / "README.md"
+GLANCE = ("<!-- glance: written by benchmarks/results.py -->", "<!-- /glance -->")
+
+
+def glance() -> list[str]:
+    """The README's table: random pairs and the paper's task per scene and strategy."""
+    stats = OUT / "navigation" / "statistics.csv"
+    if not stats.is_file():
+        return []
+    with open(stats) as fh:
+        found = list(csv.DictReader(fh))
+    scenes = list(dict.fromkeys(r["scene"] for r in found))
+    out = [
+        "| scene | " + " | ".join(f"`{s}`: pairs converged, task" for s in STRATEGIES) + " |",
+        "| --- | " + " | ".join("---" for _ in STRATEGIES) + " |",
+    ]
+    for scene in scenes:
+        cells = []
+        for strategy in STRATEGIES:
+            pairs = next(
+                (r for r in found if (r["scene"], r["tasks_kind"], r["strategy"])
+                 == (scene, "pairs", strategy)), None,
+            )  # fmt: skip
+            task = next(
+                (r for r in found if (r["scene"], r["tasks_kind"], r["strategy"])
+                 == (scene, "task", strategy)), None,
+            )  # fmt: skip
+            cell = ""
+            if pairs:
+                n = int(pairs["tasks"]) - int(pairs["unconnected"]) - int(pairs.get("not_run") or 0)
+                cell = f"{pairs['converged']}/{n} ({float(pairs['success_ci_low']):.2f}-"
+                cell += f"{float(pairs['success_ci_high']):.2f})"
+            if task:
+                done = task["converged"] == task["tasks"]
+                its = f" in {float(task['iterations_mean']):.0f}" if done else ""
+                cell += f", {'converged' if done else task['statuses']}{its}"
+            cells.append(cell)
+        out.append(f"| `{scene}` | " + " | ".join(cells) + " |")
+    return [
+        *out,
+        "",
+        "Random start/goal pairs (95% Wilson interval) and the scene's own task (pole to pole;",
+        "upper left to lower right) with the default controller; more in",
+        "[docs/results.md](docs/results.md#navigation-over-scenes-random-startgoal-pairs).",
+    ]
+
+
+def write_glance() -> None:
+    lines = glance()
+    text = README.read_text()
+    start, end = GLANCE
+    if not lines or start not in text or end not in text:
+        return
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    README.write_text(head + start + "\n" + "\n".join(lines) + "\n" + end + tail)
+    print(f"wrote the table of {README}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default=",".join(SECTIONS), help="sections, comma-separated")
@@ -395,6 +454,7 @@ def main() -> int:
     tmp.write_text("\n".join(body))
     tmp.replace(PAGE)
     print(f"wrote {PAGE}")
+    write_glance()
     return 0
 
 
