@@ -8,10 +8,11 @@ Recovery makes the run survive such a transition, whatever the strategy:
 * **When.** The run is *losing* its current view when the matches with it fall below
   ``below`` and below ``fraction`` of the most it had there (a view chosen on few matches is
   not losing while it keeps them), when they fall below the stop rule's ``lost_below``, when
-  the stop rule's divergence test fires, or when it has *stalled*: ``stall`` cycles at a view
-  that is not the goal (a law that holds the camera near the view but never within the stop
-  rule's tolerances, or a view the strategy finds no way on from: arrived there, it is a dead
-  end, and the transition that led there is marked failed).
+  the stop rule's divergence test fires, or when it has *stalled*: ``stall`` cycles without
+  progress (no view the route had not visited yet) and not at the goal: a law that holds the
+  camera near a view but never within the stop rule's tolerances, a view the strategy finds no
+  way on from (a dead end: the transition that led there is marked failed), or a strategy
+  going back and forth between two views.
 * **Where to.** Back to the most recent view of the run's route that still shares
   ``min_matches`` features with the current image; when none does, the view (of all) sharing
   the most, if it shares enough to servo on (the candidates' least, n_min).
@@ -48,7 +49,8 @@ class RecoveryRule:
     fraction: float = 0.5
     #: a view of the route to go back to must share this many features with the image
     min_matches: int = 12
-    #: stalled: this many cycles at one view that is not the goal (0: never)
+    #: stalled: this many cycles without a view the route had not visited, not at the goal
+    #: (0: never)
     stall: int = 200
 
     def check(self) -> None:
@@ -102,7 +104,7 @@ class Recovery:
 
     def cause(self, matches: int, lost: bool, diverged: bool, cycles: int = 0) -> str | None:
         """``losing``, ``lost``, ``diverged`` or ``stalled`` when the transition fails this
-        cycle, its ``cycles``-th at the view."""
+        cycle, ``cycles`` after the run's last progress."""
         self.peak = max(self.peak, matches)
         if lost:
             return "lost"

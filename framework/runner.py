@@ -114,6 +114,10 @@ class Servo:
         # the current transition: the view it started from ("" at the start or after a
         # recovery: no edge of the graph), the iteration it began, whether it has settled
         origin, began, arrived = "", 0, False
+        # the last progress: the start, a view the route had not visited, a recovery; a run
+        # that makes none for navigation.recovery.stall cycles (at one view, or going back
+        # and forth between views it has seen) has stalled
+        progress = 0
         info.extras["initial_view"] = current
         self._emit("on_run_start", run=info)
         cycles = range(1, stop.max_iterations + 1) if status != "lost" else range(0)
@@ -156,7 +160,7 @@ class Servo:
                     chosen = self.strategy.select(seen)
                     self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
                     self._emit("on_step", run=info, step=record)
-                here = iteration - began if current != info.goal else 0
+                here = iteration - progress if current != info.goal else 0
                 cause = recovery.cause(len(matched), cycle.lost, monitor.diverged, here)
                 if cause is not None:
                     back = None
@@ -179,6 +183,7 @@ class Servo:
                     self.strategy.recovered(event.to)
                     self._emit("on_recovery", run=info, iteration=iteration, event=event.as_dict())
                     current, origin, began, arrived = event.to, "", iteration, False
+                    progress = iteration
                     monitor.reset()
                     recovery.switched()
                     sequence.append(current)
@@ -195,6 +200,8 @@ class Servo:
                         raise KeyError(f"strategy chose unknown view '{chosen}'")
                     self._emit("on_switch", run=info, step=record, previous=current, chosen=chosen)
                     origin, began, arrived = current, iteration, False
+                    if chosen not in sequence:
+                        progress = iteration
                     current = chosen
                     monitor.reset()
                     recovery.switched()
@@ -238,7 +245,8 @@ class Servo:
         )
         if cause == "stalled":
             return "timeout", (
-                f"{self.navigation.recovery.stall} cycles at view {current} without a way on{spent}"
+                f"{self.navigation.recovery.stall} cycles without progress, at view {current}"
+                f"{spent}"
             )
         if cause == "diverged":
             return "diverged", (

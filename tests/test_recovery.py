@@ -294,3 +294,35 @@ def test_a_dead_end_is_left_after_the_stall_budget():
     assert result["status"] == "converged", result["reason"]
     assert [(e["failed"], e["cause"]) for e in result["recoveries"]] == [("a", "stalled")]
     assert result["view_sequence"][-2:] == ["b", "g"]
+
+
+def test_going_back_and_forth_between_two_views_is_a_stall():
+    """A strategy flipping between s and a (a limit cycle no hysteresis stopped) makes no
+    progress: after ``stall`` cycles without a new view the run recovers, and the flip is
+    marked failed."""
+    from framework.strategy import Strategy
+
+    class FlipFlop(Strategy):
+        def start(self, nav):
+            self.nav, self.calm = nav, False
+            return "s"
+
+        def select(self, obs):
+            if self.calm:  # after a recovery: the plan
+                path = self.nav.graph.path(obs.current_view)
+                return path[1] if obs.settled and len(path) > 1 else obs.current_view
+            if obs.iteration % 5:
+                return obs.current_view
+            return "a" if obs.current_view == "s" else "s"
+
+        def recovered(self, view):
+            self.calm = True
+
+    scene = diamond()
+    navigation = NavigationConfig(recovery=RecoveryRule(stall=40))
+    result = navigate(scene, FlipFlop(), lambda v, k: 40, lambda v, k: FAR, navigation)
+    event = result["recoveries"][0]
+    # the last new view (a) came at iteration 5: forty cycles later the run has stalled
+    assert event["cause"] == "stalled" and event["iteration"] == 45
+    flips = result["view_sequence"][: result["view_sequence"].index(event["to"], 2)]
+    assert len(flips) > 5  # it flipped until then
