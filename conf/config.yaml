@@ -6,6 +6,7 @@ defaults:
   - strategy: fixed
   - estimator: mlp
   - controller: epipolar
+  - perturbation: none
   - task: perturbed
   - _self_
 

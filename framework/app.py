@@ -23,6 +23,7 @@ from framework.cache import Cache, atomic_write, atomic_write_json
 from framework.errors import ConfigError, UnreachableGoal, UserError
 from framework.geometry import random_perturbation
 from framework.graph import ViewGraph
+from framework.perturbation import run_seed
 from framework.planning import build_estimator, build_graph, check_reachable
 from framework.registry import Registry, load_registry
 from framework.rig import Rig
@@ -81,9 +82,12 @@ def execute(
             ("controller", cfg.controller),
             ("strategy", cfg.strategy),
             ("estimator", cfg.estimator),
+            ("perturbation", cfg.perturbation),
         ):
             registry.settings(kind, group)
             header[kind] = group["name"]
+        if cfg.perturbation["name"] != "none":  # what the live camera's images went through
+            header["perturbation"] = dict(cfg.perturbation)
         if cfg.job in ("servo", "scene"):
             result = _run(cfg, registry, output_dir, header)
         elif cfg.job == "cost_study":
@@ -233,7 +237,14 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             header["recording_id"] = recorder.recording_id  # in result.json, also on failure
             pm.register(recorder)
         try:
-            servo = Servo(rig.loop, strategy, rig.stop, hook=pm.hook, navigation=cfg.navigation)
+            servo = Servo(
+                rig.live or rig.loop,
+                strategy,
+                rig.stop,
+                hook=pm.hook,
+                navigation=cfg.navigation,
+                seed=run_seed(cfg.seed, cfg.task.pair),
+            )
             result = servo.run(info, nav)
         finally:
             pm.unregister(tracer)

@@ -12,6 +12,7 @@ Wilson 95 % interval, the median iterations of the arrivals and one row per edge
 
 from __future__ import annotations
 
+import zlib
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -38,7 +39,9 @@ def servo_edge(rig: Rig, job: tuple[str, str, dict[str, str], int]) -> dict[str,
     views = worker_views(paths)
     view = views[target]
     rig.sim.set_pose(views[source].pose)
-    arrival = servo_to(rig.loop, view, rig.stop, budget)
+    # the live camera's loop (perturbed when the config says so), seeded by the edge
+    seed = zlib.crc32(f"{source}>{target}".encode())
+    arrival = servo_to(rig.live or rig.loop, view, rig.stop, budget, seed)
     translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
     return {
         "from": source,

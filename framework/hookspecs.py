@@ -59,6 +59,12 @@ def register_strategies(register: Register) -> None:
 
 
 @hookspec
+def register_perturbations(register: Register) -> None:
+    """Register :class:`framework.perturbation.Perturbation` factories (what the live camera
+    does to its images)."""
+
+
+@hookspec
 def on_run_start(run: RunInfo) -> None:
     """A run has its reference views taught and is about to take its first step."""
 

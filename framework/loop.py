@@ -19,6 +19,7 @@ from framework.controller import Command, Controller
 from framework.extractor import Extractor
 from framework.matching import Matcher
 from framework.moments import feature_error
+from framework.perturbation import Perturbation
 from framework.simulator import Simulator
 from framework.stop import Monitor, StopRule
 from framework.types import Features, Frame, MatchedSet, ReferenceView
@@ -54,16 +55,35 @@ class Loop:
         controller: Controller,
         max_points: int = 200,
         least_matches: int = 3,
+        perturbation: Perturbation | None = None,
     ):
         self.sim, self.extractor, self.matcher = sim, extractor, matcher
         self.controller = controller
         self.max_points = max_points
         self.least_matches = max(int(least_matches), 3)
+        #: what the camera does to each rendered frame (None: nothing; the live loop's)
+        self.perturbation = perturbation
         self._target: str | None = None
+        self._last: Frame | None = None
 
-    def begin(self) -> None:
-        """A new transition starts (from a restored or a new state): reset the controller."""
+    def begin(self, seed: int | None = None) -> None:
+        """A new transition starts (from a restored or a new state): reset the controller (and
+        draw the perturbations from ``seed``)."""
         self._target = None
+        self._last = None
+        if self.perturbation is not None and seed is not None:
+            self.perturbation.reset(seed)
+
+    def camera(self) -> Frame:
+        """The rendered frame, as the (perturbed) camera delivers it."""
+        frame = self.sim.render()
+        if self.perturbation is None:
+            return frame
+        delivered = self.perturbation.apply(frame)
+        if delivered is None:  # dropped: the last frame again (the first is never dropped)
+            delivered = self._last if self._last is not None else frame
+        self._last = delivered
+        return delivered
 
     def observe(self, view: ReferenceView) -> Cycle:
         """Render, extract, match against ``view`` and compute this cycle's command."""
@@ -71,7 +91,7 @@ class Loop:
             self.controller.reset()
             self._target = view.id
         t0 = time.perf_counter()
-        frame = self.sim.render()
+        frame = self.camera()
         t1 = time.perf_counter()
         features = self.extractor.detect(frame)
         t2 = time.perf_counter()
@@ -108,12 +128,15 @@ class Arrival:
     phases: list[str]
 
 
-def servo_to(loop: Loop, view: ReferenceView, rule: StopRule, budget: int) -> Arrival:
+def servo_to(
+    loop: Loop, view: ReferenceView, rule: StopRule, budget: int, seed: int | None = None
+) -> Arrival:
     """Servo from the simulator's current state to ``view`` under the stop rule
     (:class:`framework.stop.Monitor`: settled, diverged; lost below the loop's least matches)
-    within ``budget`` cycles. The navigation run applies the same rule at every view it
-    servoes to, with a strategy choosing the view (:mod:`framework.runner`)."""
-    loop.begin()
+    within ``budget`` cycles (a perturbed loop's perturbations drawn from ``seed``). The
+    navigation run applies the same rule at every view it servoes to, with a strategy choosing
+    the view (:mod:`framework.runner`)."""
+    loop.begin(seed)
     monitor = Monitor(rule, loop.sim.working_distance)
     matches: list[int] = []
     phases: list[str] = []

@@ -23,13 +23,14 @@ from framework import hookspecs
 from framework.errors import ConfigError, PluginError, PluginNotFound, UserError
 
 log = logging.getLogger(__name__)
-KINDS = ("simulator", "extractor", "controller", "estimator", "strategy")
+KINDS = ("simulator", "extractor", "controller", "estimator", "strategy", "perturbation")
 PLURAL = {
     "simulator": "simulators",
     "extractor": "extractors",
     "controller": "controllers",
     "estimator": "estimators",
     "strategy": "strategies",
+    "perturbation": "perturbations",
 }
 _HOOKS = {
     "simulator": "register_simulators",
@@ -37,6 +38,7 @@ _HOOKS = {
     "controller": "register_controllers",
     "estimator": "register_estimators",
     "strategy": "register_strategies",
+    "perturbation": "register_perturbations",
 }
 
 

@@ -31,10 +31,14 @@ class Rig:
     matcher: Matcher
     controller: Controller
     stop: StopRule
-    #: the one control cycle every servo loop steps through
+    #: the one control cycle every servo loop steps through, on clean images (teach-in,
+    #: training runs, the oracle)
     loop: Loop
     #: the controller's name and validated settings (:meth:`controller_key`)
     controller_settings: dict[str, Any] = field(default_factory=dict)
+    #: the same cycle on the live camera's images, perturbed as ``cfg.perturbation`` says
+    #: (navigation runs, the edge study)
+    live: Loop | None = None
 
     @classmethod
     def build(cls, cfg: Config, registry: Registry | None = None) -> Rig:
@@ -49,15 +53,20 @@ class Rig:
             controller = spec.factory(
                 settings, working_distance=sim.working_distance, intrinsics=sim.intrinsics
             )
+            perturbation = registry.create("perturbation", cfg.perturbation)
         except BaseException:
             sim.close()
             raise
         stop = cfg.stop
         loop = Loop(sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches)
+        live = Loop(
+            sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches,
+            perturbation,
+        )  # fmt: skip
         # the validated settings, defaults filled in: the same law has the same key however
         # its config was written
         key = {"name": spec.name, **(asdict(settings) if settings is not None else {})}
-        return cls(cfg, sim, extractor, matcher, controller, stop, loop, key)
+        return cls(cfg, sim, extractor, matcher, controller, stop, loop, key, live)
 
     @property
     def max_points(self) -> int:

@@ -83,10 +83,13 @@ class Servo:
         stop: StopRule,
         hook: Any = None,
         navigation: NavigationConfig | None = None,
+        seed: int = 0,
     ):
         self.loop, self.strategy, self.stop = loop, strategy, stop
         self.hook = hook
         self.navigation = navigation or NavigationConfig()
+        #: the run's perturbations are drawn from this (a perturbed loop's)
+        self.seed = seed
 
     def _emit(self, name: str, **kwargs: Any) -> None:
         if self.hook is not None:
@@ -96,8 +99,8 @@ class Servo:
         sim, stop, views, loop = self.loop.sim, self.stop, info.views, self.loop
         wd = sim.working_distance
         sim.set_pose(info.start_pose)
-        loop.begin()
-        nav.start_features = loop.extractor.detect(sim.render())
+        loop.begin(self.seed)
+        nav.start_features = loop.extractor.detect(loop.camera())
         timings: dict[str, list[float]] = {s: [] for s in STAGES}
         match_counts: list[int] = []
         phases: dict[str, int] = {}

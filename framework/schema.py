@@ -1,6 +1,7 @@
 """Structured-config schemas: the shape of every config a run accepts.
 
-The plugin groups (``simulator``, ``extractor``, ``controller``, ``strategy``, ``estimator``)
+The plugin groups (``simulator``, ``extractor``, ``controller``, ``strategy``, ``estimator``,
+``perturbation``)
 hold a ``name`` and the plugin's own keys; those are validated against the schema the plugin
 registered (:meth:`framework.registry.Registry.settings`). Everything else is validated here, before
 anything runs: a wrong type or an unknown key is one clear line.
@@ -206,6 +207,8 @@ class Config:
     strategy: dict[str, Any] = field(default_factory=lambda: {"name": "fixed"})
     estimator: dict[str, Any] = field(default_factory=lambda: {"name": "mlp"})
     controller: dict[str, Any] = field(default_factory=lambda: {"name": "epipolar"})
+    #: what the live camera does to its images (framework/perturbation.py)
+    perturbation: dict[str, Any] = field(default_factory=lambda: {"name": "none"})
     stop: StopRule = field(default_factory=StopRule)
     teach: TeachConfig = field(default_factory=TeachConfig)
     moments: MomentsConfig = field(default_factory=MomentsConfig)

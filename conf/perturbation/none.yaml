@@ -1,0 +1,2 @@
+# Every frame as the camera renders it.
+name: none

@@ -1,0 +1,1 @@
+"""Perturbation plugins: ``none`` and ``image``."""
