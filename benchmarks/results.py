@@ -296,6 +296,47 @@ def scenes() -> list[str]:
     ]
 
 
+def robustness() -> list[str]:
+    """Success against image perturbation: benchmarks/robustness.py."""
+    out_dir = OUT / "robustness"
+    stats = out_dir / "robustness.csv"
+    if not (REUSE and stats.is_file()):
+        proc = subprocess.run(
+            [sys.executable, str(ROOT / "benchmarks" / "robustness.py"), "--out", str(out_dir)],
+            cwd=ROOT,
+        )
+        if proc.returncode != 0:
+            raise SystemExit("error: benchmarks/robustness.py failed")
+    with open(stats) as fh:
+        found = list(csv.DictReader(fh))
+    shutil.copyfile(out_dir / "robustness.png", PAGE.parent / "robustness.png")
+    out = [
+        "## Robustness: perturbed camera images",
+        "",
+        "The live camera's images occluded by six random blocks covering 10% x level of the",
+        "image and with Gaussian noise of 5/3 x level grey levels, drawn anew every frame",
+        "(`perturbation=image`); reference views and training runs clean. Converged / tasks",
+        "(Wilson 95% interval).",
+        "",
+        "| level | occluded | noise sigma | measurement | converged | rate (95% CI) |",
+        "| ---: | ---: | ---: | --- | ---: | --- |",
+    ]
+    for r in found:
+        out.append(
+            f"| {float(r['level']):g} | {float(r['occlusion']):.0%} | "
+            f"{float(r['noise_sigma']):.1f} | {r['measurement']} | {r['converged']}/{r['tasks']} "
+            f"| {float(r['rate']):.2f} ({float(r['ci_low']):.2f}-{float(r['ci_high']):.2f}) |"
+        )
+    return [
+        *out,
+        "",
+        "![success against the level of perturbation](robustness.png)",
+        "",
+        "    .venv/bin/python benchmarks/robustness.py    # robustness.csv, robustness.png",
+        "",
+    ]
+
+
 def study() -> list[str]:
     """The estimation study (section III-B): Table II of each scene."""
     out = [
@@ -351,6 +392,7 @@ SECTIONS = {
         ],
     ),
     "scenes": scenes,
+    "robustness": robustness,
     "study": study,
 }
 #: --reuse: read the runs already in runs/results/ instead of running them again
@@ -360,9 +402,7 @@ REUSE = False
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", default=",".join(SECTIONS), help="sections, comma-separated")
-    parser.add_argument(
-        "--reuse", action="store_true", help="read the navigation benchmark's last statistics"
-    )
+    parser.add_argument("--reuse", action="store_true", help="read the benchmarks' last statistics")
     args = parser.parse_args()
     global REUSE
     REUSE = args.reuse

@@ -1,0 +1,143 @@
+"""The robustness benchmark: success against the level of image perturbation.
+
+At each level the live camera's images are occluded by random blocks covering ``0.1 x level``
+of the image and carry Gaussian noise of ``5/3 x level`` grey levels (level 3: 30 % occluded,
+sigma 5), drawn anew every frame (``perturbation=image``, plugins/perturbations/image.py); the
+reference views and the training runs stay clean. Per level, as a user would run them:
+
+* ``sphere_local``, seeds 0-19: servoing to one view from a perturbed start;
+* the edge study of ``sphere`` (60 view-graph edges between neighbours);
+* ``sphere`` pole to pole with ``cost_optimal``.
+
+``OUT/robustness.csv`` has one row per level and measurement (converged / tasks with the
+Wilson 95 % interval); ``OUT/robustness.png`` draws the rates against the level.
+
+    .venv/bin/python benchmarks/robustness.py                 # levels 0-4, about 15 min
+    .venv/bin/python benchmarks/robustness.py --levels 0,3 --seeds 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from framework.cache import atomic_write  # noqa: E402
+from framework.summary import csv_text, find_jobs, rate_interval  # noqa: E402
+
+COLUMNS = ("level", "occlusion", "noise_sigma", "measurement", "converged", "tasks", "rate",
+           "ci_low", "ci_high", "command")  # fmt: skip
+
+
+def perturbation(level: float) -> list[str]:
+    return [
+        "perturbation=image",
+        f"perturbation.occlusion={0.1 * level:.3f}",
+        f"perturbation.noise_sigma={5.0 * level / 3.0:.3f}",
+    ]
+
+
+def run(args: list[str], where: Path, sweep: bool) -> None:
+    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    cmd = [sys.executable, "-m", "framework", "run", *(["-m"] if sweep else []), *args]
+    where.parent.mkdir(parents=True, exist_ok=True)
+    with open(where.with_suffix(".log"), "w") as log:
+        code = subprocess.run(
+            [*cmd, f"{key}={where}"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
+            env={**os.environ, "OPENCV_FOR_THREADS_NUM": "1"}, check=False,
+        ).returncode  # fmt: skip
+    if code != 0:
+        raise SystemExit(f"error: {' '.join(args)} failed (exit {code}); see {where}.log")
+
+
+def row(level: float, what: str, converged: int, tasks: int, args: list[str]) -> dict:
+    iv = rate_interval(converged, tasks)
+    return {
+        "level": level, "occlusion": round(0.1 * level, 3),
+        "noise_sigma": round(5.0 * level / 3.0, 3), "measurement": what,
+        "converged": converged, "tasks": tasks, "rate": iv.value, "ci_low": iv.low,
+        "ci_high": iv.high, "command": "python -m framework run " + " ".join(args),
+    }  # fmt: skip
+
+
+def measure(level: float, out: Path, seeds: int, extra: list[str]) -> list[dict]:
+    p = [*perturbation(level), "recording.enabled=false", *extra]
+    rows = []
+    local = ["+experiment=sphere_local", f"seed=range({seeds})", "hydra/launcher=joblib",
+             "workers=1", "hydra.callbacks.sweep_report.plots=false", *p]  # fmt: skip
+    run(local, out / f"level{level:g}" / "local", sweep=True)
+    jobs, _ = find_jobs(out / f"level{level:g}" / "local")
+    done = sum(j.status == "converged" for j in jobs)
+    rows.append(row(level, "sphere_local", done, len(jobs), ["-m", *local]))
+    edges = ["+experiment=sphere", "job=edge_study", *p]
+    run(edges, out / f"level{level:g}" / "edges", sweep=False)
+    report = json.loads((out / f"level{level:g}" / "edges" / "edge_report.json").read_text())
+    rows.append(row(level, "edge study", report["converged"], report["edges"], edges))
+    pole = ["+experiment=sphere", "strategy=cost_optimal", *p]
+    run(pole, out / f"level{level:g}" / "pole", sweep=False)
+    result = json.loads((out / f"level{level:g}" / "pole" / "result.json").read_text())
+    rows.append(row(level, "pole to pole", int(result["status"] == "converged"), 1, pole))
+    return rows
+
+
+def figure(rows: list[dict], path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 3.8), layout="constrained")
+    ax = fig.subplots()
+    for what, marker in (("sphere_local", "o"), ("edge study", "s"), ("pole to pole", "^")):
+        mine = [r for r in rows if r["measurement"] == what]
+        if not mine:
+            continue
+        x = [r["level"] for r in mine]
+        y = [r["rate"] for r in mine]
+        err = [[r["rate"] - r["ci_low"] for r in mine], [r["ci_high"] - r["rate"] for r in mine]]
+        ax.errorbar(x, y, yerr=err if what != "pole to pole" else None, marker=marker,
+                    capsize=3, label=what)  # fmt: skip
+    levels = sorted({r["level"] for r in rows})
+    ax.set_xticks(levels, [f"{lv:g}\n{10 * lv:.0f}%, {5 * lv / 3:.1f}" for lv in levels],
+                  fontsize=7)  # fmt: skip
+    ax.set_xlabel("level (occluded fraction, noise sigma in grey levels)", fontsize=8)
+    ax.set_ylabel("converged (95% Wilson)", fontsize=8)
+    ax.set_ylim(-0.02, 1.05)
+    ax.legend(fontsize=7)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "robustness")
+    ap.add_argument("--levels", default="0,1,2,3,4")
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
+    args = ap.parse_args(argv)
+    try:
+        levels = [float(v) for v in args.levels.split(",") if v]
+    except ValueError:
+        print(
+            f"error: --levels: '{args.levels}'; allowed: numbers, comma-separated", file=sys.stderr
+        )
+        return 2
+    if not levels or any(not 0 <= lv <= 8 for lv in levels) or args.seeds < 1:
+        print("error: --levels must be in 0..8 and --seeds >= 1", file=sys.stderr)
+        return 2
+    out = args.out.resolve()
+    rows: list[dict] = []
+    for level in levels:
+        rows += measure(level, out, args.seeds, args.extra)
+        print(", ".join(f"{r['measurement']} {r['converged']}/{r['tasks']}" for r in rows[-3:]),
+              f"at level {level:g}", flush=True)  # fmt: skip
+    atomic_write(out / "robustness.csv", lambda tmp: tmp.write_text(csv_text(rows, COLUMNS)))
+    figure(rows, out / "robustness.png")
+    print(f"wrote {out / 'robustness.csv'} and {out / 'robustness.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
