@@ -388,6 +388,12 @@ def _report_interrupted_sweep(sweep_dir: Path, hydra_cfg: Any) -> None:
 
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
+    from framework.overrides import check_groups
+
+    problem = check_groups(CONF_DIR, sys.argv[1:])
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        sys.exit(2)
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode

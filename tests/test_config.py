@@ -131,12 +131,30 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
     assert result["status"] == "error" and expected in result["reason"]
 
 
-def test_cli_unknown_group_option_fails_before_running(cli, tmp_path):
-    proc = cli("run", "simulator=moon", f"hydra.run.dir={tmp_path / 'x'}")
-    assert proc.returncode != 0
-    assert "simulator/moon" in proc.stderr and "globe_pybullet" in proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert not (tmp_path / "x" / "result.json").exists()
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (
+            ["simulator=moon"],
+            "error: simulator: no option 'moon'; allowed: cylinder, globe, globe_pybullet",
+        ),
+        (["+experiment=nope"], "error: experiment: no option 'nope'; allowed: cylinder,"),
+        (
+            ["experiment=sphere_local"],
+            "error: experiment: 'sphere_local' needs a '+': +experiment=sphere_local",
+        ),
+        (
+            ["-m", "controller=epipolar,nope"],
+            "error: controller: no option 'nope'; allowed: epipolar, moments",
+        ),
+    ],
+)
+def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
+    proc = cli("run", *args, f"hydra.run.dir={tmp_path / 'x'}", f"hydra.sweep.dir={tmp_path / 'x'}")
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(expected), proc.stderr
+    assert not (tmp_path / "x").exists()  # nothing ran, nothing was written
 
 
 def test_cli_unknown_verb(cli):

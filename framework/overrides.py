@@ -1,0 +1,60 @@
+"""Command-line overrides checked before Hydra composes them: a config-group option that does
+not exist is one line and exit code 2, as every other bad value (Hydra itself prints several
+lines and exits 1).
+
+Only the choice of an option of a config group is checked here (``simulator=nope``,
+``+experiment=nope``, ``controller=full,nope`` in a sweep, ``experiment=sphere`` without the
+``+`` an experiment needs); the values are validated by the schemas once composed
+(:mod:`framework.schema`).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+#: groups chosen with ``+group=option`` (no default in conf/config.yaml)
+APPENDED = frozenset({"experiment"})
+
+
+def _search_dirs(conf_dir: Path, args: Sequence[str]) -> list[Path]:
+    """conf/ and every ``file://`` directory of a ``hydra.searchpath`` override."""
+    dirs = [conf_dir]
+    for arg in args:
+        if arg.lstrip("+").startswith("hydra.searchpath="):
+            dirs += [Path(p) for p in re.findall(r"file://([^,\]\s'\"]+)", arg)]
+    return dirs
+
+
+def options(group: str, dirs: Sequence[Path]) -> list[str]:
+    """The options of a config group: its YAML files in any of ``dirs``."""
+    found = set()
+    for d in dirs:
+        found |= {p.stem for p in (d / group).glob("*.yaml")}
+    return sorted(found)
+
+
+def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for the first override choosing an option no config group has, or
+    ``None`` when every choice exists."""
+    dirs = _search_dirs(conf_dir, args)
+    for arg in args:
+        if "=" not in arg or arg.startswith("-") or arg.startswith("~"):
+            continue
+        key, value = arg.split("=", 1)
+        group = key.lstrip("+")
+        if group.startswith("hydra") or "." in group or not any((d / group).is_dir() for d in dirs):
+            continue
+        allowed = options(group, dirs)
+        if group in APPENDED and not key.startswith("+"):
+            return (
+                f"{group}: '{value}' needs a '+': +{group}={value} (allowed: {', '.join(allowed)})"
+            )
+        choices = [v for v in re.split(r",(?![^\[(]*[\])])", value) if v]
+        if value.startswith(("range(", "choice(", "glob(")):
+            continue  # a sweep function Hydra expands
+        for choice in choices:
+            if choice not in allowed and choice != "null":
+                return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
+    return None
