@@ -63,14 +63,25 @@ def execute(
     """Run one task and write ``result.json``, ``views.json`` and ``run.rrd`` to
     ``output_dir``. Returns the result."""
     output_dir = Path(output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
     started = time.time()
     header: dict[str, Any] = {"overrides": list(overrides or [])}
-    # the directory says a run is under way: a run killed outright never leaves an earlier
-    # run's result looking like its own
-    atomic_write_json(output_dir / "result.json", _failed(header, "running", "running", started))
-    for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
-        (output_dir / stale).unlink(missing_ok=True)
+    try:
+        output_dir.mkdir(parents=True, exist_ok=True)
+        # the directory says a run is under way: a run killed outright never leaves an
+        # earlier run's result looking like its own
+        marker = _failed(header, "running", "running", started)
+        atomic_write_json(output_dir / "result.json", marker)
+        for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
+            (output_dir / stale).unlink(missing_ok=True)
+    except OSError as exc:
+        raise UserError(
+            f"hydra.run.dir: cannot write the run directory {output_dir} ({exc.strerror}: "
+            f"{exc.filename}); allowed: a writable directory"
+        ) from None
+    if raw is not None and isinstance(raw, DictConfig | dict):
+        cache_dir = Path(str(raw.get("cache_dir", "runs/cache")))
+        if cache_dir.exists() and not cache_dir.is_dir():
+            raise UserError(f"cache_dir: '{cache_dir}' is a file; allowed: a directory")
     try:
         cfg = validate(raw)
         header.update(seed=cfg.seed, experiment=cfg.experiment)
@@ -388,9 +399,9 @@ def _report_interrupted_sweep(sweep_dir: Path, hydra_cfg: Any) -> None:
 
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
-    from framework.overrides import check_groups
+    from framework.overrides import check_dirs, check_groups
 
-    problem = check_groups(CONF_DIR, sys.argv[1:])
+    problem = check_groups(CONF_DIR, sys.argv[1:]) or check_dirs(sys.argv[1:])
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)

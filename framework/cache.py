@@ -8,6 +8,7 @@ a half-written one. No file is trusted: one that does not load is rebuilt.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import logging
@@ -19,7 +20,11 @@ from typing import Any, TypeVar
 
 from filelock import FileLock
 
+from framework.errors import UserError
+
 T = TypeVar("T")
+#: errors of a cache directory that cannot take a new file: read-only, not allowed, full
+UNWRITABLE = frozenset({errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT})
 log = logging.getLogger(__name__)
 
 
@@ -90,15 +95,25 @@ class Cache:
             loaded = _try_load(path, load)
             if loaded is not _FAILED:
                 return loaded
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with FileLock(str(path) + ".lock"):
-            # another process may have (re)built it while this one waited for the lock
-            if path.is_file() and (loaded := _try_load(path, load, warn=False)) is not _FAILED:
-                return loaded
-            path.unlink(missing_ok=True)
-            for stale in path.parent.glob(f".{path.name}.*"):  # a killed writer's leftovers
-                stale.unlink(missing_ok=True)
-            atomic_write(path, build)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with FileLock(str(path) + ".lock"):
+                # another process may have (re)built it while this one waited for the lock
+                if path.is_file():
+                    loaded = _try_load(path, load, warn=False)
+                    if loaded is not _FAILED:
+                        return loaded
+                path.unlink(missing_ok=True)
+                for stale in path.parent.glob(f".{path.name}.*"):  # a killed writer's leftovers
+                    stale.unlink(missing_ok=True)
+                atomic_write(path, build)
+        except OSError as exc:
+            if exc.errno in UNWRITABLE:  # the user's to fix: one line, nothing half-written
+                raise UserError(
+                    f"cache_dir: cannot write {path} ({exc.strerror}); allowed: a writable "
+                    "directory with room for the cache"
+                ) from None
+            raise
         return load(path)
 
 

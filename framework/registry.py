@@ -103,7 +103,7 @@ class Registry:
         try:
             return self._specs[kind][name]
         except KeyError:
-            available = ", ".join(self.names(kind)) or "none"
+            available = ", ".join(self.names(kind)) or "(none registered)"
             broken = "".join(
                 f"; plugin '{b}' failed to import ({why})" for b, why in self.broken.items()
             )
@@ -119,7 +119,7 @@ class Registry:
         if not name:
             raise ConfigError(
                 f"{kind}.name is missing; available {PLURAL[kind]}: "
-                f"{', '.join(self.names(kind)) or 'none'}"
+                f"{', '.join(self.names(kind)) or '(none registered)'}"
             )
         spec = self.get(kind, str(name))
         params = {
