@@ -227,3 +227,18 @@ def test_a_texture_edited_in_place_is_a_new_scene(tmp_path):
             keys.append(rig.view_key())
         cv2.imwrite(str(texture), rng.integers(0, 255, (64, 128, 3), dtype=np.uint8))
     assert keys[0] != keys[1]  # same path, other pixels: nothing taught on the old one is used
+
+
+def test_a_cache_that_cannot_take_a_new_file_is_one_line(tmp_path, monkeypatch):
+    import errno
+
+    import framework.cache as cache_module
+    from framework.errors import UserError
+
+    def full(path, write):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(cache_module, "atomic_write", full)
+    with pytest.raises(UserError, match=r"cache_dir: cannot write .*No space left on device"):
+        Cache(tmp_path).get_or_build("things", "k", ".npz", _npz_build, _npz_load)
+    assert not list((tmp_path / "things").glob("k.npz"))

@@ -162,3 +162,16 @@ def test_cli_unknown_verb(cli):
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [f"error: unknown verb 'fly'; {USAGE}"]
     assert USAGE.startswith("usage: python -m framework {run [hydra overrides] | plugins")
+
+
+@pytest.mark.parametrize("key", ["hydra.run.dir", "cache_dir"])
+def test_a_file_where_a_directory_must_be_is_one_line(cli, tmp_path, key):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a directory")
+    proc = cli("run", "+experiment=sphere_local", f"{key}={a_file}")
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert lines == [
+        f"error: {key}: '{a_file}' is a file; allowed: a directory (created if missing)"
+    ]
+    assert a_file.read_text() == "not a directory"
