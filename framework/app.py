@@ -23,6 +23,7 @@ from framework.cache import Cache, atomic_write, atomic_write_json
 from framework.errors import ConfigError, UnreachableGoal, UserError
 from framework.geometry import random_perturbation
 from framework.graph import ViewGraph
+from framework.perturbation import run_seed
 from framework.planning import build_estimator, build_graph, check_reachable
 from framework.registry import Registry, load_registry
 from framework.rig import Rig
@@ -62,14 +63,25 @@ def execute(
     """Run one task and write ``result.json``, ``views.json`` and ``run.rrd`` to
     ``output_dir``. Returns the result."""
     output_dir = Path(output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
     started = time.time()
     header: dict[str, Any] = {"overrides": list(overrides or [])}
-    # the directory says a run is under way: a run killed outright never leaves an earlier
-    # run's result looking like its own
-    atomic_write_json(output_dir / "result.json", _failed(header, "running", "running", started))
-    for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
-        (output_dir / stale).unlink(missing_ok=True)
+    try:
+        output_dir.mkdir(parents=True, exist_ok=True)
+        # the directory says a run is under way: a run killed outright never leaves an
+        # earlier run's result looking like its own
+        marker = _failed(header, "running", "running", started)
+        atomic_write_json(output_dir / "result.json", marker)
+        for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
+            (output_dir / stale).unlink(missing_ok=True)
+    except OSError as exc:
+        raise UserError(
+            f"hydra.run.dir: cannot write the run directory {output_dir} ({exc.strerror}: "
+            f"{exc.filename}); allowed: a writable directory"
+        ) from None
+    if raw is not None and isinstance(raw, DictConfig | dict):
+        cache_dir = Path(str(raw.get("cache_dir", "runs/cache")))
+        if cache_dir.exists() and not cache_dir.is_dir():
+            raise UserError(f"cache_dir: '{cache_dir}' is a file; allowed: a directory")
     try:
         cfg = validate(raw)
         header.update(seed=cfg.seed, experiment=cfg.experiment)
@@ -81,9 +93,12 @@ def execute(
             ("controller", cfg.controller),
             ("strategy", cfg.strategy),
             ("estimator", cfg.estimator),
+            ("perturbation", cfg.perturbation),
         ):
             registry.settings(kind, group)
             header[kind] = group["name"]
+        if cfg.perturbation["name"] != "none":  # what the live camera's images went through
+            header["perturbation"] = dict(cfg.perturbation)
         if cfg.job in ("servo", "scene"):
             result = _run(cfg, registry, output_dir, header)
         elif cfg.job == "cost_study":
@@ -233,7 +248,14 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             header["recording_id"] = recorder.recording_id  # in result.json, also on failure
             pm.register(recorder)
         try:
-            servo = Servo(rig.loop, strategy, rig.stop, hook=pm.hook, navigation=cfg.navigation)
+            servo = Servo(
+                rig.live or rig.loop,
+                strategy,
+                rig.stop,
+                hook=pm.hook,
+                navigation=cfg.navigation,
+                seed=run_seed(cfg.seed, cfg.task.pair),
+            )
             result = servo.run(info, nav)
         finally:
             pm.unregister(tracer)
@@ -377,6 +399,12 @@ def _report_interrupted_sweep(sweep_dir: Path, hydra_cfg: Any) -> None:
 
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
+    from framework.overrides import check_dirs, check_groups
+
+    problem = check_groups(CONF_DIR, sys.argv[1:]) or check_dirs(sys.argv[1:])
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        sys.exit(2)
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode

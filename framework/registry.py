@@ -23,13 +23,14 @@ from framework import hookspecs
 from framework.errors import ConfigError, PluginError, PluginNotFound, UserError
 
 log = logging.getLogger(__name__)
-KINDS = ("simulator", "extractor", "controller", "estimator", "strategy")
+KINDS = ("simulator", "extractor", "controller", "estimator", "strategy", "perturbation")
 PLURAL = {
     "simulator": "simulators",
     "extractor": "extractors",
     "controller": "controllers",
     "estimator": "estimators",
     "strategy": "strategies",
+    "perturbation": "perturbations",
 }
 _HOOKS = {
     "simulator": "register_simulators",
@@ -37,6 +38,7 @@ _HOOKS = {
     "controller": "register_controllers",
     "estimator": "register_estimators",
     "strategy": "register_strategies",
+    "perturbation": "register_perturbations",
 }
 
 
@@ -101,7 +103,7 @@ class Registry:
         try:
             return self._specs[kind][name]
         except KeyError:
-            available = ", ".join(self.names(kind)) or "none"
+            available = ", ".join(self.names(kind)) or "(none registered)"
             broken = "".join(
                 f"; plugin '{b}' failed to import ({why})" for b, why in self.broken.items()
             )
@@ -117,7 +119,7 @@ class Registry:
         if not name:
             raise ConfigError(
                 f"{kind}.name is missing; available {PLURAL[kind]}: "
-                f"{', '.join(self.names(kind)) or 'none'}"
+                f"{', '.join(self.names(kind)) or '(none registered)'}"
             )
         spec = self.get(kind, str(name))
         params = {

@@ -131,12 +131,30 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
     assert result["status"] == "error" and expected in result["reason"]
 
 
-def test_cli_unknown_group_option_fails_before_running(cli, tmp_path):
-    proc = cli("run", "simulator=moon", f"hydra.run.dir={tmp_path / 'x'}")
-    assert proc.returncode != 0
-    assert "simulator/moon" in proc.stderr and "globe_pybullet" in proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert not (tmp_path / "x" / "result.json").exists()
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (
+            ["simulator=moon"],
+            "error: simulator: no option 'moon'; allowed: cylinder, globe, globe_pybullet",
+        ),
+        (["+experiment=nope"], "error: experiment: no option 'nope'; allowed: cylinder,"),
+        (
+            ["experiment=sphere_local"],
+            "error: experiment: 'sphere_local' needs a '+': +experiment=sphere_local",
+        ),
+        (
+            ["-m", "controller=epipolar,nope"],
+            "error: controller: no option 'nope'; allowed: epipolar, moments",
+        ),
+    ],
+)
+def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
+    proc = cli("run", *args, f"hydra.run.dir={tmp_path / 'x'}", f"hydra.sweep.dir={tmp_path / 'x'}")
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(expected), proc.stderr
+    assert not (tmp_path / "x").exists()  # nothing ran, nothing was written
 
 
 def test_cli_unknown_verb(cli):
@@ -144,3 +162,16 @@ def test_cli_unknown_verb(cli):
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [f"error: unknown verb 'fly'; {USAGE}"]
     assert USAGE.startswith("usage: python -m framework {run [hydra overrides] | plugins")
+
+
+@pytest.mark.parametrize("key", ["hydra.run.dir", "cache_dir"])
+def test_a_file_where_a_directory_must_be_is_one_line(cli, tmp_path, key):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a directory")
+    proc = cli("run", "+experiment=sphere_local", f"{key}={a_file}")
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert lines == [
+        f"error: {key}: '{a_file}' is a file; allowed: a directory (created if missing)"
+    ]
+    assert a_file.read_text() == "not a directory"

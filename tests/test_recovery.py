@@ -63,8 +63,11 @@ class ScriptedLoop:
         )
         self.target, self.k = None, 0
 
-    def begin(self):
+    def begin(self, seed=None):
         self.target = None
+
+    def camera(self):
+        return self.sim.render()
 
     def observe(self, view) -> Cycle:
         self.k = self.k + 1 if view.id == self.target else 1
@@ -324,5 +327,5 @@ def test_going_back_and_forth_between_two_views_is_a_stall():
     event = result["recoveries"][0]
     # the last new view (a) came at iteration 5: forty cycles later the run has stalled
     assert event["cause"] == "stalled" and event["iteration"] == 45
-    flips = result["view_sequence"][: result["view_sequence"].index(event["to"], 2)]
-    assert len(flips) > 5  # it flipped until then
+    # it flipped every five cycles until then
+    assert result["view_sequence"][:9] == ["s", "a", "s", "a", "s", "a", "s", "a", "s"]
