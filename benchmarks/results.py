@@ -37,6 +37,9 @@ STRATEGIES = ("cost_optimal", "distance", "static")
 def framework(args: list[str], name: str, sweep: bool, env: dict | None = None) -> Path:
     """Run ``python -m framework run`` into runs/results/NAME (its log beside it)."""
     where = OUT / name
+    if REUSE and _finished(where, sweep):
+        print(f"{name}: reused", flush=True)
+        return where
     key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
     command = [sys.executable, "-m", "framework", "run", *(["-m"] if sweep else []), *args]
     OUT.mkdir(parents=True, exist_ok=True)
@@ -53,6 +56,17 @@ def framework(args: list[str], name: str, sweep: bool, env: dict | None = None) 
     if proc.returncode != 0:
         raise SystemExit(f"error: {name} failed; see {OUT / f'{name}.log'}")
     return where
+
+
+def _finished(where: Path, sweep: bool) -> bool:
+    """Whether a run (or sweep) directory holds a finished run's results."""
+    if sweep:
+        return (where / "summary.csv").is_file()
+    try:
+        status = json.loads((where / "result.json").read_text()).get("status")
+    except (OSError, ValueError):
+        return False
+    return status not in (None, "running", "error", "interrupted")
 
 
 def shown(args: list[str], sweep: bool = False) -> str:

@@ -94,3 +94,18 @@ def test_the_loop_uses_the_last_frame_again_when_one_is_dropped():
 def test_bad_perturbation_settings_are_one_line(setting, message):
     with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
         ImageConfig(**setting).check()
+
+
+def test_a_perturbed_camera_still_arrives_and_the_result_says_how(run_task):
+    result, _ = run_task(
+        [
+            "+experiment=sphere_local",
+            "perturbation=image",
+            "perturbation.occlusion=0.3",
+            "perturbation.noise_sigma=5",
+            "recording.enabled=false",
+        ]
+    )
+    assert result["status"] == "converged", result["reason"]
+    assert result["perturbation"]["occlusion"] == 0.3
+    assert result["perturbation"]["noise_sigma"] == 5
