@@ -30,7 +30,7 @@ from framework.rig import Rig
 from framework.runner import RunInfo, Servo
 from framework.scene import write_diagnostics
 from framework.schema import Config, validate
-from framework.signals import interrupts_on_termination
+from framework.signals import ignore_further, interrupts_on_termination
 from framework.strategy import Navigation
 from framework.tasks import random_pair
 from framework.trace import Tracer
@@ -47,7 +47,7 @@ def _resolve(name: str, grid: dict[str, GridView], named: dict[str, np.ndarray],
         return grid[name].pose
     if name in named:
         return named[name]
-    examples = ", ".join(list(named)[:4] + list(grid)[:3])
+    examples = ", ".join(dict.fromkeys(list(named)[:4] + list(grid)[:3]))  # each name once
     raise ConfigError(
         f"{what}: '{name}' is neither a reference-view id nor a named pose of this scene "
         f"(e.g. {examples}; see views.json of a run for all ids)"
@@ -430,6 +430,7 @@ def hydra_main() -> None:
             print(f"error: job {hc.job.num} failed; see {out}", file=sys.stderr)
             return
         except KeyboardInterrupt:
+            ignore_further()
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
             if sweep:  # the sweep stops here, with the report of the jobs that ran
                 _report_interrupted_sweep(Path(str(hc.sweep.dir)), hc)

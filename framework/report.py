@@ -31,6 +31,8 @@ def _write_text(path: Path, text: str) -> None:
 def build_report(sweep_dir: Path | str, plots: bool = True) -> Report:
     """Summarise the jobs under ``sweep_dir``; :class:`UserError` if there are none."""
     sweep_dir = Path(sweep_dir)
+    if sweep_dir.is_file():
+        raise UserError(f"report: '{sweep_dir}' is a file; allowed: a run or sweep directory")
     if not sweep_dir.is_dir():
         raise UserError(f"report: no such directory '{sweep_dir}'")
     if next(sweep_dir.rglob("result.json"), None) is None:  # before the heavy imports

@@ -35,3 +35,11 @@ def interrupts_on_termination() -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+def ignore_further() -> None:
+    """After an interrupt has been handled: a second Ctrl-C (or SIGTERM) while the process
+    closes its files must not interrupt that (it would leave a traceback from an exit hook)."""
+    if threading.current_thread() is threading.main_thread():
+        for s in (signal.SIGINT, *SIGNALS):
+            signal.signal(s, signal.SIG_IGN)

@@ -19,6 +19,8 @@ def random_pair(ids: Sequence[str], pairs: int, pair: int, seed: int) -> tuple[s
     """
     if len(ids) < 2:
         raise ConfigError(f"task.pairs: the scene has {len(ids)} reference views; need two")
+    if pairs < 1:
+        raise ConfigError(f"task.pairs: {pairs}; allowed: 1 or more (0: task.start, task.goal)")
     if not 0 <= pair < pairs:
         raise ConfigError(f"task.pair: {pair} is not in 0..{pairs - 1} (task.pairs={pairs})")
     rng = np.random.default_rng(seed)

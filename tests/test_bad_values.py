@@ -87,3 +87,29 @@ def test_a_bad_value_on_the_command_line_is_one_line_and_exit_2(cli, tmp_path, c
     assert proc.returncode == 2
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert lines == ["error: controller.gain: nan; allowed: a finite number > 0"]
+
+
+def test_a_texture_that_is_a_directory_is_said_so(tmp_path):
+    with pytest.raises(ConfigError, match="is a directory; allowed: an image file"):
+        from framework.rig import Rig
+
+        Rig.build(
+            validate(compose_config(["+experiment=sphere_local", f"simulator.texture={tmp_path}"]))
+        )
+
+
+def test_report_on_a_file_says_it_is_a_file(tmp_path):
+    from framework.errors import UserError
+    from framework.report import build_report
+
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("x")
+    with pytest.raises(UserError, match="is a file; allowed: a run or sweep directory"):
+        build_report(a_file)
+
+
+def test_an_unknown_view_id_lists_each_example_once(run_task):
+    with pytest.raises(ConfigError) as err:
+        run_task(["+experiment=sphere_local", "task.goal=atlantis", "recording.enabled=false"])
+    names = str(err.value).split("(e.g. ")[1].split(";")[0].split(", ")
+    assert len(names) == len(set(names))

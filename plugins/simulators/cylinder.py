@@ -173,6 +173,8 @@ def texture_file(cfg: CylinderConfig, cache_dir: Path) -> Path:
     """The panorama image the wall carries: ``cfg.texture`` or the built one."""
     if cfg.texture:
         src = Path(cfg.texture).expanduser()
+        if src.is_dir():
+            raise ConfigError(f"simulator.texture: '{src}' is a directory; allowed: an image file")
         if not src.is_file():
             raise ConfigError(f"simulator.texture: no such image file '{src}'")
         image = cv2.imread(str(src), cv2.IMREAD_COLOR)

@@ -67,6 +67,8 @@ def texture_source(texture: str) -> Path:
     if texture in MAPS:
         return map_path(texture)
     src = Path(texture).expanduser()
+    if src.is_dir():
+        raise ConfigError(f"simulator.texture: '{src}' is a directory; allowed: an image file")
     if not src.is_file():
         raise ConfigError(
             f"simulator.texture: no such image file '{src}' (allowed: an image file, or one "
