@@ -284,11 +284,7 @@ RANGES = (
     ("training.convergence_ratio", (0.0,), (1.0,)),
     ("training.validation_fraction", 0.0, (1.0,)),
     ("training.test_fraction", 0.0, (1.0,)),
-    ("study.ceiling.probes", 0, None),
-    ("study.ceiling.translation", 0.0, None),
-    ("study.ceiling.rotation_deg", 0.0, None),
-    ("study.ceiling.runs", 0, None),
-)
+)  # study.ceiling.*: checked with their own messages (framework/training.py)
 
 
 def check_ranges(cfg: Config) -> None:
