@@ -454,9 +454,7 @@ def glance() -> list[str]:
     return [
         *out,
         "",
-        "Random start/goal pairs (95% Wilson interval) and the scene's own task (pole to pole;",
-        "upper left to lower right) with the default controller; more in",
-        "[docs/results.md](docs/results.md#navigation-over-scenes-random-startgoal-pairs).",
+        "Random pairs (95% Wilson interval), then the scene's own task; the default controller.",
     ]
 
 
