@@ -252,22 +252,26 @@ def fewest(job: Path, row: dict[str, str]) -> int:
     return math.ceil(float(row["path_length_m"]) / (step * wd))
 
 
+def benchmark(name: str, stem: str) -> list[dict[str, str]]:
+    """Run ``benchmarks/NAME.py`` into runs/results/NAME (unless --reuse finds its table), copy
+    its figure to docs/NAME.png, and return the rows of its ``STEM.csv``."""
+    out_dir = OUT / name
+    table = out_dir / f"{stem}.csv"
+    if not (REUSE and table.is_file()):
+        started = time.time()
+        script = ROOT / "benchmarks" / f"{name}.py"
+        proc = subprocess.run([sys.executable, str(script), "--out", str(out_dir)], cwd=ROOT)
+        print(f"{name}: exit {proc.returncode} after {time.time() - started:.0f} s")
+        if proc.returncode != 0:
+            raise SystemExit(f"error: benchmarks/{name}.py failed")
+    shutil.copyfile(out_dir / f"{stem}.png", PAGE.parent / f"{name}.png")
+    with open(table) as fh:
+        return list(csv.DictReader(fh))
+
+
 def scenes() -> list[str]:
     """Random pairs in four scenes, every strategy: benchmarks/navigation.py."""
-    out_dir = OUT / "navigation"
-    stats = out_dir / "statistics.csv"
-    if not (REUSE and stats.is_file()):
-        started = time.time()
-        proc = subprocess.run(
-            [sys.executable, str(ROOT / "benchmarks" / "navigation.py"), "--out", str(out_dir)],
-            cwd=ROOT,
-        )
-        print(f"navigation: exit {proc.returncode} after {time.time() - started:.0f} s")
-        if proc.returncode != 0:
-            raise SystemExit("error: benchmarks/navigation.py failed")
-    with open(stats) as fh:
-        found = list(csv.DictReader(fh))
-    shutil.copyfile(out_dir / "statistics.png", PAGE.parent / "navigation.png")
+    found = benchmark("navigation", "statistics")
     out = [
         "## Navigation over scenes: random start/goal pairs",
         "",
@@ -312,18 +316,7 @@ def scenes() -> list[str]:
 
 def robustness() -> list[str]:
     """Success against image perturbation: benchmarks/robustness.py."""
-    out_dir = OUT / "robustness"
-    stats = out_dir / "robustness.csv"
-    if not (REUSE and stats.is_file()):
-        proc = subprocess.run(
-            [sys.executable, str(ROOT / "benchmarks" / "robustness.py"), "--out", str(out_dir)],
-            cwd=ROOT,
-        )
-        if proc.returncode != 0:
-            raise SystemExit("error: benchmarks/robustness.py failed")
-    with open(stats) as fh:
-        found = list(csv.DictReader(fh))
-    shutil.copyfile(out_dir / "robustness.png", PAGE.parent / "robustness.png")
+    found = benchmark("robustness", "robustness")
     out = [
         "## Robustness: perturbed camera images",
         "",
