@@ -201,8 +201,6 @@ def navigation(experiment: str, title: str, text: list[str]) -> list[str]:
     ]
     found_dir = framework(args, f"navigation_{experiment}", True)
     found = rows(found_dir)
-    if (found_dir / "routes.png").is_file():  # the README's figure
-        shutil.copyfile(found_dir / "routes.png", PAGE.parent / f"routes_{experiment}.png")
     out = [
         f"## {title}",
         "",
