@@ -27,11 +27,11 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
-#: The timeline the time panel shows (the recorder's ``TIMELINE``).
-DEFAULT_TIMELINE = "iteration"
+#: The timeline the time panel shows; the recorder logs on it.
+TIMELINE = "iteration"
 
 
-def default_blueprint(timeline: str = DEFAULT_TIMELINE) -> rrb.Blueprint:
+def default_blueprint(timeline: str = TIMELINE) -> rrb.Blueprint:
     """The layout described in the module docstring, with the time panel on ``timeline``."""
     scene = rrb.Spatial3DView(name="Scene", origin="/world", contents="$origin/**")
     images = rrb.Vertical(

@@ -87,7 +87,7 @@ import cv2
 import numpy as np
 import rerun as rr
 
-from framework.blueprint import default_blueprint
+from framework.blueprint import TIMELINE, default_blueprint
 from framework.hookspecs import hookimpl
 from framework.moments import NAMES
 from framework.runner import RunInfo, StepRecord
@@ -97,7 +97,6 @@ from framework.types import Intrinsics
 APPLICATION_ID = "large_view_servoing"
 #: Namespace of the recording ids (:func:`recording_id_for`).
 _RECORDING_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "urn:large_view_servoing:recording")
-TIMELINE = "iteration"
 #: Scalars are buffered and sent column-wise every this many steps (and at run end): one
 #: ``rr.log`` per scalar would cost ~60 us each, a third of the per-step budget.
 SCALAR_BATCH = 10

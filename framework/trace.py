@@ -53,11 +53,9 @@ class Tracer:
     def on_recovery(self, run: RunInfo, iteration: int, event: dict[str, Any]) -> None:
         self.trace["recoveries"].append(dict(event))
 
-    def path_length(self, end: np.ndarray | None = None) -> float:
-        """Length of the camera path through the traced positions (and ``end``)."""
+    def path_length(self) -> float:
+        """Length of the camera path through the traced positions."""
         points = [np.asarray(p, float) for p in self.trace["position"]]
-        if end is not None:
-            points.append(np.asarray(end, float)[:3, 3])
         if len(points) < 2:
             return 0.0
         return float(np.linalg.norm(np.diff(np.array(points), axis=0), axis=1).sum())

@@ -46,13 +46,6 @@ class Intrinsics:
         uv = np.asarray(uv, dtype=float)
         return np.column_stack(((uv[:, 0] - self.cx) / self.fx, (uv[:, 1] - self.cy) / self.fy))
 
-    def project(self, points_cam: np.ndarray) -> np.ndarray:
-        """Camera-frame points (n, 3) -> pixels (n, 2)."""
-        p = np.asarray(points_cam, dtype=float)
-        return np.column_stack(
-            (self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy)
-        )
-
 
 @dataclass
 class Frame:

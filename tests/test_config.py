@@ -175,3 +175,23 @@ def test_a_file_where_a_directory_must_be_is_one_line(cli, tmp_path, key):
         f"error: {key}: '{a_file}' is a file; allowed: a directory (created if missing)"
     ]
     assert a_file.read_text() == "not a directory"
+
+
+GROUPS = ("simulator", "extractor", "controller", "strategy", "estimator", "perturbation")
+
+
+@pytest.mark.parametrize(
+    "group_option",
+    [
+        f"{group}={path.stem}"
+        for group in GROUPS
+        for path in sorted((CONF_DIR / group).glob("*.yaml"))
+    ],
+)
+def test_every_option_of_every_plugin_group_validates(group_option):
+    """Each YAML of conf/<group>/ names a registered plugin and only settings its schema has,
+    in range (a renamed setting or a typo in a shipped YAML fails here, not in a user's run)."""
+    cfg = validate(compose_config([group_option]))
+    group = group_option.split("=")[0]
+    spec, _ = load_registry().settings(group, getattr(cfg, group))
+    assert spec.name == group_option.split("=")[1]

@@ -14,6 +14,9 @@ from framework.views import relative_twist
 from plugins.simulators import panorama
 from plugins.simulators.cylinder import CylinderConfig, CylinderSimulator, radius, wall_obj
 
+#: end to end through real runs: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
+
 SMALL_PANORAMA = panorama.PanoramaSpec(width=900, height=200, seed=3)
 
 

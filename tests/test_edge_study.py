@@ -11,6 +11,9 @@ import pytest
 from framework.edge_study import sample_edges, summarise, wilson
 from framework.errors import ConfigError
 
+#: end to end through real runs: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
+
 STUDY = [
     "+experiment=sphere",
     "job=edge_study",

@@ -9,6 +9,9 @@ import pytest
 
 from framework.errors import ConfigError
 
+#: end to end through real runs: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
+
 COARSE = [
     "+experiment=sphere",
     "training.runs=40",

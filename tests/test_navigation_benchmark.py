@@ -7,6 +7,11 @@ import csv
 import importlib.util
 from pathlib import Path
 
+import pytest
+
+#: end to end through real runs: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -13,6 +13,9 @@ from pathlib import Path
 
 import pytest
 
+#: end to end through real runs: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 SLOW = ["+experiment=sphere_local", "controller.gain=0.02", "stop.max_iterations=100000"]
 

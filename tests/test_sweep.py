@@ -8,7 +8,11 @@ import csv
 import json
 from pathlib import Path
 
+import pytest
 from conftest import compose_config
+
+#: end to end through real runs: `make test-fast` leaves them out
+pytestmark = pytest.mark.slow
 
 TINY = [
     "+experiment=sphere_local",
