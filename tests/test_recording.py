@@ -154,6 +154,9 @@ def _drive(recorder: RerunRecorder, run: RunInfo, sim: Simulator) -> None:
         pm.hook.on_step(run=run, step=step)
         if step.iteration == 2:
             pm.hook.on_switch(run=run, step=step, previous="a", chosen=GOAL)
+    recovery = {"iteration": 3, "failed": GOAL, "origin": "a", "cause": "losing", "matches": 4,
+                "to": "a", "to_matches": 30}  # fmt: skip
+    pm.hook.on_recovery(run=run, iteration=3, event=recovery)
     pm.hook.on_run_end(run=run, result={"status": "converged", "reason": f"settled at view {GOAL}"})
 
 
@@ -237,8 +240,8 @@ def test_rows_per_entity(recorded: Path) -> None:
     assert _rows(recorded, "/matches/count") == 3
     # image_every=3: step 1, and step 3 because the last step is always logged
     assert _rows(recorded, "/world/camera/image") == 2
-    # start, one switch, end
-    assert _rows(recorded, "/events") == 3
+    # start, one switch, one recovery, end
+    assert _rows(recorded, "/events") == 4
 
 
 def test_disabled_writes_nothing(tmp_path: Path) -> None:
