@@ -125,11 +125,10 @@ class Recovery:
         failed: str,
         count: Callable[[str], int],
         views: Iterable[str],
-        excluded: Callable[[str], bool] = lambda v: False,
     ) -> tuple[str, int] | None:
         """The view to go back to, and its matches with the current image: the most recent of
         ``route`` sharing ``min_matches``, else the best of ``views`` sharing ``least``; never
-        ``failed`` nor an ``excluded`` one. ``None`` when no view matches."""
+        ``failed``. ``None`` when no view matches."""
         tried: dict[str, int] = {}
 
         def matches(v: str) -> int:
@@ -138,9 +137,9 @@ class Recovery:
             return tried[v]
 
         for v in reversed(route):
-            if v != failed and not excluded(v) and matches(v) >= self.rule.min_matches:
+            if v != failed and matches(v) >= self.rule.min_matches:
                 return v, tried[v]
-        others = [v for v in views if v != failed and not excluded(v)]
+        others = [v for v in views if v != failed]
         if not others:
             return None
         best = max(others, key=matches)

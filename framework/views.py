@@ -124,20 +124,19 @@ def load_view(path: Path) -> ReferenceView:
         )
 
 
-def _loads(path: Path) -> bool:
-    """Whether a cached view file is there and loads; one that does not is removed (with a
-    warning) so that it is taught again."""
+def _cached(path: Path) -> ReferenceView | None:
+    """The cached view in ``path``, or ``None`` when there is none or it does not load (then
+    it is removed, with a warning, so that it is taught again)."""
     if not path.is_file():
-        return False
+        return None
     try:
-        load_view(path)
-        return True
+        return load_view(path)
     except Exception as exc:  # truncated, garbled, another format: teach it again
         log.warning(
             "cache: %s cannot be loaded (%s); teaching the view again", path, type(exc).__name__
         )
         path.unlink(missing_ok=True)
-        return False
+        return None
 
 
 def _teach_into_cache(rig: Rig, job: tuple[Path, GridView]) -> Path:
@@ -152,20 +151,18 @@ def _teach_into_cache(rig: Rig, job: tuple[Path, GridView]) -> Path:
     return path
 
 
-def teach_paths(
-    rig: Rig,
-    grid_views: Iterable[GridView],
-    cache: Cache,
-    workers: int = 1,
-) -> dict[str, Path]:
-    """Cache files of the reference views for ``grid_views``, teaching (in ``workers``
-    processes) those the cache has none for with the rig's settings; in the order given."""
+def _taught(
+    rig: Rig, grid_views: Iterable[GridView], cache: Cache, workers: int
+) -> tuple[dict[str, Path], dict[str, ReferenceView]]:
+    """The cache files of ``grid_views`` (teaching the missing ones in ``workers`` processes),
+    and the views that were already cached, as loaded to check them."""
     key = rig.view_key()
     jobs = [
         (cache.path("views", digest(FORMAT, key, gv.id, np.round(gv.pose, 9).tolist()), ".npz"), gv)
         for gv in grid_views
     ]
-    missing = [job for job in jobs if not _loads(job[0])]
+    loaded = {gv.id: view for path, gv in jobs if (view := _cached(path)) is not None}
+    missing = [job for job in jobs if job[1].id not in loaded]
     # Parallel jobs teaching the same grid take the missing views in different orders, so
     # they share the work instead of queueing on the same view's lock (each view is still
     # built once, under its lock).
@@ -174,7 +171,18 @@ def teach_paths(
         saved = rig.sim.save_state()
         parallel_map(rig.cfg, _teach_into_cache, missing, workers, "teach-in", rig=rig)
         rig.sim.restore_state(saved)
-    return {gv.id: path for path, gv in jobs}
+    return {gv.id: path for path, gv in jobs}, loaded
+
+
+def teach_paths(
+    rig: Rig,
+    grid_views: Iterable[GridView],
+    cache: Cache,
+    workers: int = 1,
+) -> dict[str, Path]:
+    """Cache files of the reference views for ``grid_views``, teaching (in ``workers``
+    processes) those the cache has none for with the rig's settings; in the order given."""
+    return _taught(rig, grid_views, cache, workers)[0]
 
 
 def teach(
@@ -183,5 +191,6 @@ def teach(
     cache: Cache,
     workers: int = 1,
 ) -> dict[str, ReferenceView]:
-    """The reference views for ``grid_views`` (see :func:`teach_paths`)."""
-    return {vid: load_view(p) for vid, p in teach_paths(rig, grid_views, cache, workers).items()}
+    """The reference views for ``grid_views`` (see :func:`teach_paths`), each file read once."""
+    paths, loaded = _taught(rig, grid_views, cache, workers)
+    return {vid: loaded[vid] if vid in loaded else load_view(p) for vid, p in paths.items()}
