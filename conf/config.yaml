@@ -72,11 +72,11 @@ graph:
 navigation:
   recovery:
     enabled: true
-    budget: 5          # recoveries a run may make
+    budget: 10         # recoveries a run may make
     below: 8           # losing: fewer matches than this with the current view ...
     fraction: 0.5      # ... and fewer than this fraction of its most there
     min_matches: 12    # a view of the route to go back to shares this many with the image
-    stall: 200         # stalled: cycles without a new view, not at the goal (0: never)
+    stall: 200         # stalled: cycles without a new view, the goal included (0: never)
   learn_costs: true    # an arrived transition's iterations become its edge's cost
   min_success: 0.5     # a candidate's estimated probability of converging, at least
 

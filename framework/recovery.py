@@ -9,10 +9,12 @@ Recovery makes the run survive such a transition, whatever the strategy:
   ``below`` and below ``fraction`` of the most it had there (a view chosen on few matches is
   not losing while it keeps them), when they fall below the stop rule's ``lost_below``, when
   the stop rule's divergence test fires, or when it has *stalled*: ``stall`` cycles without
-  progress (no view the route had not visited yet) and not at the goal: a law that holds the
-  camera near a view but never within the stop rule's tolerances, a view the strategy finds no
-  way on from (a dead end: the transition that led there is marked failed), or a strategy
-  going back and forth between two views.
+  progress (no view the route had not visited yet): a law that holds the camera near a view
+  but never within the stop rule's tolerances (the goal included: on the semi-cylinder the law
+  held the camera 15 cm below a sky-only goal for 370 cycles after a four-row transition that
+  a route through the rows between arrives by), a view the strategy finds no way on from (a
+  dead end: the transition that led there is marked failed), or a strategy going back and
+  forth between two views.
 * **Where to.** Back to the most recent view of the run's route that still shares
   ``min_matches`` features with the current image; when none does, the view (of all) sharing
   the most, if it shares enough to servo on (the candidates' least, n_min).
@@ -42,14 +44,14 @@ class RecoveryRule:
 
     enabled: bool = True
     #: recoveries a run may make; the next failure ends it (lost or diverged)
-    budget: int = 5
+    budget: int = 10
     #: losing: fewer matches than this with the current view ...
     below: int = 8
     #: ... and fewer than this fraction of the most it had at this view
     fraction: float = 0.5
     #: a view of the route to go back to must share this many features with the image
     min_matches: int = 12
-    #: stalled: this many cycles without a view the route had not visited, not at the goal
+    #: stalled: this many cycles without a view the route had not visited
     #: (0: never)
     stall: int = 200
 

@@ -163,8 +163,9 @@ class Servo:
                     chosen = self.strategy.select(seen)
                     self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
                     self._emit("on_step", run=info, step=record)
-                here = iteration - progress if current != info.goal else 0
-                cause = recovery.cause(len(matched), cycle.lost, monitor.diverged, here)
+                cause = recovery.cause(
+                    len(matched), cycle.lost, monitor.diverged, iteration - progress
+                )
                 if cause is not None:
                     back = None
                     if recovery.left > 0:

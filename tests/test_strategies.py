@@ -6,7 +6,7 @@ import pytest
 from strategy_fixtures import Scene, chain_graph
 
 from framework.errors import ConfigError
-from plugins.strategies.cost_optimal import CostOptimalConfig, CostOptimalStrategy
+from plugins.strategies.cost_optimal import CostOptimalConfig, CostOptimalStrategy, score
 from plugins.strategies.distance import DistanceConfig, DistanceStrategy
 from plugins.strategies.fixed import FixedStrategy
 from plugins.strategies.static import StaticStrategy
@@ -24,7 +24,7 @@ def diamond(cost_a=10.0, cost_b=10.0) -> Scene:
 
 
 def test_hysteresis_stops_a_two_view_flip_flop():
-    scene = diamond()
+    scene = diamond(cost_b=9.0)  # b a little nearer the goal: a switch there is progress
     scene.counts.update(s=40, a=30, b=30)
     scene.estimator.costs.update(s=50.0, a=5.0, b=6.0)
     strategy = CostOptimalStrategy(CostOptimalConfig(every=5, confirmations=2, neighbourhood=0))
@@ -47,7 +47,7 @@ def test_hysteresis_stops_a_two_view_flip_flop():
 def test_cost_optimal_leaves_a_settled_view_whose_plan_is_out_of_sight():
     """The cheapest path from a goes on to g, but g is not visible from a (below
     min_matches); b, visible, scores worse than staying. Unsettled the strategy waits at a;
-    settled there, it moves on to b instead of waiting for ever."""
+    settled there, it moves on to b in that very cycle instead of waiting for ever."""
     scene = diamond(cost_a=5.0, cost_b=30.0)
     scene.counts.update(s=0, a=200, b=30, g=3)
     scene.estimator.costs.update(a=0.5, b=20.0)
@@ -55,8 +55,51 @@ def test_cost_optimal_leaves_a_settled_view_whose_plan_is_out_of_sight():
     assert strategy.start(scene.nav) == "a"
     for it in (5, 10, 15):
         assert strategy.select(scene.observe(it, "a", settled=False)) == "a"
-    assert strategy.select(scene.observe(20, "a", settled=True)) == "a"  # first win of b
-    assert strategy.select(scene.observe(25, "a", settled=True)) == "b"
+    assert strategy.select(scene.observe(17, "a", settled=True)) == "b"
+
+
+def test_cost_optimal_settled_takes_the_planned_edge_the_online_estimate_filters_out():
+    """Settled at a, whose planned next view g shares enough features but whose online
+    estimate says it will not converge (noise of a five-match set), the strategy takes the
+    teach-in's edge a -> g: not the way back to s, the only other candidate, which on the
+    globe began a limit cycle s -> a -> s -> a."""
+    graph = chain_graph(["s", "a", "g"], {("s", "a"): 10.0, ("a", "g"): 10.0}, "g")
+    scene = Scene(["s", "a", "g"], [(0, 0, 0), (1, 0, 0), (2, 0, 0)], graph, "g")
+    scene.counts.update(s=40, a=200, g=5)
+    scene.estimator.costs.update(s=10.0, a=0.5, g=float("inf"))
+    strategy = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0))
+    assert strategy.start(scene.nav) == "a"
+    assert strategy.select(scene.observe(10, "a", settled=False)) == "a"
+    assert strategy.select(scene.observe(12, "a", settled=True)) == "g"
+    # with the image sharing fewer than the candidate threshold, the plan's view is no option
+    again = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0))
+    assert again.start(scene.nav) == "a"
+    scene.counts.update(g=4)
+    assert again.select(scene.observe(12, "a", settled=True)) == "s"
+    # nor is a transition that failed in this run
+    scene.counts.update(g=5)
+    scene.nav.failed.add(("a", "g"))
+    assert again.select(scene.observe(13, "a", settled=True)) == "s"
+
+
+def test_cost_optimal_never_switches_back_to_more_cost_to_go():
+    """Just after the switch s -> a the camera is still near s: online, s looks cheap and a
+    dear, more than the edge s -> a the plan costed. Scored, s wins (even with its cost-to-go
+    doubled for its extra node); it is not taken, as a switch must lower the cost-to-go: the
+    online and the teach-in estimates of one transition disagreeing drove a limit cycle
+    lat-60_lon+000 <-> lat-60_lon-060 on the globe, a switch every ten cycles."""
+    graph = chain_graph(["s", "a", "g"], {("s", "a"): 10.0, ("a", "g"): 10.0}, "g")
+    scene = Scene(["s", "a", "g"], [(0, 0, 0), (1, 0, 0), (2, 0, 0)], graph, "g")
+    scene.counts.update(s=100, a=20, g=0)
+    scene.estimator.costs.update(s=1.0, a=40.0)
+    strategy = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0))
+    strategy.start(scene.nav)
+    assert [strategy.select(scene.observe(it, "a")) for it in (5, 10, 15, 20)] == ["a"] * 4
+    # the paper's rule alone (no progress test) would have gone back
+    cands = {c.view: c for c in scene.nav.candidates(None, ["s", "a"])}
+    assert score(scene.nav, cands["s"], "relative", "a") < score(
+        scene.nav, cands["a"], "relative", "a"
+    )
 
 
 def test_cost_optimal_evaluates_only_every_fifth_cycle():
@@ -118,9 +161,9 @@ def test_views_with_fewer_than_n_min_matches_are_not_candidates():
 
 
 def test_cost_optimal_needs_the_minimal_number_of_matches():
-    # a is the cheapest candidate but seen with 12 matches: with min_matches 20 (the cylinder's
-    # graph threshold) b is taken, with none (n_min, 5 here) a is
-    scene = diamond()
+    # a is the cheapest candidate but seen with 12 matches: with min_matches 20 b is taken,
+    # with none (n_min, 5 here) a is
+    scene = diamond(cost_a=9.0)
     scene.counts.update(s=40, a=12, b=30, g=4)
     scene.estimator.costs.update(s=50.0, a=1.0, b=6.0)
     strict = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0, min_matches=20))

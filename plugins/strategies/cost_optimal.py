@@ -19,10 +19,27 @@ whole cost-to-go, far more than any transition's estimated cost, so it jumps to 
 view nearer the goal however poor its features (measured on the globe: two grid steps from the
 pole, diverged). A better view is taken only when it wins ``confirmations`` (two) consecutive
 evaluations: the hysteresis that keeps the controller out of a limit cycle around the
-switching point. Once the camera has settled at a view that is not the goal, that view is no
-candidate any more: its cost-to-go may run over an edge the current image no longer supports
-(on the globe a two-step edge of exactly 15 shared features, 14 matches online), and staying
-would then win every evaluation for ever.
+switching point.
+
+A switch must also make progress (beyond the paper): the candidate's cost-to-go must be less
+than the current view's. The hop weighting only makes going back dearer, and the online
+estimate of the transition just begun (the camera still near the view it left, few matches with
+the new one) can exceed the edge the plan costed it at by more than that: on the globe the
+strategy went back, and forth, every ten cycles (lat-60_lon+000 <-> lat-60_lon-060). With the
+cost-to-go falling at every switch no such cycle exists; a recovery (which re-plans) is the
+only way back.
+
+Once the camera has settled at a view that is not the goal (beyond the paper, which does not
+say), the strategy moves on in that very cycle, without waiting for the next evaluation or a
+confirmation: there is no switching point to hesitate around, only the choice of the next
+view. That view is no candidate any more, and the plan's next view from it is one even when the
+online estimate filters it out: the current image is then the view's own, whose edge the
+teach-in estimated (online a five-match edge to the goal passed ``min_success`` one evaluation
+and failed it the next, and without this the settled camera went back the way it came, then
+forth again: a limit cycle of 700 cycles on a globe pair). Only views the image shares
+``min_matches`` features with qualify; a transition that then fails is the recovery's
+(:mod:`framework.recovery`). Where no view ahead qualifies (a dead end) the best of the rest is
+taken; a dead end that leads nowhere is the recovery's stall rule's.
 """
 
 from __future__ import annotations
@@ -83,12 +100,25 @@ class CostOptimalStrategy(Strategy):
         self, features, views, current=None, leave: bool = False
     ) -> tuple[str | None, float, int]:
         nav = self.nav
+        found = nav.candidates(features, views, self.cfg.min_matches, current)
+        graph = nav.graph
+        if current is not None and graph.reachable(current):
+            # a switch makes progress: to a view with less cost-to-go (the current one stays
+            # a candidate unless settled)
+            ahead = [c for c in found if c.view != current and graph.reachable(c.view)]
+            ahead = [c for c in ahead if graph.cost_to_go[c.view] < graph.cost_to_go[current]]
+            if leave:
+                ahead = [c for c in ahead if np.isfinite(c.cost)]
+                ahead += self._planned(features, current, ahead)
+                if not ahead:  # a dead end: the best of the rest, as before
+                    ahead = [c for c in found if c.view != current]
+            elif any(c.view == current for c in found):
+                ahead.append(next(c for c in found if c.view == current))
+            found = ahead
         scored = [
             (score(nav, c, self.cfg.weighting, current), c)
-            for c in nav.candidates(features, views, self.cfg.min_matches, current)
-            if nav.graph.reachable(c.view)
-            and np.isfinite(c.cost)
-            and not (leave and c.view == current)
+            for c in found
+            if nav.graph.reachable(c.view) and np.isfinite(c.cost)
         ]
         if not scored:
             return None, float("nan"), 0
@@ -103,6 +133,21 @@ class CostOptimalStrategy(Strategy):
         )
         best_score, best = scored[0]
         return best.view, best_score, len(scored)
+
+    def _planned(self, features, current: str, found: list[Candidate]) -> list[Candidate]:
+        """The plan's next view from ``current``, costed by its edge, when the online
+        estimate left it out (or found it would not converge) but the image shares
+        ``min_matches`` features with it."""
+        graph, nav = self.nav.graph, self.nav
+        if not graph.reachable(current) or graph.hops(current) < 1:
+            return []
+        after = graph.path(current)[1]
+        if any(c.view == after for c in found) or (current, after) in nav.failed:
+            return []
+        matches = len(nav.match(features, after))
+        if matches < nav.least_matches(self.cfg.min_matches):
+            return []
+        return [Candidate(after, matches, graph.edge_cost(current, after))]
 
     def start(self, nav: Navigation) -> str:
         self.nav, self._pending, self._wins = nav, None, 0
@@ -119,23 +164,21 @@ class CostOptimalStrategy(Strategy):
         self._pending, self._wins = None, 0  # a confirmation counts from the new view on
 
     def select(self, obs: Observation) -> str:
-        if obs.iteration % self.cfg.every != 0 or obs.current_view == self.nav.goal:
-            # once servoing to the goal, stay: its cost-to-go is zero, and any other view
-            # would add a route back (estimates of a settled camera's small errors are noise)
+        at_goal = obs.current_view == self.nav.goal
+        # once servoing to the goal, stay: its cost-to-go is zero, and any other view would
+        # add a route back (estimates of a settled camera's small errors are noise)
+        leave = obs.settled and not at_goal
+        if at_goal or (obs.iteration % self.cfg.every != 0 and not leave):
             return obs.current_view
         area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
-        # Settled at a view that is not the goal: staying can only be best while its planned
-        # next view is out of sight (its cost-to-go runs over an edge whose matches are now
-        # just below min_matches), and then it is best forever. Move on to the best view in
-        # sight, as static would to its next planned one.
-        best, best_score, n = self._best(obs.features, area, obs.current_view, obs.settled)
+        best, best_score, n = self._best(obs.features, area, obs.current_view, leave)
         self.diagnostics = {"estimated_cost": best_score, "candidates": n}
         if best is None or best == obs.current_view:
             self._pending, self._wins = None, 0
             return obs.current_view
         self._wins = self._wins + 1 if best == self._pending else 1
         self._pending = best
-        if self._wins >= self.cfg.confirmations:
+        if leave or self._wins >= self.cfg.confirmations:
             self._pending, self._wins = None, 0
             return best
         return obs.current_view
