@@ -3,7 +3,9 @@
 A key is a digest of every setting that changes the artefact, so a changed setting builds a
 new artefact and an unchanged one is reused. Writers build into a temporary file and rename it
 into place under a file lock: parallel jobs never build the same artefact twice and never read
-a half-written one. No file is trusted: one that does not load is rebuilt.
+a half-written one. No file is trusted: one that does not load, or whose bytes are not those
+it was built with (a checksum beside it, ``NAME.sha256``), is rebuilt. An artefact without a
+checksum (built before there were any) gets one the first time it loads.
 """
 
 from __future__ import annotations
@@ -94,6 +96,7 @@ class Cache:
         if path.is_file():
             loaded = _try_load(path, load)
             if loaded is not _FAILED:
+                _adopt(path)
                 return loaded
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -104,9 +107,11 @@ class Cache:
                     if loaded is not _FAILED:
                         return loaded
                 path.unlink(missing_ok=True)
+                _checksum_path(path).unlink(missing_ok=True)
                 for stale in path.parent.glob(f".{path.name}.*"):  # a killed writer's leftovers
                     stale.unlink(missing_ok=True)
                 atomic_write(path, build)
+                _write_checksum(path)
         except OSError as exc:
             if exc.errno in UNWRITABLE:  # the user's to fix: one line, nothing half-written
                 raise UserError(
@@ -120,8 +125,51 @@ class Cache:
 _FAILED = object()
 
 
+def checksum(path: Path) -> str:
+    """The SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _checksum_path(path: Path) -> Path:
+    return path.with_name(path.name + ".sha256")
+
+
+def _write_checksum(path: Path) -> None:
+    digest_ = checksum(path)
+    atomic_write(_checksum_path(path), lambda tmp: tmp.write_text(digest_ + "\n"))
+
+
+def _adopt(path: Path) -> None:
+    """Give an artefact that loaded but has no checksum one (a read-only cache keeps none)."""
+    if not _checksum_path(path).is_file():
+        try:
+            _write_checksum(path)
+        except OSError:
+            pass
+
+
 def _try_load(path: Path, load: Callable[[Path], T], warn: bool = True) -> Any:
-    """``load(path)``, or :data:`_FAILED` (with a warning) when the file cannot be loaded."""
+    """``load(path)``, or :data:`_FAILED` (with a warning) when the file cannot be loaded or
+    its bytes disagree with its checksum."""
+    stored = _checksum_path(path)
+    if stored.is_file():
+        try:
+            expected = stored.read_text().strip()
+        except (OSError, UnicodeDecodeError):
+            expected = ""
+        if checksum(path) != expected:
+            if warn:
+                log.warning(
+                    "cache: %s is not the file it was built as (its checksum %s disagrees); "
+                    "rebuilding it",
+                    path,
+                    stored.name,
+                )
+            return _FAILED
     try:
         return load(path)
     except Exception as exc:  # a corrupt or foreign file, whatever the loader raises

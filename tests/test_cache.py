@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from framework.cache import Cache
+from framework.cache import Cache, checksum
 
 CHUNKS = 25
 CONTENT = "".join(f"{i:04d}\n" for i in range(CHUNKS)) + "end\n"
@@ -73,7 +73,7 @@ def test_two_processes_build_an_artefact_once_and_never_read_it_half_written(tmp
     reads, bad = (tmp_path / "reader").read_text().split(" ", 1)
     assert int(reads) > 0 and bad == "[]"  # the reader saw it, and never half of it
     leftovers = [p.name for p in (root / "things").iterdir()]
-    assert sorted(leftovers) == ["k.txt", "k.txt.lock"]  # no temporary files remain
+    assert sorted(leftovers) == ["k.txt", "k.txt.lock", "k.txt.sha256"]  # no temporary files
 
 
 def test_a_failed_build_leaves_nothing_and_the_next_call_builds(tmp_path):
@@ -151,13 +151,19 @@ def _npz_load(path: Path):
         return z["values"].sum()
 
 
+@pytest.mark.parametrize("checked", [True, False], ids=["checksum", "no checksum"])
 @pytest.mark.parametrize("damage", ["truncated", "garbled", "empty", "format 99"])
-def test_a_corrupt_or_foreign_artefact_is_rebuilt_with_one_warning(tmp_path, caplog, damage):
+def test_a_corrupt_or_foreign_artefact_is_rebuilt_with_one_warning(
+    tmp_path, caplog, damage, checked
+):
+    """Found by its checksum, or (an artefact from before checksums) by its loader."""
     import numpy as np
 
     cache = Cache(tmp_path)
     assert cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load) == 499500
     path = cache.path("things", "k", ".npz")
+    if not checked:
+        path.with_name(path.name + ".sha256").unlink()
     data = path.read_bytes()
     if damage == "truncated":
         path.write_bytes(data[: len(data) // 2])
@@ -177,6 +183,37 @@ def test_a_corrupt_or_foreign_artefact_is_rebuilt_with_one_warning(tmp_path, cap
     caplog.clear()
     assert cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load) == 499500
     assert not caplog.records
+
+
+def test_a_valid_foreign_file_over_an_artefact_is_rebuilt(tmp_path, caplog):
+    """A file that loads, but is not what was built (another picture copied over a cached
+    texture): its checksum disagrees, one warning, the artefact is built again."""
+    import numpy as np
+
+    built = []
+
+    def build(tmp):
+        built.append(1)
+        _npz_build(tmp)
+
+    cache = Cache(tmp_path)
+    assert cache.get_or_build("things", "k", ".npz", build, _npz_load) == 499500
+    path = cache.path("things", "k", ".npz")
+    with open(path, "wb") as fh:  # loads fine, other values
+        np.savez(fh, format=1, values=np.arange(10))
+    with caplog.at_level("WARNING", logger="framework.cache"):
+        assert cache.get_or_build("things", "k", ".npz", build, _npz_load) == 499500
+    assert len(built) == 2 and "checksum" in caplog.records[0].getMessage()
+
+
+def test_an_artefact_without_a_checksum_gets_one_when_it_loads(tmp_path):
+    cache = Cache(tmp_path)
+    path = cache.path("things", "k", ".npz")
+    path.parent.mkdir(parents=True)
+    _npz_build(path)  # as a cache from before checksums left it
+    assert cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load) == 499500
+    stored = path.with_name(path.name + ".sha256")
+    assert stored.read_text().strip() == checksum(path)
 
 
 def test_a_killed_writers_temporary_files_are_removed_when_the_artefact_is_built(tmp_path):
