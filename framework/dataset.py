@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from framework.cache import Cache, digest
+from framework.errors import ConfigError
 from framework.geometry import random_perturbation
 from framework.moments import feature_error
 from framework.rig import Rig
@@ -396,6 +397,12 @@ def training_data(
     """The dataset of ``plan``, split by run into train / validation / test with the
     ``split`` fractions (validation, test)."""
     dataset, key, tau = collect(rig, view_paths, plan, cache, workers)
-    train, validation, test = dataset.split(split[0], split[1], plan.seed)
+    try:
+        train, validation, test = dataset.split(split[0], split[1], plan.seed)
+    except ValueError as exc:  # the user's number of runs: one line, the runs stay cached
+        raise ConfigError(
+            f"training.runs: {plan.runs} ({exc} into training, validation "
+            f"{split[0]:g} and test {split[1]:g}); allowed: more runs"
+        ) from None
     how = f"validation {split[0]:g}, test {split[1]:g}, seed {plan.seed}"
     return TrainingData(train, validation, test, key, tau, plan.transition.max_iterations, how)

@@ -88,6 +88,28 @@ def test_split_keeps_the_share_of_failed_runs():
         assert len(np.unique(part.run[part.censored])) == n_failed
 
 
+def test_too_few_training_runs_are_one_line_naming_the_setting(monkeypatch):
+    """training.runs=10 with three of them converging: no traceback after the runs, a
+    ConfigError that says which setting to raise (the runs stay cached)."""
+    from framework import dataset as dataset_module
+    from framework.dataset import TrainingPlan, training_data
+    from framework.errors import ConfigError
+
+    three = Dataset(
+        np.repeat(np.arange(10), 2),
+        np.tile(np.arange(2), 10),
+        np.zeros((20, 6)),
+        np.zeros((20, 7)),
+        np.full(20, 9),
+        np.ones(20),
+        [],
+        np.repeat(np.arange(10) >= 3, 2),  # 3 of 10 runs converge
+    )
+    monkeypatch.setattr(dataset_module, "collect", lambda *a, **k: (three, "key", np.ones(6)))
+    with pytest.raises(ConfigError, match=r"^training\.runs: 10 \(3 converged runs are too few"):
+        training_data(None, {}, TrainingPlan(runs=10), (0.15, 0.25), None, 1)
+
+
 def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
     small, cache_dir, monkeypatch
 ):
