@@ -399,9 +399,10 @@ def _report_interrupted_sweep(sweep_dir: Path, hydra_cfg: Any) -> None:
 
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
-    from framework.overrides import check_dirs, check_groups
+    from framework.overrides import check_dirs, check_groups, check_keys
 
-    problem = check_groups(CONF_DIR, sys.argv[1:]) or check_dirs(sys.argv[1:])
+    args = sys.argv[1:]
+    problem = check_groups(CONF_DIR, args) or check_dirs(args) or check_keys(CONF_DIR, args)
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)

@@ -79,3 +79,55 @@ def check_dirs(args: Sequence[str]) -> str | None:
         if not os.access(existing, os.W_OK | os.X_OK):
             return f"{key}: cannot write in '{existing}' (read-only or not allowed)"
     return None
+
+
+def _choices(value: str) -> list[str]:
+    """The values of a sweep list (``a,b``), or the one value."""
+    return [v for v in re.split(r",(?![^\[(]*[\])])", value) if v] or [value]
+
+
+def _missing(cfg, key: str) -> str | None:
+    """The error line when ``key`` (dotted) is no setting of ``cfg``."""
+    from omegaconf import OmegaConf
+
+    node, path = cfg, []
+    for part in key.split("."):
+        if not OmegaConf.is_dict(node) or part not in node:
+            where = ".".join(path)
+            allowed = ", ".join(sorted(map(str, node))) if OmegaConf.is_dict(node) else "none"
+            return f"{key}: no such setting; allowed{' in ' + where if where else ''}: {allowed}"
+        path.append(part)
+        node = node[part]
+    return None
+
+
+def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for the first ``key=value`` override (no ``+``) naming a setting the
+    composed config does not have, e.g. ``controller.gainz=0.3`` (Hydra's own message
+    suggests ``+controller.gainz``, which the schema then refuses). Composes the config, with
+    each option of a swept group in turn, only when there is a dotted override to check."""
+    pairs = [a.split("=", 1) for a in args if "=" in a and not a.startswith(("-", "~"))]
+    plain = {k for k, _ in pairs if "." in k and not k.startswith(("+", "hydra."))}
+    if not plain:
+        return None
+    # the overrides that shape the config (group choices, appended keys), first values only
+    base = [(k, _choices(v)) for k, v in pairs if k not in plain]
+    variants = [[f"{k}={vs[0]}" for k, vs in base]]
+    for j, (key, values) in enumerate(base):
+        for value in values[1:]:  # every option of a swept group in turn
+            variant = list(variants[0])
+            variant[j] = f"{key}={value}"
+            variants.append(variant)
+    from hydra import compose, initialize_config_dir
+
+    for overrides in variants:
+        try:
+            with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
+                cfg = compose("config", overrides=overrides)
+        except Exception:  # anything else wrong is Hydra's to say, as before
+            return None
+        for key in sorted(plain):
+            problem = _missing(cfg, key)
+            if problem:
+                return problem
+    return None

@@ -147,6 +147,14 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             ["-m", "controller=epipolar,nope"],
             "error: controller: no option 'nope'; allowed: epipolar, moments",
         ),
+        (  # Hydra would suggest +controller.gainz, which the schema then refuses
+            ["controller.gainz=0.3"],
+            "error: controller.gainz: no such setting; allowed in controller: gain,",
+        ),
+        (
+            ["+experiment=sphere", "-m", "strategy=cost_optimal,static", "strategy.every=3"],
+            "error: strategy.every: no such setting; allowed in strategy: name",
+        ),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
