@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from framework.cache import Cache, atomic_write, atomic_write_json
+from framework.cache import UNWRITABLE, Cache, atomic_write, atomic_write_json
 from framework.errors import ConfigError, UnreachableGoal, UserError
 from framework.geometry import random_perturbation
 from framework.graph import ViewGraph
@@ -120,15 +120,44 @@ def execute(
             output_dir / "result.json", _failed(header, "interrupted", "interrupted", started)
         )
         raise
+    except OSError as exc:
+        if exc.errno not in UNWRITABLE:
+            _write_failed(output_dir, _failed(header, "error", f"OSError: {exc}", started))
+            raise
+        _write_failed(output_dir, _failed(header, "error", unwritable(output_dir, exc), started))
+        raise UserError(unwritable(output_dir, exc)) from None
     except Exception as exc:
         msg = f"{type(exc).__name__}: {exc}"
-        atomic_write_json(output_dir / "result.json", _failed(header, "error", msg, started))
+        _write_failed(output_dir, _failed(header, "error", msg, started))
         raise
     result = {**header, **result, "wall_time_s": time.time() - started}
-    atomic_write_json(output_dir / "result.json", result)
+    try:
+        atomic_write_json(output_dir / "result.json", result)
+    except OSError as exc:
+        if exc.errno not in UNWRITABLE:
+            raise
+        raise UserError(unwritable(output_dir, exc)) from None
     if result.get("status") == "interrupted":  # the servo loop stopped on an interrupt
         raise KeyboardInterrupt
     return result
+
+
+def unwritable(output_dir: Path, exc: OSError) -> str:
+    """The error line of a run directory that stopped taking files (a full disk)."""
+    where = exc.filename or output_dir
+    return (
+        f"hydra.run.dir: cannot write {where} ({exc.strerror}); allowed: a writable "
+        "directory with room for the run"
+    )
+
+
+def _write_failed(output_dir: Path, failed: dict[str, Any]) -> None:
+    """``result.json`` of a run that failed, if the directory still takes it (the run's
+    ``running`` marker stays otherwise)."""
+    try:
+        atomic_write_json(output_dir / "result.json", failed)
+    except OSError as exc:
+        log.warning("cannot write %s (%s)", output_dir / "result.json", exc.strerror)
 
 
 def _failed(header: dict, status: str, reason: str, started: float) -> dict[str, Any]:

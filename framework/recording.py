@@ -78,6 +78,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import uuid
 from collections.abc import Sequence
 from pathlib import Path
@@ -94,6 +95,7 @@ from framework.runner import RunInfo, StepRecord
 from framework.schema import RecordingConfig
 from framework.types import Intrinsics
 
+log = logging.getLogger(__name__)
 APPLICATION_ID = "large_view_servoing"
 #: Namespace of the recording ids (:func:`recording_id_for`).
 _RECORDING_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "urn:large_view_servoing:recording")
@@ -501,9 +503,13 @@ class RerunRecorder:
         rec, self._stream = self._stream, None
         if rec is None:
             return
-        self._send_scalars(rec)
-        rec.flush()
-        rec.disconnect()
+        try:
+            self._send_scalars(rec)
+            rec.flush()
+            rec.disconnect()
+        except RuntimeError as exc:  # the file could not be written (a full disk): the run's
+            # result must not be lost with its recording
+            log.warning("recording: %s is incomplete (%s)", self.path, exc)
 
     def __enter__(self) -> RerunRecorder:
         return self

@@ -1,0 +1,57 @@
+"""A run directory that stops taking files is one line, and nothing written is lost (the
+bad-input review's cases 87 and 91): a full disk, ``result.json`` a directory, a recording
+whose file cannot be written."""
+
+from __future__ import annotations
+
+import errno
+import json
+import logging
+
+import pytest
+
+import framework.app as app
+from framework.errors import UserError
+from framework.recording import RerunRecorder
+from framework.schema import RecordingConfig
+
+LOCAL = ["+experiment=sphere_local", "recording.enabled=false"]
+
+
+def test_result_json_a_directory_is_one_line_before_the_run(run_task, tmp_path):
+    (tmp_path / "run" / "result.json").mkdir(parents=True)
+    with pytest.raises(UserError, match=r"^hydra\.run\.dir: cannot write the run directory"):
+        run_task(LOCAL)
+    assert (tmp_path / "run" / "result.json").is_dir()  # left as it was
+
+
+def test_a_full_disk_at_the_end_of_a_run_is_one_line(run_task, tmp_path, monkeypatch):
+    """The run servoes, then its result cannot be written: the error names the directory and
+    the cause; the ``running`` marker written at the start stays (nothing half-written)."""
+    write = app.atomic_write_json
+
+    def full(path, data):
+        if data.get("status") != "running":
+            raise OSError(errno.ENOSPC, "No space left on device")
+        write(path, data)
+
+    monkeypatch.setattr(app, "atomic_write_json", full)
+    with pytest.raises(UserError) as caught:
+        run_task(LOCAL)
+    assert str(caught.value).startswith("hydra.run.dir: cannot write ")
+    assert "(No space left on device); allowed: a writable directory with room" in str(caught.value)
+    marker = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert marker["status"] == "running"
+
+
+def test_a_recording_that_cannot_be_flushed_is_a_warning_not_a_lost_run(tmp_path, caplog):
+    recorder = RerunRecorder(tmp_path / "run.rrd", RecordingConfig())
+
+    def fails(*_, **__):
+        raise RuntimeError("File-writer thread shut down prematurely")
+
+    recorder._stream.flush = fails
+    with caplog.at_level(logging.WARNING, logger="framework.recording"):
+        recorder.close()  # does not raise: the run's result is written after it
+    assert not recorder.is_open
+    assert "run.rrd is incomplete (File-writer thread shut down prematurely)" in caplog.text
