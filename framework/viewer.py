@@ -45,8 +45,26 @@ def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
             files = sorted((p for p in path.rglob("*.rrd") if p.is_file()), key=_natural_key)
             if not files:
                 raise UserError(f"no .rrd recording found in {raw}")
+        for f in files:
+            if not _is_recording(f):
+                raise UserError(
+                    f"not a Rerun recording: {f} (an .rrd file begins with {MAGIC.decode()}; "
+                    "this one does not)"
+                )
         found.extend(f for f in files if f not in found)
     return found
+
+
+#: the first bytes of every ``.rrd`` file the Rerun SDK writes (RRF2 today)
+MAGIC = b"RRF"
+
+
+def _is_recording(path: Path) -> bool:
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(len(MAGIC)) == MAGIC
+    except OSError:
+        return False
 
 
 def rerun_executable() -> list[str]:

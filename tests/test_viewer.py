@@ -23,7 +23,7 @@ def sweep(tmp_path: Path) -> Path:
     root = tmp_path / "sweep"
     for job in ("10", "2", "0", "1"):
         (root / job / ".hydra").mkdir(parents=True)
-        (root / job / "run.rrd").write_bytes(b"rrd")
+        (root / job / "run.rrd").write_bytes(b"RRF2 a recording")
         (root / job / "result.json").write_text("{}")
     (root / "3").mkdir()
     (root / "multirun.yaml").write_text("")
@@ -55,6 +55,15 @@ def test_run_directory_file_and_duplicates(sweep: Path) -> None:
 def test_bad_paths_are_user_errors(sweep: Path, make, message: str) -> None:
     with pytest.raises(UserError, match=message):
         find_recordings([make(sweep)])
+
+
+@pytest.mark.parametrize("content", [b"", b"not a recording at all"], ids=["empty", "garbage"])
+def test_a_file_named_rrd_that_is_no_recording_is_a_user_error(sweep, content) -> None:
+    """Named .rrd, but not one: refused by its first bytes, given or found in a sweep."""
+    (sweep / "2" / "run.rrd").write_bytes(content)
+    for given in (sweep / "2" / "run.rrd", sweep):
+        with pytest.raises(UserError, match=r"not a Rerun recording: .*2/run\.rrd \(an \.rrd"):
+            find_recordings([given])
 
 
 def test_viewer_command_is_the_venv_rerun_with_the_files(sweep: Path) -> None:
