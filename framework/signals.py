@@ -2,7 +2,7 @@
 Slurm's time limit send) end a run the way Ctrl-C does.
 
 Inside :func:`interrupts_on_termination` both raise :class:`KeyboardInterrupt` in the main
-thread, so the same code that handles Ctrl-C closes the run: the servo loop stops, worker
+thread, as Ctrl-C does, once (further ones are ignored), so the same code closes the run: the servo loop stops, worker
 processes are shut down, ``result.json`` says ``interrupted``, the recording is completed and
 the process exits with code 130.
 """
@@ -19,22 +19,27 @@ SIGNALS = tuple(s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if 
 
 
 def _raise(signum: int, frame: Any) -> None:
+    # One interrupt is enough: a second one (a double Ctrl-C, Slurm's SIGTERM after the
+    # user's) would break into the closing of the run's files and leave a traceback.
+    ignore_further()
     raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
 
 
 @contextmanager
 def interrupts_on_termination() -> Iterator[None]:
-    """SIGTERM and SIGHUP raise :class:`KeyboardInterrupt` while the block runs (in the main
-    thread only: elsewhere signals cannot be handled)."""
+    """SIGINT, SIGTERM and SIGHUP raise :class:`KeyboardInterrupt` while the block runs, the
+    first of them only: from then on the process ignores them, to its exit (in the main thread
+    only: elsewhere signals cannot be handled)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, _raise) for s in SIGNALS}
+    previous = {s: signal.signal(s, _raise) for s in (signal.SIGINT, *SIGNALS)}
     try:
         yield
     finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
+        if signal.getsignal(signal.SIGINT) is _raise:  # no interrupt came: as before
+            for s, handler in previous.items():
+                signal.signal(s, handler)
 
 
 def ignore_further() -> None:

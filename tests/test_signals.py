@@ -59,6 +59,23 @@ def test_a_signal_while_servoing_ends_the_run_as_interrupted(cache_dir, tmp_path
     assert verify.returncode == 0, verify.stderr
 
 
+@pytest.mark.parametrize("gap", [0.05, 0.3])
+def test_a_second_interrupt_while_closing_changes_nothing(cache_dir, tmp_path, gap):
+    """A double Ctrl-C (the review's case 101): the first ends the run, the second, while the
+    run closes its files, is ignored: no traceback from an exit hook, a complete result."""
+    run_dir = tmp_path / "run"
+    proc = start_run(cache_dir, run_dir)
+    wait_servoing(proc, run_dir)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(gap)
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "interrupted"
+
+
 def test_a_killed_run_leaves_its_directory_marked_running(cache_dir, tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
