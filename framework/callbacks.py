@@ -2,7 +2,8 @@
 
 :class:`SweepReport` writes the sweep's report (:func:`framework.report.build_report`) once
 every job of a multirun has returned, whichever launcher ran them; with a remote launcher
-(Slurm) it runs on the submitting machine, after the jobs.
+(Slurm) it runs on the submitting machine, after the jobs. A sweep with a job that did not run
+to an end (:data:`FAILED_JOBS`) then exits with code 1.
 """
 
 from __future__ import annotations
@@ -18,6 +19,10 @@ from omegaconf import DictConfig
 from framework.errors import UserError
 
 log = logging.getLogger(__name__)
+#: job statuses that make a sweep exit with code 1 (after its report): the job did not run to
+#: an end (a bad value, a goal that cannot be reached, a bug; killed: no result, or one that
+#: still says running; a result that cannot be read)
+FAILED_JOBS = ("error", "missing", "running", "unreadable")
 
 
 class SweepReport(Callback):
@@ -44,3 +49,11 @@ class SweepReport(Callback):
             print(f"warning: {warning}", file=sys.stderr)
         statuses = ", ".join(f"{n} {s}" for s, n in sorted(report.statuses.items()))
         print(f"sweep: {report.jobs} jobs ({statuses}); summary in {sweep_dir / 'summary.md'}")
+        failed = sum(report.statuses.get(s, 0) for s in FAILED_JOBS)
+        if failed:  # scripts and CI see it: a sweep whose jobs did not all run is no success
+            print(
+                f"error: {failed} of {report.jobs} jobs did not run to an end; see "
+                f"{sweep_dir / 'summary.md'}",
+                file=sys.stderr,
+            )
+            sys.exit(1)

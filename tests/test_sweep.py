@@ -29,9 +29,9 @@ def rows(sweep: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def sweep_cli(cli, cache_dir, sweep: Path, *args: str):
+def sweep_cli(cli, cache_dir, sweep: Path, *args: str, code: int = 0):
     proc = cli("run", "-m", *TINY, f"cache_dir={cache_dir}", f"hydra.sweep.dir={sweep}", *args)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.returncode == code, proc.stderr[-3000:]
     return proc
 
 
@@ -39,8 +39,12 @@ def test_multirun_writes_the_report_and_a_failing_job_does_not_stop_the_sweep(
     cli, cache_dir, tmp_path
 ):
     sweep = tmp_path / "sweep"
-    proc = sweep_cli(cli, cache_dir, sweep, "task.goal=atlantis,lat+30_lon+015")
+    # the sweep goes on past the failed job, reports, then exits 1: a script sees it
+    proc = sweep_cli(cli, cache_dir, sweep, "task.goal=atlantis,lat+30_lon+015", code=1)
     assert "Traceback" not in proc.stderr
+    assert proc.stderr.rstrip().splitlines()[-1] == (
+        f"error: 1 of 2 jobs did not run to an end; see {sweep / 'summary.md'}"
+    )
     assert "error: task.goal: 'atlantis' is neither" in proc.stderr
     got = rows(sweep)
     assert [r["job"] for r in got] == ["0", "1"]
@@ -69,7 +73,7 @@ def test_a_bug_in_one_job_is_logged_and_the_sweep_goes_on(cli, cache_dir, tmp_pa
         NO_PLOTS,
         env={"PYTHONPATH": str(Path(__file__).parent)},
     )
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.returncode == 1, proc.stderr[-3000:]
     assert "error: job 0 failed; see" in proc.stderr
     got = rows(sweep)
     assert got[0]["status"] == "error" and "ZeroDivisionError" in got[0]["reason"]
