@@ -185,6 +185,24 @@ def test_a_file_where_a_directory_must_be_is_one_line(cli, tmp_path, key):
     assert a_file.read_text() == "not a directory"
 
 
+@pytest.mark.parametrize("key", ["hydra.run.dir", "hydra.sweep.dir", "cache_dir"])
+def test_a_read_only_directory_is_one_line_before_hydra_writes(tmp_path, monkeypatch, key):
+    """The review's case 83 (a read-only file system): Hydra's log handler would fail in it
+    with a traceback. os.access is what a read-only mount (or no permission) answers no to."""
+    import os
+    from pathlib import Path
+
+    from framework.overrides import check_dirs
+
+    real = os.access
+    monkeypatch.setattr(
+        os, "access", lambda p, mode: False if Path(p) == tmp_path else real(p, mode)
+    )
+    problem = check_dirs([f"{key}={tmp_path / 'run' / 'deeper'}"])
+    assert problem == f"{key}: cannot write in '{tmp_path}' (read-only or not allowed)"
+    assert check_dirs([f"{key}={tmp_path.parent / 'elsewhere'}"]) is None
+
+
 GROUPS = ("simulator", "extractor", "controller", "strategy", "estimator", "perturbation")
 
 
