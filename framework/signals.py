@@ -2,9 +2,9 @@
 Slurm's time limit send) end a run the way Ctrl-C does.
 
 Inside :func:`interrupts_on_termination` both raise :class:`KeyboardInterrupt` in the main
-thread, as Ctrl-C does, once (further ones are ignored), so the same code closes the run: the servo loop stops, worker
-processes are shut down, ``result.json`` says ``interrupted``, the recording is completed and
-the process exits with code 130.
+thread, as Ctrl-C does, once (further ones are ignored), so the same code closes the run: the
+servo loop stops, worker processes are shut down, ``result.json`` says ``interrupted``, the
+recording is completed and the process exits with code 130.
 """
 
 from __future__ import annotations
