@@ -39,6 +39,8 @@ from framework.summary import csv_text, find_jobs, method_statistics  # noqa: E4
 #: scene (experiment) -> random pairs by default
 SCENES = {"sphere": 50, "cylinder": 30, "sphere_relief": 20, "cylinder_panorama1": 20}
 STRATEGIES = ("cost_optimal", "distance", "static")
+#: the ratios of iterations are against this strategy's
+BASELINE = "static"
 COLUMNS = (
     "scene",
     "tasks_kind",
@@ -53,7 +55,7 @@ COLUMNS = (
     "iterations_mean",
     "iterations_ci_low",
     "iterations_ci_high",
-    "ratio_vs_static",
+    "ratio_vs_baseline",
     "ratio_ci_low",
     "ratio_ci_high",
     "ratio_pairs",
@@ -93,14 +95,14 @@ def sweep(scene: str, out: Path, strategies: list[str], extra: list[str], task: 
         *extra,
         log=out.parent / f"{out.name}.log",
     )
-    if code != 0:
+    if code not in (0, 1):  # 1: some jobs did not run to an end (counted apart)
         raise SystemExit(f"error: the sweep of {scene} failed (exit {code}); see {out}.log")
 
 
 def rows_of(scene: str, kind: str, sweep_dir: Path) -> list[dict]:
     jobs, _ = find_jobs(sweep_dir)
     rows = []
-    for m in method_statistics(jobs):
+    for m in method_statistics(jobs, BASELINE):
         group = [j for j in jobs if j.method == (m.strategy, m.rest)]
         recoveries = [len(j.result.get("recoveries") or []) for j in group]
         r = m.as_row()
@@ -140,7 +142,7 @@ def figure(rows: list[dict], path: Path) -> None:
             vals, lows, highs = [], [], []
             for s in strategies:
                 r = mine.get(s, {})
-                v = r.get(f"{key}_rate" if key == "success" else "ratio_vs_static", float("nan"))
+                v = r.get(f"{key}_rate" if key == "success" else "ratio_vs_baseline", float("nan"))
                 lo = r.get(f"{key}_ci_low", float("nan"))
                 hi = r.get(f"{key}_ci_high", float("nan"))
                 vals.append(float(v))

@@ -291,10 +291,10 @@ def scenes() -> list[str]:
         counted = int(r["tasks"]) - int(r["unconnected"])
         mean = f"{float(r['iterations_mean']):.0f}" if r["iterations_mean"] else ""
         ratio = ""
-        if r["ratio_vs_static"] and r["ratio_vs_static"] != "nan":
+        if r["ratio_vs_baseline"] and r["ratio_vs_baseline"] != "nan":
             lo, hi = r["ratio_ci_low"], r["ratio_ci_high"]
             band = f" ({float(lo):.2f}-{float(hi):.2f})" if lo and lo != "nan" else ""
-            ratio = f"{float(r['ratio_vs_static']):.2f}{band} over {r['ratio_pairs']}"
+            ratio = f"{float(r['ratio_vs_baseline']):.2f}{band} over {r['ratio_pairs']}"
         kind = "random pairs" if r["tasks_kind"] == "pairs" else "the paper's task"
         out.append(
             f"| `{r['scene']}` | {kind} | `{r['strategy']}` | {r['converged']} / {counted} "

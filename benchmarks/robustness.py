@@ -52,7 +52,7 @@ def run(args: list[str], where: Path, sweep: bool) -> None:
             [*cmd, f"{key}={where}"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
             env={**os.environ, "OPENCV_FOR_THREADS_NUM": "1"}, check=False,
         ).returncode  # fmt: skip
-    if code != 0:
+    if code not in (0, 1) if sweep else code != 0:  # a sweep's 1: some jobs did not run
         raise SystemExit(f"error: {' '.join(args)} failed (exit {code}); see {where}.log")
 
 

@@ -131,6 +131,7 @@ hydra:
     sweep_report:
       _target_: framework.callbacks.SweepReport
       plots: true   # false: summary.csv / summary.md only
+      baseline: static   # iterations of every other strategy as a ratio to this one's
   job:
     name: run
     chdir: false

@@ -317,11 +317,10 @@ def _scene_result(views: dict, graph: ViewGraph) -> dict[str, Any]:
 
 
 def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
-    from framework.study import parse_model, run_study  # scipy.stats: only for the study
+    from framework.study import check_models, run_study  # scipy.stats: only for the study
 
     cache = Cache(cfg.cache_dir)
-    for spec in cfg.study.models:
-        registry.get("estimator", parse_model(spec)[0])
+    check_models(cfg.study.models, registry)
     if not 0.0 < cfg.training.test_fraction < 1.0:
         raise ConfigError(
             f"training.test_fraction: {cfg.training.test_fraction:g}; the study needs held-out "

@@ -28,15 +28,15 @@ FAILED_JOBS = ("error", "missing", "running", "unreadable")
 class SweepReport(Callback):
     """``summary.csv``, ``summary.md`` and the figures in the sweep directory."""
 
-    def __init__(self, plots: bool = True) -> None:
-        self.plots = plots
+    def __init__(self, plots: bool = True, baseline: str | None = None) -> None:
+        self.plots, self.baseline = plots, baseline
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from framework.report import build_report
 
         sweep_dir = Path(str(config.hydra.sweep.dir))
         try:
-            report = build_report(sweep_dir, plots=self.plots)
+            report = build_report(sweep_dir, plots=self.plots, baseline=self.baseline)
         except UserError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return

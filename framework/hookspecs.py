@@ -5,7 +5,9 @@ A plugin is any module or object with functions marked ``@framework.hookimpl``. 
 * **Registration hooks** add interchangeable parts. Each receives a ``register`` callable:
   ``register(name, factory, config=SchemaDataclass)``. ``factory(config, **context)`` builds
   the part; ``config`` is the plugin's structured-config dataclass, used to validate the
-  config group before anything runs (unknown keys and wrong types fail with one line).
+  config group before anything runs (unknown keys and wrong types fail with one line);
+  ``requires`` names what the factory cannot do without besides its settings (an estimator
+  that simulates: ``("rig", "views", "transition")``), so the core asks the part, not its name.
 * **Lifecycle hooks** watch a run without the loop knowing the watcher (the Rerun recorder and
   any metrics plugin use them). They receive the run's :class:`framework.runner.RunInfo` and
   must not change what they are given.

@@ -28,7 +28,8 @@ def build_estimator(
     cfg: Config, registry: Registry, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
 ) -> Estimator:
     spec, _ = registry.settings("estimator", cfg.estimator)
-    transition = trained_transition(cfg, rig, cache) if spec.name == "oracle" else None
+    # an estimator that servoes transitions itself does so as the training runs do
+    transition = trained_transition(cfg, rig, cache) if "transition" in spec.requires else None
     return registry.create(
         "estimator",
         cfg.estimator,

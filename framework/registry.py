@@ -52,6 +52,9 @@ class PluginSpec:
     config: type | None
     source: str
     description: str = ""
+    #: what the factory must be given besides its settings (e.g. ``("rig", "views")``: a
+    #: simulator), so the core asks the part, never its name
+    requires: tuple[str, ...] = ()
 
 
 class Registry:
@@ -78,7 +81,11 @@ class Registry:
 
     def _registrar(self, kind: str, source: str) -> Callable[..., None]:
         def register(
-            name: str, factory: Callable[..., Any], config: type | None = None, description=""
+            name: str,
+            factory: Callable[..., Any],
+            config: type | None = None,
+            description: str = "",
+            requires: tuple[str, ...] = (),
         ) -> None:
             if name in self._specs[kind]:
                 other = self._specs[kind][name].source
@@ -89,7 +96,9 @@ class Registry:
                     "dataclass type"
                 )
             doc = description or ((factory.__doc__ or "").strip().splitlines() or [""])[0]
-            self._specs[kind][name] = PluginSpec(kind, name, factory, config, source, doc)
+            self._specs[kind][name] = PluginSpec(
+                kind, name, factory, config, source, doc, tuple(requires)
+            )
 
         return register
 

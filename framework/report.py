@@ -28,8 +28,24 @@ def _write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(text))
 
 
-def build_report(sweep_dir: Path | str, plots: bool = True) -> Report:
-    """Summarise the jobs under ``sweep_dir``; :class:`UserError` if there are none."""
+def sweep_baseline(sweep_dir: Path) -> str | None:
+    """The baseline strategy the sweep was run with (``hydra.callbacks.sweep_report.baseline``
+    in its ``multirun.yaml``), if any."""
+    from omegaconf import OmegaConf
+
+    saved = sweep_dir / "multirun.yaml"
+    if not saved.is_file():
+        return None
+    try:
+        value = OmegaConf.select(OmegaConf.load(saved), "hydra.callbacks.sweep_report.baseline")
+    except Exception:  # an unreadable multirun.yaml: no ratios, the jobs still report
+        return None
+    return str(value) if value else None
+
+
+def build_report(sweep_dir: Path | str, plots: bool = True, baseline: str | None = None) -> Report:
+    """Summarise the jobs under ``sweep_dir``; :class:`UserError` if there are none. Ratios of
+    iterations are against ``baseline`` (by default the one the sweep was run with)."""
     sweep_dir = Path(sweep_dir)
     if sweep_dir.is_file():
         raise UserError(f"report: '{sweep_dir}' is a file; allowed: a run or sweep directory")
@@ -46,7 +62,7 @@ def build_report(sweep_dir: Path | str, plots: bool = True) -> Report:
         raise UserError(
             f"report: no result.json under '{sweep_dir}' (is it a run or sweep directory?)"
         )
-    methods = method_statistics(jobs)
+    methods = method_statistics(jobs, baseline or sweep_baseline(sweep_dir))
     label_of = {(m.strategy, m.rest): m.label for m in methods}
     labels = {j.name: label_of.get(j.method, j.strategy) for j in jobs}
     report = Report(sweep_dir, len(jobs), warnings=warnings)
@@ -88,16 +104,24 @@ def build_report(sweep_dir: Path | str, plots: bool = True) -> Report:
     return report
 
 
-REPORT_USAGE = "usage: python -m framework report [--no-plots] SWEEP_DIR"
+REPORT_USAGE = "usage: python -m framework report [--no-plots] [--baseline STRATEGY] SWEEP_DIR"
 
 
 def main(argv: list[str]) -> int:
-    """``python -m framework report [--no-plots] SWEEP_DIR``."""
+    """``python -m framework report [--no-plots] [--baseline STRATEGY] SWEEP_DIR``."""
     import sys
 
     if argv and argv[0] in ("-h", "--help"):
         print(REPORT_USAGE)
         return 0
+    argv, baseline = list(argv), None
+    if "--baseline" in argv:
+        i = argv.index("--baseline")
+        if i + 1 >= len(argv) or argv[i + 1].startswith("-"):
+            print(f"error: report --baseline needs a strategy; {REPORT_USAGE}", file=sys.stderr)
+            return 2
+        baseline = argv[i + 1]
+        del argv[i : i + 2]
     plots = "--no-plots" not in argv
     rest = [a for a in argv if a != "--no-plots"]
     unknown = [a for a in rest if a.startswith("-")]
@@ -106,7 +130,7 @@ def main(argv: list[str]) -> int:
         print(f"error: report {what}; {REPORT_USAGE}", file=sys.stderr)
         return 2
     try:
-        report = build_report(rest[0], plots=plots)
+        report = build_report(rest[0], plots=plots, baseline=baseline)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -29,12 +29,19 @@ def parse_model(spec: str) -> tuple[str, str]:
     name, sep, inputs = spec.partition(":")
     if not sep or inputs not in ("f", "f+c"):
         raise ConfigError(f"study.models: '{spec}' must be NAME:f or NAME:f+c, e.g. mlp:f+c")
-    if name == "oracle":
-        raise ConfigError(
-            "study.models: the oracle simulates transitions and cannot be scored on stored "
-            "samples; its exactness is checked by the tests"
-        )
     return name, inputs
+
+
+def check_models(specs: list[str], registry: Registry) -> None:
+    """Every model of the study is a registered estimator that learns from stored samples (one
+    that needs a simulator, as the oracle does, cannot be scored on them)."""
+    for spec in specs:
+        plugin = registry.get("estimator", parse_model(spec)[0])
+        if "rig" in plugin.requires:
+            raise ConfigError(
+                f"study.models: '{spec}': estimator '{plugin.name}' simulates transitions and "
+                "cannot be scored on stored samples; allowed: estimators that learn from them"
+            )
 
 
 def _r(x: np.ndarray, y: np.ndarray) -> float:
@@ -106,8 +113,7 @@ def plot_estimates(
 
     y = data.test.converged().label.astype(float)
     fig, ax = plt.subplots(figsize=(5.5, 5))
-    what = "network" if model == "mlp" else model
-    ax.scatter(full, y, s=8, marker="+", color="tab:blue", alpha=0.6, label=f"f(I), c(I) {what}")
+    ax.scatter(full, y, s=8, marker="+", color="tab:blue", alpha=0.6, label=f"f(I), c(I) {model}")
     grid = np.linspace(0, max(full.max(), y.max()) * 1.05, 50)
     for pred, label, colour in ((full, "f(I), c(I)", "tab:blue"), (partial, "f(I)", "tab:red")):
         if pred is None or np.std(pred) == 0:
@@ -118,7 +124,7 @@ def plot_estimates(
             grid,
             slope * grid + intercept,
             color=colour,
-            label=f"regression {label} {what}, r={r:.2f}",
+            label=f"regression {label} {model}, r={r:.2f}",
         )
     ax.plot(grid, grid, color="grey", lw=0.8, ls=":", label="estimate = true")
     ax.set_xlabel("estimated cost (iterations)")
@@ -218,9 +224,7 @@ def run_study(
 
 
 def figure_model(specs: list[str]) -> str | None:
-    """The model Fig. 3 shows: the network when ``specs`` has ``mlp:f+c``, else the first
-    model with f(I) and c(I); its f-only variant (when listed) gives the second line."""
+    """The model Fig. 3 shows: the first listed with f(I) and c(I) (the network, in the
+    default ``study.models``); its f-only variant (when listed) gives the second line."""
     with_c = [spec.partition(":")[0] for spec in specs if spec.endswith(":f+c")]
-    if not with_c:
-        return None
-    return "mlp" if "mlp" in with_c else with_c[0]
+    return with_c[0] if with_c else None

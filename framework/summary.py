@@ -16,10 +16,11 @@ jobs interrupted, killed (``missing``: no ``result.json``) or ended by an error 
 the estimator cut off although a chain reaches it, ``goal_connected: true``, is a failure)
 with a 95% Wilson interval, the mean
 iterations over the converged tasks with a 95% Student-t interval, and the paired ratio of
-iterations against the ``static`` method with the same other overrides, over the tasks both
-converged on: the geometric mean of the per-task ratios, with a 95% t-interval of the mean
-log-ratio mapped back (a ratio and its inverse are then treated alike, which an arithmetic
-mean of ratios does not do).
+iterations against a baseline strategy's (the sweep report's ``baseline`` setting:
+``hydra.callbacks.sweep_report.baseline``, ``static`` in conf/config.yaml) with the same other
+overrides, over the tasks both converged on: the geometric mean of the per-task ratios, with a
+95% t-interval of the mean log-ratio mapped back (a ratio and its inverse are then treated
+alike, which an arithmetic mean of ratios does not do).
 """
 
 from __future__ import annotations
@@ -43,7 +44,6 @@ TASK_KEYS = frozenset(
 STRATEGY_KEYS = frozenset({"strategy", "strategy.name"})
 #: Overrides that change how fast or what is recorded, not the result: not part of a method.
 NEUTRAL_KEYS = frozenset({"workers", "cache_dir", "recording"})
-BASELINE = "static"
 
 CSV_COLUMNS = (
     "job",
@@ -224,6 +224,8 @@ class MethodStats:
     not_run: int = 0
     #: geometric mean of iterations / the baseline's, over the tasks both converged on
     ratio: Interval | None = None
+    #: the strategy ``ratio`` is against
+    baseline: str = ""
     statuses: dict[str, int] = field(default_factory=dict)
 
     def as_row(self) -> dict[str, Any]:
@@ -243,7 +245,8 @@ class MethodStats:
             "iterations_ci_low": self.iterations.low,
             "iterations_ci_high": self.iterations.high,
             "iterations_median": self.median_iterations,
-            "ratio_vs_static": ratio.value,
+            "baseline": self.baseline,
+            "ratio_vs_baseline": ratio.value,
             "ratio_ci_low": ratio.low,
             "ratio_ci_high": ratio.high,
             "ratio_pairs": ratio.n,
@@ -302,8 +305,9 @@ def counts(job: Job) -> bool:
     return True
 
 
-def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
-    """One :class:`MethodStats` per method, in order of first appearance."""
+def method_statistics(jobs: Sequence[Job], baseline: str | None = None) -> list[MethodStats]:
+    """One :class:`MethodStats` per method, in order of first appearance; with a
+    ``baseline`` strategy, each other method's paired ratio of iterations against it."""
     common = set(common_overrides(jobs))
     groups: dict[tuple, list[Job]] = {}
     for job in jobs:
@@ -324,9 +328,9 @@ def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
             statuses[j.status] = statuses.get(j.status, 0) + 1
         walls = [float(j.result.get("wall_time_s") or 0.0) for j in group]
         ratio = None
-        baseline = groups.get((BASELINE, rest))
-        if baseline is not None and strategy != BASELINE:
-            mine, theirs = converged_by_task(group), converged_by_task(baseline)
+        against = groups.get((baseline, rest)) if baseline else None
+        if against is not None and strategy != baseline:
+            mine, theirs = converged_by_task(group), converged_by_task(against)
             ratios = [
                 mine[t] / theirs[t] for t in mine if t in theirs and theirs[t] > 0 and mine[t] > 0
             ]
@@ -348,6 +352,7 @@ def method_statistics(jobs: Sequence[Job]) -> list[MethodStats]:
                 median_iterations=float(np.median(its)) if its else math.nan,
                 wall_time_s=float(np.mean(walls)) if walls else math.nan,
                 ratio=ratio,
+                baseline=baseline if against is not None and strategy != baseline else "",
                 statuses=statuses,
             )
         )
@@ -451,17 +456,19 @@ def markdown(
         reason = f" — {r['reason']}" if r["reason"] else ""
         lines.append(f"- job {j.name}: {_md_escape(route)}{_md_escape(reason)}")
     if methods and any(m.tasks > 1 for m in methods):
+        against = next((m.baseline for m in methods if m.baseline), "") or "the baseline"
         lines += ["", "## Per strategy", ""]
         lines.append(
             "Success: converged / tasks, without those whose start and goal no chain of "
             "shared features joins (unconnected) and those that did not run to an end "
             "(interrupted, killed, errors of the run; 95% Wilson interval). Iterations: mean "
             "over the converged tasks (95% t-interval). Ratio: geometric mean of iterations / "
-            "static's on the tasks both converged on (95% t-interval of the mean log-ratio)."
+            f"{against}'s on the tasks both converged on (95% t-interval of the mean "
+            "log-ratio)."
         )
         lines.append("")
         lines.append(
-            "| method | tasks | converged | success | iterations | median | ratio vs static "
+            f"| method | tasks | converged | success | iterations | median | ratio vs {against} "
             "(pairs) | errors | unconnected | not run |"
         )
         lines.append("| --- | ---: | ---: | --- | --- | ---: | --- | ---: | ---: | ---: |")

@@ -491,7 +491,19 @@ def test_study_reports_the_label_noise_ceiling_and_reuses_its_replays(
     assert reports[0]["probes"] == 2 and reports[0]["settings"]["translation"] == 0.005
 
 
-def test_fig3_shows_the_network_wherever_the_study_lists_it():
-    assert figure_model(["linear:f+c", "linear:f", "mlp:f", "mlp:f+c"]) == "mlp"
-    assert figure_model(["linear:f", "linear:f+c"]) == "linear"
+def test_fig3_shows_the_first_model_listed_with_both_inputs():
+    assert figure_model(["mlp:f", "mlp:f+c", "linear:f", "linear:f+c"]) == "mlp"  # the default
+    assert figure_model(["linear:f+c", "linear:f", "mlp:f", "mlp:f+c"]) == "linear"
     assert figure_model(["mlp:f", "linear:f"]) is None
+
+
+def test_a_study_of_an_estimator_that_simulates_is_refused_by_what_it_requires():
+    """The core asks the plugin what it needs (``requires``), never its name: the oracle, and
+    any estimator of a user's that needs a simulator, cannot be scored on stored samples."""
+    from framework.errors import ConfigError
+    from framework.study import check_models
+
+    registry = load_registry()
+    check_models(["mlp:f+c", "linear:f"], registry)
+    with pytest.raises(ConfigError, match=r"^study\.models: 'oracle:f': estimator 'oracle' simu"):
+        check_models(["mlp:f", "oracle:f"], registry)

@@ -109,6 +109,10 @@ def make_sweep(root: Path) -> Path:
         for pair in range(3):
             write_job(root / str(num), strategy, pair, views)
             num += 1
+    # what Hydra saves of a sweep's config: the report's baseline is the sweep's own
+    (root / "multirun.yaml").write_text(
+        "hydra:\n  callbacks:\n    sweep_report:\n      plots: true\n      baseline: static\n"
+    )
     return root
 
 
@@ -170,12 +174,12 @@ def test_statistics_per_strategy_with_intervals_and_paired_ratios(reported):
     # paired against static on the tasks both converged on (pairs 0 and 1): 100/200, 80/100
     ratios = np.log([0.5, 0.8])
     assert co["ratio_pairs"] == "2"
-    assert float(co["ratio_vs_static"]) == pytest.approx(math.exp(ratios.mean()))
+    assert float(co["ratio_vs_baseline"]) == pytest.approx(math.exp(ratios.mean()))
     lo, hi = stats.t.interval(0.95, 1, loc=ratios.mean(), scale=stats.sem(ratios))
     assert float(co["ratio_ci_low"]) == pytest.approx(math.exp(lo))
     assert float(co["ratio_ci_high"]) == pytest.approx(math.exp(hi))
-    assert dist["ratio_pairs"] == "1" and float(dist["ratio_vs_static"]) == 1.5
-    assert static["ratio_vs_static"] == ""  # the baseline itself
+    assert dist["ratio_pairs"] == "1" and float(dist["ratio_vs_baseline"]) == 1.5
+    assert static["ratio_vs_baseline"] == ""  # the baseline itself
     # Wilson interval of 2 of 3
     ci = stats.binomtest(2, 3).proportion_ci(0.95, method="wilson")
     assert float(static["success_ci_low"]) == pytest.approx(ci.low)
@@ -292,6 +296,21 @@ def test_random_pairs_are_seeded_distinct_and_prefix_stable():
     assert pairs != [random_pair(ids, 20, i, seed=1) for i in range(20)]
     with pytest.raises(ConfigError, match=r"task.pair: 20 is not in 0..19"):
         random_pair(ids, 20, 20, seed=0)
+
+
+def test_the_ratios_are_against_the_sweeps_baseline_or_the_one_asked_for(sweep):
+    """No strategy's name in the core: the baseline comes from the sweep's config
+    (``hydra.callbacks.sweep_report.baseline``) or ``report --baseline``; none, no ratios."""
+    build_report(sweep, plots=False)
+    by = {r["strategy"]: r for r in read_csv(sweep / "statistics.csv")}
+    assert by["cost_optimal"]["baseline"] == "static" and by["cost_optimal"]["ratio_pairs"] == "2"
+    assert "ratio vs static" in (sweep / "summary.md").read_text()
+    build_report(sweep, plots=False, baseline="distance")
+    by = {r["strategy"]: r for r in read_csv(sweep / "statistics.csv")}
+    assert by["static"]["baseline"] == "distance" and by["distance"]["ratio_vs_baseline"] == ""
+    (sweep / "multirun.yaml").unlink()
+    build_report(sweep, plots=False)
+    assert {r["ratio_vs_baseline"] for r in read_csv(sweep / "statistics.csv")} == {""}
 
 
 def test_an_unreachable_goal_that_a_chain_joins_counts_as_a_failure(sweep):

@@ -84,4 +84,4 @@ def create(cfg: OracleConfig, rig=None, views=None, transition=None, **_: object
 
 @hookimpl
 def register_estimators(register):
-    register("oracle", create, config=OracleConfig)
+    register("oracle", create, config=OracleConfig, requires=("rig", "views", "transition"))
