@@ -13,7 +13,7 @@ A plugin is any module or object with functions marked ``@framework.hookimpl``. 
   must not change what they are given.
 
 Third-party packages expose a plugin module through the ``large_view_servoing`` entry-point
-group; the in-tree plugins are registered through that very group.
+group; the built-in plugins are registered directly (:data:`framework.registry.BUILTINS`).
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """The plugin manager: one registry per kind of part, filled through the hooks.
 
-In-tree plugins and third-party packages are loaded the same way, from the
-``large_view_servoing`` entry-point group; the in-tree modules are also registered directly
-when the package metadata is missing (a source checkout that was not installed).
+As pytest and tox do: the built-in plugins (:data:`BUILTINS`, the modules under ``plugins/``)
+are registered directly, so a source checkout works whether it is installed or not; third-party
+packages add theirs through the ``large_view_servoing`` entry-point group; a config's
+``plugins`` list adds modules by name.
 """
 
 from __future__ import annotations
@@ -23,6 +24,23 @@ from framework import hookspecs
 from framework.errors import ConfigError, PluginError, PluginNotFound, UserError
 
 log = logging.getLogger(__name__)
+#: the built-in plugin modules, registered directly (in this order) before any entry point
+BUILTINS = (
+    "plugins.simulators.globe",
+    "plugins.simulators.globe_pybullet",
+    "plugins.simulators.cylinder",
+    "plugins.extractors.opencv_features",
+    "plugins.controllers.moments",
+    "plugins.controllers.epipolar",
+    "plugins.strategies.fixed",
+    "plugins.strategies.cost_optimal",
+    "plugins.strategies.distance",
+    "plugins.strategies.static",
+    "plugins.estimators.mlp",
+    "plugins.estimators.linear",
+    "plugins.estimators.oracle",
+    "plugins.perturbations.image",
+)
 KINDS = ("simulator", "extractor", "controller", "estimator", "strategy", "perturbation")
 PLURAL = {
     "simulator": "simulators",
@@ -179,18 +197,19 @@ def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> 
 def plugin_manager(
     extra: list[object] | None = None, broken: dict[str, str] | None = None
 ) -> pluggy.PluginManager:
-    """A plugin manager with the hook specs, every entry-point plugin (the in-tree plugins are
-    entry points of this project's own package, ``pyproject.toml``) and ``extra`` plugin
-    objects (for tests and embedding).
+    """A plugin manager with the hook specs, the :data:`BUILTINS`, every entry-point plugin of
+    an installed package, and ``extra`` plugin objects (for tests and embedding).
 
     An installed plugin that fails to import is left out with one warning, and recorded in
     ``broken`` (name -> why): one broken package must not stop the runs that never use it.
     """
     pm = pluggy.PluginManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
+    for name in BUILTINS:
+        pm.register(importlib.import_module(name), name=name)
     for ep in importlib.metadata.entry_points(group=hookspecs.PROJECT):
-        if pm.get_plugin(ep.name) is not None or pm.is_blocked(ep.name):
-            continue
+        if ep.value in BUILTINS or pm.get_plugin(ep.name) is not None or pm.is_blocked(ep.name):
+            continue  # a built-in (an older install of this package still lists its own)
         try:
             plugin = ep.load()
         except Exception as exc:

@@ -1,5 +1,5 @@
-"""Plugins: in-tree parts come through the entry-point group, a user's plugin module is
-selected by config, and the CLI lists what is registered."""
+"""Plugins: the built-in parts are registered directly (installed or not), a user's plugin
+module is selected by config, and the CLI lists what is registered."""
 
 from __future__ import annotations
 
@@ -18,6 +18,21 @@ def test_in_tree_plugins_are_registered_by_kind():
     assert "fixed" in registry.names("strategy")
     for spec in registry.specs():
         assert spec.source.startswith("in-tree (plugins.")
+
+
+def test_the_built_ins_need_no_installed_package(monkeypatch):
+    """A checkout that was never installed (no package metadata, no entry points) has every
+    built-in part; an entry point of an older install naming a built-in adds nothing twice."""
+    import importlib.metadata
+
+    from framework.registry import BUILTINS
+
+    installed = load_registry()
+    monkeypatch.setattr(importlib.metadata, "entry_points", lambda **kwargs: [])
+    bare = load_registry()
+    for kind in PLURAL:
+        assert bare.names(kind) == installed.names(kind) and bare.names(kind)
+    assert len(BUILTINS) == len(set(BUILTINS))
 
 
 def test_plugin_from_a_test_module_is_selected_by_config(run_task):
