@@ -98,12 +98,25 @@ def test_principal_point(sims):
 
 
 def test_interface_matches_globe(sims):
+    """The two backends are one scene: the same camera, and the same reference views where
+    the configuration puts them (at ``distance``, looking at the centre, on the grid)."""
     analytic, bullet = sims
-    assert bullet.intrinsics == analytic.intrinsics
-    assert bullet.working_distance == analytic.working_distance
-    assert bullet.scene_description() == analytic.scene_description()
-    assert [v.id for v in bullet.reference_grid()] == [v.id for v in analytic.reference_grid()]
-    assert bullet.named_poses().keys() == analytic.named_poses().keys()
+    K = bullet.intrinsics
+    assert (K.width, K.height) == (CFG.width, CFG.height)
+    assert K.fx == pytest.approx(0.5 * CFG.width / np.tan(np.radians(CFG.hfov_deg) / 2))
+    assert K == analytic.intrinsics
+    assert bullet.working_distance == pytest.approx(CFG.distance - CFG.radius)
+    grid, other = bullet.reference_grid(), analytic.reference_grid()
+    assert [v.id for v in grid] == [v.id for v in other]
+    lats = sorted({round(float(np.degrees(np.arcsin(v.pose[2, 3] / CFG.distance)))) for v in grid})
+    assert lats[0] == -90 and lats[-1] == 90 and len(grid) > 20
+    for view, same in zip(grid, other, strict=True):
+        np.testing.assert_allclose(view.pose, same.pose, atol=1e-12)
+        centre = view.pose[:3, 3]
+        assert np.linalg.norm(centre) == pytest.approx(CFG.distance)
+        np.testing.assert_allclose(view.pose[:3, 2], -centre / CFG.distance, atol=1e-9)
+    for name, pose in bullet.named_poses().items():
+        np.testing.assert_allclose(pose, analytic.named_poses()[name], atol=1e-12)
 
 
 def test_apply_twist(sims):
@@ -119,10 +132,33 @@ def test_apply_twist(sims):
     np.testing.assert_allclose(bullet.get_pose(), apply_twist(pose, twist, 0.5), atol=1e-12)
 
 
+def test_the_sphere_mesh_is_a_closed_unit_sphere_with_its_texture_laid_on():
+    """Every vertex on the unit sphere with its outward normal; texture u along longitude
+    (kept below 1, TinyRenderer wraps it), v from the north pole (top) down; every triangle
+    indexes a vertex and faces outward; the seam duplicated, each pole one vertex a column."""
+    n_lon, n_lat = 16, 8
+    lines = sphere_obj(n_lon, n_lat).splitlines()
+    v = np.array([[float(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("v ")])
+    vt = np.array([[float(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("vt ")])
+    vn = np.array([[float(x) for x in ln.split()[1:]] for ln in lines if ln.startswith("vn ")])
+    faces = [[int(c.split("/")[0]) for c in ln.split()[1:]] for ln in lines if ln.startswith("f ")]
+    assert len(v) == len(vt) == len(vn) == 2 * n_lon + (n_lat - 1) * (n_lon + 1)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, atol=1e-6)
+    np.testing.assert_allclose(vn, v, atol=1e-6)
+    assert (vt >= 0).all() and (vt < 1).all()
+    north = v[:, 2] > 0.999
+    assert north.sum() == n_lon and (vt[north, 1] > 0.99).all()
+    assert len(faces) == 2 * n_lon * (n_lat - 1)
+    for tri in faces:
+        a, b, c = v[np.array(tri) - 1]
+        assert np.dot(np.cross(b - a, c - a), a + b + c) > 0  # counter-clockwise from outside
+
+
 def test_cache_and_close(tmp_path):
-    assert sphere_obj(16, 8) == sphere_obj(16, 8)
     sim = GlobePyBulletSimulator(GlobeConfig(width=64, height=48), tmp_path)
-    meshes = sorted(f.name for f in (tmp_path / "meshes").iterdir() if f.suffix != ".lock")
+    meshes = sorted(
+        f.name for f in (tmp_path / "meshes").iterdir() if f.suffix not in (".lock", ".sha256")
+    )
     assert len(meshes) == 2 and meshes[0].endswith(".png") and meshes[1].endswith(".obj")
 
     client = sim.client_id
