@@ -72,6 +72,68 @@ def _count(nav: Navigation, features: Features, view: str) -> int:
     return len(nav.match(features, view))
 
 
+@dataclass
+class _Run:
+    """The state of one navigation run as its cycles go by."""
+
+    #: the arrival and divergence tests at the current view
+    monitor: Monitor
+    recovery: Recovery
+    current: str = ""
+    sequence: list[str] = field(default_factory=list)
+    iteration: int = 0
+    status: str = "timeout"
+    reason: str = ""
+    #: the current transition: the view it started from ("" at the start or after a
+    #: recovery: no edge of the graph), the iteration it began, whether it has settled
+    origin: str = ""
+    began: int = 0
+    arrived: bool = False
+    #: the last progress: the start, a view the route had not visited, a recovery; a run that
+    #: makes none for navigation.recovery.stall cycles (at one view, or going back and forth
+    #: between views it has seen) has stalled
+    progress: int = 0
+    timings: dict[str, list[float]] = field(default_factory=lambda: {s: [] for s in STAGES})
+    match_counts: list[int] = field(default_factory=list)
+    phases: dict[str, int] = field(default_factory=dict)
+    learned: list[dict[str, Any]] = field(default_factory=list)
+
+    def go(self, view: str, origin: str, progress: bool) -> None:
+        """Servo to ``view`` from this cycle on (a switch, or a recovery's way back)."""
+        self.origin, self.began, self.arrived = origin, self.iteration, False
+        if progress:
+            self.progress = self.iteration
+        self.current = view
+        self.monitor.reset()
+        self.recovery.switched()
+        self.sequence.append(view)
+
+    def result(self, pose: np.ndarray, goal_pose: np.ndarray, wd: float) -> dict[str, Any]:
+        translation, rotation = pose_error(pose, goal_pose)
+        counts = self.match_counts
+        return {
+            "status": self.status,
+            "reason": self.reason,
+            "iterations": self.iteration,
+            "view_sequence": self.sequence,
+            "final_view": self.current,
+            "final_error": {
+                "translation_m": translation,
+                "rotation_deg": rotation,
+                "translation_rel": translation / wd,
+            },
+            "timing_ms": {s: float(np.median(v)) if v else 0.0 for s, v in self.timings.items()},
+            "matches": {
+                "min": int(min(counts)) if counts else 0,
+                "median": float(np.median(counts)) if counts else 0.0,
+                "final": int(counts[-1]) if counts else 0,
+            },
+            "phases": self.phases,
+            "recoveries": [e.as_dict() for e in self.recovery.events],
+            "learned_costs": self.learned,
+        }
+
+
 class Servo:
     """Runs the loop for one task with the parts it is given, under the stop rule and the
     navigation's rules (recovery, costs learned on the way: :mod:`framework.recovery`)."""
@@ -96,147 +158,120 @@ class Servo:
             getattr(self.hook, name)(**kwargs)
 
     def run(self, info: RunInfo, nav: Navigation) -> dict[str, Any]:
-        sim, stop, views, loop = self.loop.sim, self.stop, info.views, self.loop
-        wd = sim.working_distance
+        """Servo from ``info.start_pose`` until the goal view is reached, the run fails or the
+        iterations run out; emits the lifecycle hooks and returns the run's result."""
+        sim, loop = self.loop.sim, self.loop
         sim.set_pose(info.start_pose)
         loop.begin(self.seed)
         nav.start_features = loop.extractor.detect(loop.camera())
-        timings: dict[str, list[float]] = {s: [] for s in STAGES}
-        match_counts: list[int] = []
-        phases: dict[str, int] = {}
-        status, reason = "timeout", ""
-        monitor = Monitor(stop, wd)  # the arrival and divergence tests at the current view
-        recovery = Recovery(self.navigation.recovery, nav.least_matches())
-        learned: list[dict[str, Any]] = []
-        iteration = 0
+        monitor = Monitor(self.stop, sim.working_distance)
+        run = _Run(monitor, Recovery(self.navigation.recovery, nav.least_matches()))
         try:
-            current = self.strategy.start(nav)
+            run.current = self.strategy.start(nav)
         except RuntimeError as exc:
-            current, status, reason = info.goal, "lost", f"at the start: {exc}"
-        sequence = [current]
-        # the current transition: the view it started from ("" at the start or after a
-        # recovery: no edge of the graph), the iteration it began, whether it has settled
-        origin, began, arrived = "", 0, False
-        # the last progress: the start, a view the route had not visited, a recovery; a run
-        # that makes none for navigation.recovery.stall cycles (at one view, or going back
-        # and forth between views it has seen) has stalled
-        progress = 0
-        info.extras["initial_view"] = current
+            run.current, run.status, run.reason = info.goal, "lost", f"at the start: {exc}"
+        run.sequence = [run.current]
+        info.extras["initial_view"] = run.current
         self._emit("on_run_start", run=info)
-        cycles = range(1, stop.max_iterations + 1) if status != "lost" else range(0)
+        cycles = range(1, self.stop.max_iterations + 1) if run.status != "lost" else range(0)
         try:
-            for iteration in cycles:
-                cycle = loop.observe(views[current])
-                matched = cycle.matched
-                match_counts.append(len(matched))
-                command = cycle.command
-                chosen = current
-                if command is not None:
-                    phases[command.phase] = phases.get(command.phase, 0) + 1
-                    monitor.update(command.offset, command.arrivable)
-                    pose = sim.get_pose()
-                    record = StepRecord(
-                        iteration,
-                        current,
-                        pose,
-                        cycle.frame,
-                        cycle.features,
-                        matched,
-                        cycle.error,
-                        command.offset,
-                        command.twist,
-                        pose_error(pose, info.goal_pose),
-                        dict(cycle.timings_ms),
-                        dict(getattr(self.strategy, "diagnostics", {})),
-                        command.phase,
-                    )
-                    if current == info.goal and monitor.settled:
-                        status = "converged"
-                        reason = f"settled at view {current}"
-                        self._record_timings(record, timings, 0.0)
-                        self._emit("on_step", run=info, step=record)
-                        break
-                    t = time.perf_counter()
-                    seen = Observation(
-                        iteration, current, matched, cycle.error, monitor.settled, cycle.features
-                    )
-                    chosen = self.strategy.select(seen)
-                    self._record_timings(record, timings, (time.perf_counter() - t) * 1e3)
-                    self._emit("on_step", run=info, step=record)
-                cause = recovery.cause(
-                    len(matched), cycle.lost, monitor.diverged, iteration - progress
-                )
-                if cause is not None:
-                    back = None
-                    if recovery.left > 0:
-                        back = recovery.fallback(
-                            sequence,
-                            current,
-                            partial(_count, nav, cycle.features),
-                            list(views),
-                        )
-                    if back is None:
-                        status, reason = self._failure(cause, recovery, current, matched, monitor)
-                        reason = f"{reason} at iteration {iteration}"
-                        break
-                    event = Event(iteration, current, origin, cause, len(matched), *back)
-                    recovery.events.append(event)
-                    nav.failed.add((origin, current))
-                    if nav.graph is not None and origin:
-                        nav.graph.forbid(origin, current)
-                    self.strategy.recovered(event.to)
-                    self._emit("on_recovery", run=info, iteration=iteration, event=event.as_dict())
-                    current, origin, began, arrived = event.to, "", iteration, False
-                    progress = iteration
-                    monitor.reset()
-                    recovery.switched()
-                    sequence.append(current)
-                    continue  # this cycle's twist led away: not applied
-                if monitor.settled and not arrived:
-                    arrived = True
-                    if self.navigation.learn_costs and origin and nav.graph is not None:
-                        nav.graph.learn(origin, current, iteration - began)
-                        learned.append(
-                            {"from": origin, "to": current, "iterations": iteration - began}
-                        )
-                if chosen != current:
-                    if chosen not in views:
-                        raise KeyError(f"strategy chose unknown view '{chosen}'")
-                    self._emit("on_switch", run=info, step=record, previous=current, chosen=chosen)
-                    origin, began, arrived = current, iteration, False
-                    if chosen not in sequence:
-                        progress = iteration
-                    current = chosen
-                    monitor.reset()
-                    recovery.switched()
-                    sequence.append(current)
-                loop.act(cycle)
+            for run.iteration in cycles:
+                if self._cycle(run, info, nav):
+                    break
         except KeyboardInterrupt:
-            status, reason = "interrupted", f"interrupted at iteration {iteration}"
-        translation, rotation = pose_error(sim.get_pose(), info.goal_pose)
-        result = {
-            "status": status,
-            "reason": reason,
-            "iterations": iteration,
-            "view_sequence": sequence,
-            "final_view": current,
-            "final_error": {
-                "translation_m": translation,
-                "rotation_deg": rotation,
-                "translation_rel": translation / wd,
-            },
-            "timing_ms": {s: float(np.median(v)) if v else 0.0 for s, v in timings.items()},
-            "matches": {
-                "min": int(min(match_counts)) if match_counts else 0,
-                "median": float(np.median(match_counts)) if match_counts else 0.0,
-                "final": int(match_counts[-1]) if match_counts else 0,
-            },
-            "phases": phases,
-            "recoveries": [e.as_dict() for e in recovery.events],
-            "learned_costs": learned,
-        }
+            run.status, run.reason = "interrupted", f"interrupted at iteration {run.iteration}"
+        result = run.result(sim.get_pose(), info.goal_pose, sim.working_distance)
         self._emit("on_run_end", run=info, result=result)
         return result
+
+    def _cycle(self, run: _Run, info: RunInfo, nav: Navigation) -> bool:
+        """One control cycle: observe, test arrival, let the strategy choose, recover from a
+        failing transition, learn an arrived one's cost, switch, act. True: the run ends."""
+        cycle = self.loop.observe(info.views[run.current])
+        run.match_counts.append(len(cycle.matched))
+        chosen, record = run.current, None
+        if cycle.command is not None:
+            command = cycle.command
+            run.phases[command.phase] = run.phases.get(command.phase, 0) + 1
+            run.monitor.update(command.offset, command.arrivable)
+            pose = self.loop.sim.get_pose()
+            record = StepRecord(
+                run.iteration,
+                run.current,
+                pose,
+                cycle.frame,
+                cycle.features,
+                cycle.matched,
+                cycle.error,
+                command.offset,
+                command.twist,
+                pose_error(pose, info.goal_pose),
+                dict(cycle.timings_ms),
+                dict(getattr(self.strategy, "diagnostics", {})),
+                command.phase,
+            )
+            if run.current == info.goal and run.monitor.settled:
+                run.status, run.reason = "converged", f"settled at view {run.current}"
+                self._record_timings(record, run.timings, 0.0)
+                self._emit("on_step", run=info, step=record)
+                return True
+            t = time.perf_counter()
+            seen = Observation(
+                run.iteration,
+                run.current,
+                cycle.matched,
+                cycle.error,
+                run.monitor.settled,
+                cycle.features,
+            )
+            chosen = self.strategy.select(seen)
+            self._record_timings(record, run.timings, (time.perf_counter() - t) * 1e3)
+            self._emit("on_step", run=info, step=record)
+        cause = run.recovery.cause(
+            len(cycle.matched), cycle.lost, run.monitor.diverged, run.iteration - run.progress
+        )
+        if cause is not None:
+            return self._recover(run, info, nav, cause, cycle)
+        if run.monitor.settled and not run.arrived:
+            run.arrived = True
+            if self.navigation.learn_costs and run.origin and nav.graph is not None:
+                taken = run.iteration - run.began
+                nav.graph.learn(run.origin, run.current, taken)
+                run.learned.append({"from": run.origin, "to": run.current, "iterations": taken})
+        if chosen != run.current:
+            if chosen not in info.views:
+                raise KeyError(f"strategy chose unknown view '{chosen}'")
+            self._emit("on_switch", run=info, step=record, previous=run.current, chosen=chosen)
+            run.go(chosen, origin=run.current, progress=chosen not in run.sequence)
+        self.loop.act(cycle)
+        return False
+
+    def _recover(self, run: _Run, info: RunInfo, nav: Navigation, cause: str, cycle) -> bool:
+        """The transition fails (``cause``): back to a view that still matches, the transition
+        marked failed and the graph re-planned; or, with none left, the run's end (True)."""
+        back = None
+        if run.recovery.left > 0:
+            back = run.recovery.fallback(
+                run.sequence,
+                run.current,
+                partial(_count, nav, cycle.features),
+                list(info.views),
+            )
+        if back is None:
+            run.status, run.reason = self._failure(
+                cause, run.recovery, run.current, cycle.matched, run.monitor
+            )
+            run.reason = f"{run.reason} at iteration {run.iteration}"
+            return True
+        event = Event(run.iteration, run.current, run.origin, cause, len(cycle.matched), *back)
+        run.recovery.events.append(event)
+        nav.failed.add((run.origin, run.current))
+        if nav.graph is not None and run.origin:
+            nav.graph.forbid(run.origin, run.current)
+        self.strategy.recovered(event.to)
+        self._emit("on_recovery", run=info, iteration=run.iteration, event=event.as_dict())
+        run.go(event.to, origin="", progress=True)  # this cycle's twist led away: not applied
+        return False
 
     def _failure(
         self, cause: str, recovery: Recovery, current: str, matched: MatchedSet, monitor: Monitor
