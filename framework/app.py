@@ -65,19 +65,7 @@ def execute(
     output_dir = Path(output_dir)
     started = time.time()
     header: dict[str, Any] = {"overrides": list(overrides or [])}
-    try:
-        output_dir.mkdir(parents=True, exist_ok=True)
-        # the directory says a run is under way: a run killed outright never leaves an
-        # earlier run's result looking like its own
-        marker = _failed(header, "running", "running", started)
-        atomic_write_json(output_dir / "result.json", marker)
-        for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
-            (output_dir / stale).unlink(missing_ok=True)
-    except OSError as exc:
-        raise UserError(
-            f"hydra.run.dir: cannot write the run directory {output_dir} ({exc.strerror}: "
-            f"{exc.filename}); allowed: a writable directory"
-        ) from None
+    _mark_running(output_dir, header, started)
     if raw is not None and isinstance(raw, DictConfig | dict):
         cache_dir = Path(str(raw.get("cache_dir", "runs/cache")))
         if cache_dir.exists() and not cache_dir.is_dir():
@@ -86,29 +74,8 @@ def execute(
         cfg = validate(raw)
         header.update(seed=cfg.seed, experiment=cfg.experiment)
         registry = registry or load_registry(cfg.plugins)
-        # Every plugin group is checked before anything is built.
-        for kind, group in (
-            ("simulator", cfg.simulator),
-            ("extractor", cfg.extractor),
-            ("controller", cfg.controller),
-            ("strategy", cfg.strategy),
-            ("estimator", cfg.estimator),
-            ("perturbation", cfg.perturbation),
-        ):
-            registry.settings(kind, group)
-            header[kind] = group["name"]
-        if cfg.perturbation["name"] != "none":  # what the live camera's images went through
-            header["perturbation"] = dict(cfg.perturbation)
-        if cfg.job in ("servo", "scene"):
-            result = _run(cfg, registry, output_dir, header)
-        elif cfg.job == "cost_study":
-            result = _study(cfg, registry, output_dir)
-        elif cfg.job == "edge_study":
-            from framework.edge_study import run_edge_study
-
-            result = run_edge_study(cfg, registry, output_dir)
-        else:
-            raise ConfigError(f"job: '{cfg.job}'; allowed: servo, scene, cost_study, edge_study")
+        _check_plugin_groups(cfg, registry, header)
+        result = _job(cfg, registry, output_dir, header)
     except UserError as exc:
         failed = _failed(header, "error", str(exc), started)
         if isinstance(exc, UnreachableGoal):  # sweeps count a task no chain reaches apart
@@ -140,6 +107,46 @@ def execute(
     if result.get("status") == "interrupted":  # the servo loop stopped on an interrupt
         raise KeyboardInterrupt
     return result
+
+
+def _mark_running(output_dir: Path, header: dict, started: float) -> None:
+    """The directory says a run is under way: a run killed outright never leaves an earlier
+    run's result looking like its own (its trace, views and recording are removed)."""
+    try:
+        output_dir.mkdir(parents=True, exist_ok=True)
+        marker = _failed(header, "running", "running", started)
+        atomic_write_json(output_dir / "result.json", marker)
+        for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
+            (output_dir / stale).unlink(missing_ok=True)
+    except OSError as exc:
+        raise UserError(
+            f"hydra.run.dir: cannot write the run directory {output_dir} ({exc.strerror}: "
+            f"{exc.filename}); allowed: a writable directory"
+        ) from None
+
+
+def _check_plugin_groups(cfg: Config, registry: Registry, header: dict) -> None:
+    """Every plugin group validated against its plugin's schema before anything is built;
+    the header (result.json) names the parts."""
+    for kind in ("simulator", "extractor", "controller", "strategy", "estimator", "perturbation"):
+        group = getattr(cfg, kind)
+        registry.settings(kind, group)
+        header[kind] = group["name"]
+    if cfg.perturbation["name"] != "none":  # what the live camera's images went through
+        header["perturbation"] = dict(cfg.perturbation)
+
+
+def _job(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dict[str, Any]:
+    """The job ``cfg.job`` names: its result."""
+    if cfg.job in ("servo", "scene"):
+        return _run(cfg, registry, output_dir, header)
+    if cfg.job == "cost_study":
+        return _study(cfg, registry, output_dir)
+    if cfg.job == "edge_study":
+        from framework.edge_study import run_edge_study
+
+        return run_edge_study(cfg, registry, output_dir)
+    raise ConfigError(f"job: '{cfg.job}'; allowed: servo, scene, cost_study, edge_study")
 
 
 def unwritable(output_dir: Path, exc: OSError) -> str:
@@ -175,30 +182,15 @@ def _failed(header: dict, status: str, reason: str, started: float) -> dict[str,
 
 
 def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dict[str, Any]:
+    """``job=servo`` (and ``job=scene``, which stops after the view graph): teach-in, the
+    estimator and the graph, then the navigation run."""
     started = time.time()
     cache = Cache(cfg.cache_dir)
     strategy = registry.create("strategy", cfg.strategy)
     with Rig.build(cfg, registry) as rig:
         sim = rig.sim
         grid = {gv.id: gv for gv in sim.reference_grid()}
-        named = sim.named_poses()
-        if cfg.task.pairs:  # a random pair of distinct views replaces task.start / task.goal
-            cfg.task.start, cfg.task.goal = random_pair(
-                list(grid), cfg.task.pairs, cfg.task.pair, cfg.task.pair_seed
-            )
-            # in result.json also when the run fails (e.g. a goal the graph cannot reach)
-            header.update(start=cfg.task.start, goal=cfg.task.goal, pair=cfg.task.pair)
-        goal_pose = _resolve(cfg.task.goal, grid, named, "task.goal")
-        if cfg.task.goal not in grid:
-            grid[cfg.task.goal] = GridView(cfg.task.goal, goal_pose)
-        if cfg.task.start:
-            start_pose = _resolve(cfg.task.start, grid, named, "task.start")
-        else:
-            rng = np.random.default_rng(cfg.seed)
-            wd = sim.working_distance
-            start_pose = goal_pose @ random_perturbation(
-                rng, cfg.task.perturb_translation * wd, cfg.task.perturb_rotation_deg
-            )
+        start_pose = _task_poses(cfg, sim, grid, header)
         needed = (
             list(grid) if cfg.job == "scene" else strategy.views_needed(cfg.task.goal, list(grid))
         )
@@ -208,18 +200,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
         log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)
         graph, estimator = None, None
         if strategy.needs_graph or cfg.job == "scene":
-            estimator = build_estimator(cfg, registry, rig, views, cache)
-            log.info(
-                "estimator %s ready after %.1f s", cfg.estimator["name"], time.time() - started
-            )
-            graph = build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
-            log.info(
-                "view graph: %d edges, %d of %d views reach the goal; after %.1f s",
-                graph.n_edges(),
-                len(graph.cost_to_go),
-                len(graph.ids),
-                time.time() - started,
-            )
+            graph, estimator = _plan(cfg, registry, rig, views, cache, started)
         # before the reachability check: a scene whose goal is out of reach is what they show
         write_diagnostics(output_dir, views, graph, cfg.graph.min_shared)
         if cfg.job == "scene":
@@ -252,51 +233,100 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             rig.max_points,
             min_success=cfg.navigation.min_success,
         )
-        pm = registry.pm
-        tracer = Tracer()
-        pm.register(tracer)
-        recorder = None
-        if cfg.recording.enabled:
-            from framework.recording import RerunRecorder, recording_id_for
-
-            overrides = header["overrides"]
-            recorder = RerunRecorder(
-                output_dir / "run.rrd",
-                cfg.recording,
-                recording_id=recording_id_for(output_dir, info.config),
-                properties={
-                    "overrides": " ".join(overrides) or "(none)",
-                    **{
-                        k: str(header[k])
-                        for k in ("simulator", "extractor", "controller", "strategy")
-                    },
-                },
-                overrides=overrides,
-                name=" ".join([output_dir.name, *overrides]),
-            )
-            header["recording_id"] = recorder.recording_id  # in result.json, also on failure
-            pm.register(recorder)
-        try:
-            servo = Servo(
-                rig.live or rig.loop,
-                strategy,
-                rig.stop,
-                hook=pm.hook,
-                navigation=cfg.navigation,
-                seed=run_seed(cfg.seed, cfg.task.pair),
-            )
-            result = servo.run(info, nav)
-        finally:
-            pm.unregister(tracer)
-            if recorder is not None:
-                pm.unregister(recorder)
-                recorder.close()  # complete the file also when the loop raised
+        servo = Servo(
+            rig.live or rig.loop,
+            strategy,
+            rig.stop,
+            hook=registry.pm.hook,
+            navigation=cfg.navigation,
+            seed=run_seed(cfg.seed, cfg.task.pair),
+        )
+        result, tracer = _servo(cfg, registry, servo, info, nav, header)
     result["switches"] = tracer.switches
     result["path_length_m"] = tracer.path_length()
     _write_trace(output_dir / "trace.json", tracer.trace)
     result["start"] = cfg.task.start or f"{cfg.task.goal} perturbed (seed {cfg.seed})"
     result["goal"] = cfg.task.goal
     return result
+
+
+def _task_poses(cfg: Config, sim, grid: dict[str, GridView], header: dict) -> np.ndarray:
+    """The start pose of the task (``cfg.task``: a random pair of views, named poses, or the
+    goal perturbed by the seed); the goal joins ``grid`` when it is a named pose."""
+    named = sim.named_poses()
+    if cfg.task.pairs:  # a random pair of distinct views replaces task.start / task.goal
+        cfg.task.start, cfg.task.goal = random_pair(
+            list(grid), cfg.task.pairs, cfg.task.pair, cfg.task.pair_seed
+        )
+        # in result.json also when the run fails (e.g. a goal the graph cannot reach)
+        header.update(start=cfg.task.start, goal=cfg.task.goal, pair=cfg.task.pair)
+    goal_pose = _resolve(cfg.task.goal, grid, named, "task.goal")
+    if cfg.task.goal not in grid:
+        grid[cfg.task.goal] = GridView(cfg.task.goal, goal_pose)
+    if cfg.task.start:
+        return _resolve(cfg.task.start, grid, named, "task.start")
+    rng = np.random.default_rng(cfg.seed)
+    wd = sim.working_distance
+    return goal_pose @ random_perturbation(
+        rng, cfg.task.perturb_translation * wd, cfg.task.perturb_rotation_deg
+    )
+
+
+def _plan(cfg: Config, registry: Registry, rig: Rig, views, cache: Cache, started: float):
+    """The estimator and the view graph towards the goal (section III-C.1)."""
+    estimator = build_estimator(cfg, registry, rig, views, cache)
+    log.info("estimator %s ready after %.1f s", cfg.estimator["name"], time.time() - started)
+    graph = build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+    log.info(
+        "view graph: %d edges, %d of %d views reach the goal; after %.1f s",
+        graph.n_edges(),
+        len(graph.cost_to_go),
+        len(graph.ids),
+        time.time() - started,
+    )
+    return graph, estimator
+
+
+def _servo(
+    cfg: Config, registry: Registry, servo: Servo, info: RunInfo, nav: Navigation, header: dict
+) -> tuple[dict[str, Any], Tracer]:
+    """The navigation run with its tracer and (``recording.enabled``) its Rerun recorder
+    listening; the recording is complete also when the loop raised."""
+    pm = registry.pm
+    tracer = Tracer()
+    pm.register(tracer)
+    recorder = _recorder(cfg, info, header)
+    if recorder is not None:
+        pm.register(recorder)
+    try:
+        return servo.run(info, nav), tracer
+    finally:
+        pm.unregister(tracer)
+        if recorder is not None:
+            pm.unregister(recorder)
+            recorder.close()
+
+
+def _recorder(cfg: Config, info: RunInfo, header: dict):
+    """The run's Rerun recorder (``run.rrd``), or None without ``recording.enabled``."""
+    if not cfg.recording.enabled:
+        return None
+    from framework.recording import RerunRecorder, recording_id_for
+
+    overrides, output_dir = header["overrides"], info.output_dir
+    recorder = RerunRecorder(
+        output_dir / "run.rrd",
+        cfg.recording,
+        recording_id=recording_id_for(output_dir, info.config),
+        properties={
+            "overrides": " ".join(overrides) or "(none)",
+            **{k: str(header[k]) for k in ("simulator", "extractor", "controller", "strategy")},
+        },
+        overrides=overrides,
+        name=" ".join([output_dir.name, *overrides]),
+    )
+    header["recording_id"] = recorder.recording_id  # in result.json, also on failure
+    return recorder
 
 
 def _scene_result(views: dict, graph: ViewGraph) -> dict[str, Any]:

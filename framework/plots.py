@@ -328,24 +328,11 @@ def plot_statistics(methods: Sequence[MethodStats], palette: Palette, path: Path
     return True
 
 
-def plot_views(data: dict[str, Any], path: Path) -> bool:
-    """``views.png``: the reference views at their azimuth and elevation about the scene
-    centre, coloured by feature count, and the view graph's candidate edges coloured by the
-    estimated success of the better direction (``views.json``, :mod:`framework.scene`)."""
-    from matplotlib import colormaps
-    from matplotlib.cm import ScalarMappable
-    from matplotlib.collections import LineCollection
-    from matplotlib.colors import Normalize
-
-    views = data.get("views") or []
-    if not views:
-        return False
-    ids = [v["id"] for v in views]
-    poses = [np.asarray(v["pose"], float).reshape(4, 4) for v in views]
-    xy = angles(np.array([p[:3, 3] for p in poses]), scene_centre(poses))
-    at = dict(zip(ids, xy, strict=True))
+def _view_pairs(edges: list[dict], at: dict[str, np.ndarray]):
+    """Per pair of views its better direction's estimated success and shared features, and
+    the segments (azimuth, elevation) to draw with their colours' values and widths."""
     best: dict[tuple[str, str], tuple[float, int]] = {}
-    for e in data.get("edges") or []:
+    for e in edges:
         key = tuple(sorted((e["from"], e["to"])))
         p = float(e["success"])
         if key not in best or p > best[key][0]:
@@ -365,6 +352,26 @@ def plot_views(data: dict[str, Any], path: Path) -> bool:
         segments.append([pa, pb])
         success.append(p)
         widths.append(0.4 + 0.6 * np.log1p(shared) / np.log1p(200))
+    return best, segments, success, widths
+
+
+def plot_views(data: dict[str, Any], path: Path) -> bool:
+    """``views.png``: the reference views at their azimuth and elevation about the scene
+    centre, coloured by feature count, and the view graph's candidate edges coloured by the
+    estimated success of the better direction (``views.json``, :mod:`framework.scene`)."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+
+    views = data.get("views") or []
+    if not views:
+        return False
+    ids = [v["id"] for v in views]
+    poses = [np.asarray(v["pose"], float).reshape(4, 4) for v in views]
+    xy = angles(np.array([p[:3, 3] for p in poses]), scene_centre(poses))
+    at = dict(zip(ids, xy, strict=True))
+    best, segments, success, widths = _view_pairs(data.get("edges") or [], at)
     fig = Figure(figsize=(8.6, 5.0), layout="constrained")
     ax = fig.subplots()
     edge_map, view_map = colormaps["RdYlGn"], colormaps["viridis"]
