@@ -4,8 +4,8 @@ A key is a digest of every setting that changes the artefact, so a changed setti
 new artefact and an unchanged one is reused. Writers build into a temporary file and rename it
 into place under a file lock: parallel jobs never build the same artefact twice and never read
 a half-written one. No file is trusted: one that does not load, or whose bytes are not those
-it was built with (a checksum beside it, ``NAME.sha256``), is rebuilt. An artefact without a
-checksum (built before there were any) gets one the first time it loads.
+it was built with (a checksum beside it, ``NAME.sha256``), is rebuilt; so is one without a
+checksum (built before there were any: nothing says its bytes are what was built).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 from filelock import FileLock
 
 from framework.errors import UserError
@@ -49,6 +50,27 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def write_image(path: Path, image: np.ndarray) -> None:
+    """Write an OpenCV (BGR) image in the format of ``path``'s suffix. Encoded in memory and
+    written by Python, so a full disk is an ``OSError`` with its errno (``cv2.imwrite`` only
+    returns False)."""
+    import cv2
+
+    ok, data = cv2.imencode(Path(path).suffix or ".png", image)
+    if not ok:
+        raise ValueError(f"OpenCV cannot encode an image of shape {image.shape} as {path}")
+    Path(path).write_bytes(data.tobytes())
+
+
+def read_image(path: Path) -> Path:
+    """``path``, once OpenCV has read it as an image (a cache loader of image artefacts)."""
+    import cv2
+
+    if cv2.imread(str(path), cv2.IMREAD_UNCHANGED) is None:
+        raise ValueError(f"{path.name} is not an image OpenCV can read")
+    return Path(path)
 
 
 def _umask() -> int:
@@ -96,7 +118,6 @@ class Cache:
         if path.is_file():
             loaded = _try_load(path, load)
             if loaded is not _FAILED:
-                _adopt(path)
                 return loaded
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -125,6 +146,15 @@ class Cache:
 _FAILED = object()
 
 
+def load_checked(path: Path, load: Callable[[Path], T]) -> T | None:
+    """``load(path)`` if ``path`` is an artefact this cache built (its checksum agrees) and it
+    loads; else ``None``, with one warning when the file exists."""
+    if not Path(path).is_file():
+        return None
+    loaded = _try_load(Path(path), load)
+    return None if loaded is _FAILED else loaded
+
+
 def checksum(path: Path) -> str:
     """The SHA-256 of a file's bytes."""
     h = hashlib.sha256()
@@ -143,33 +173,23 @@ def _write_checksum(path: Path) -> None:
     atomic_write(_checksum_path(path), lambda tmp: tmp.write_text(digest_ + "\n"))
 
 
-def _adopt(path: Path) -> None:
-    """Give an artefact that loaded but has no checksum one (a read-only cache keeps none)."""
-    if not _checksum_path(path).is_file():
-        try:
-            _write_checksum(path)
-        except OSError:
-            pass
-
-
 def _try_load(path: Path, load: Callable[[Path], T], warn: bool = True) -> Any:
     """``load(path)``, or :data:`_FAILED` (with a warning) when the file cannot be loaded or
     its bytes disagree with its checksum."""
     stored = _checksum_path(path)
-    if stored.is_file():
-        try:
-            expected = stored.read_text().strip()
-        except (OSError, UnicodeDecodeError):
-            expected = ""
-        if checksum(path) != expected:
-            if warn:
-                log.warning(
-                    "cache: %s is not the file it was built as (its checksum %s disagrees); "
-                    "rebuilding it",
-                    path,
-                    stored.name,
-                )
-            return _FAILED
+    try:
+        expected = stored.read_text().strip()
+    except (OSError, UnicodeDecodeError):
+        expected = ""
+    if checksum(path) != expected:
+        if warn:
+            why = "its checksum %s disagrees" if expected else "it has no checksum %s"
+            log.warning(
+                f"cache: %s is not the file it was built as ({why}); rebuilding it",
+                path,
+                stored.name,
+            )
+        return _FAILED
     try:
         return load(path)
     except Exception as exc:  # a corrupt or foreign file, whatever the loader raises

@@ -324,11 +324,24 @@ def draw_starts(
         starts = parallel_map(rig.cfg, _draw_start, jobs, workers, "training starts", rig=rig)
         tmp.write_text(json.dumps(starts))
 
-    return cache.get_or_build("datasets", key, ".starts.json", build, _read_json)
+    return cache.get_or_build("datasets", key, ".starts.json", build, read_starts)
 
 
-def _read_json(path: Path) -> Any:
-    return json.loads(path.read_text())
+#: the keys of one training start in ``.starts.json``
+START_KEYS = frozenset({"run", "pose", "target", "e0"})
+
+
+def read_starts(path: Path) -> list[dict[str, Any]]:
+    """The training starts of a ``.starts.json``; ``ValueError`` for any other layout (a
+    foreign or older file is then a cache miss, not a traceback later)."""
+    starts = json.loads(path.read_text())
+    if not isinstance(starts, list) or not all(
+        isinstance(s, dict) and set(s) == START_KEYS for s in starts
+    ):
+        raise ValueError(
+            f"{path.name}: not a list of training starts ({', '.join(sorted(START_KEYS))})"
+        )
+    return starts
 
 
 def thresholds(starts: list[dict[str, Any]], ratio: float) -> np.ndarray:

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from framework.cache import Cache, digest
+from framework.cache import Cache, digest, load_checked
 from framework.depth import Sighting, triangulate
 from framework.extractor import Extractor
 from framework.interaction import estimate_interaction
@@ -125,18 +125,12 @@ def load_view(path: Path) -> ReferenceView:
 
 
 def _cached(path: Path) -> ReferenceView | None:
-    """The cached view in ``path``, or ``None`` when there is none or it does not load (then
-    it is removed, with a warning, so that it is taught again)."""
-    if not path.is_file():
-        return None
-    try:
-        return load_view(path)
-    except Exception as exc:  # truncated, garbled, another format: teach it again
-        log.warning(
-            "cache: %s cannot be loaded (%s); teaching the view again", path, type(exc).__name__
-        )
+    """The cached view in ``path``, or ``None`` when there is none, it is not the file that was
+    built (its checksum) or it does not load: then it is taught again (one warning)."""
+    view = load_checked(path, load_view)
+    if view is None:  # taught again below (warned once: the file goes)
         path.unlink(missing_ok=True)
-        return None
+    return view
 
 
 def _teach_into_cache(rig: Rig, job: tuple[Path, GridView]) -> Path:

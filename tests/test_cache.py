@@ -206,12 +206,22 @@ def test_a_valid_foreign_file_over_an_artefact_is_rebuilt(tmp_path, caplog):
     assert len(built) == 2 and "checksum" in caplog.records[0].getMessage()
 
 
-def test_an_artefact_without_a_checksum_gets_one_when_it_loads(tmp_path):
+def test_an_artefact_without_a_checksum_is_rebuilt(tmp_path, caplog):
+    """Left by a version that kept no checksums, or put there by hand: nothing says its bytes
+    are what was built, so it is built again (one warning), and has a checksum then."""
+    built = []
+
+    def build(tmp):
+        built.append(1)
+        _npz_build(tmp)
+
     cache = Cache(tmp_path)
     path = cache.path("things", "k", ".npz")
     path.parent.mkdir(parents=True)
-    _npz_build(path)  # as a cache from before checksums left it
-    assert cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load) == 499500
+    _npz_build(path)
+    with caplog.at_level("WARNING", logger="framework.cache"):
+        assert cache.get_or_build("things", "k", ".npz", build, _npz_load) == 499500
+    assert built == [1] and "has no checksum" in caplog.text
     stored = path.with_name(path.name + ".sha256")
     assert stored.read_text().strip() == checksum(path)
 
@@ -240,6 +250,49 @@ def test_a_truncated_view_is_taught_again(tmp_path):
         path.write_bytes(good[: len(good) // 3])
         view = teach(rig, [gv], Cache(tmp_path))[gv.id]
     assert len(view.features) > 50 and path.read_bytes() == good  # taught the same again
+
+
+def test_another_views_file_over_a_cached_view_is_taught_again(tmp_path):
+    """A valid view file, but not this view's (copied over it): its checksum disagrees."""
+    from conftest import compose_config
+
+    from framework.rig import Rig
+    from framework.schema import validate
+    from framework.views import teach, teach_paths
+
+    cfg = validate(compose_config(["+experiment=sphere_local", f"cache_dir={tmp_path}"]))
+    with Rig.build(cfg) as rig:
+        a, b = rig.sim.reference_grid()[20:22]
+        paths = teach_paths(rig, [a, b], Cache(tmp_path))
+        good = paths[a.id].read_bytes()
+        paths[a.id].write_bytes(paths[b.id].read_bytes())
+        view = teach(rig, [a], Cache(tmp_path))[a.id]
+    assert view.id == a.id and paths[a.id].read_bytes() == good
+
+
+def test_training_starts_of_another_layout_are_a_miss(tmp_path):
+    """The review's case 72: a ``.starts.json`` that parses but is not a list of starts (a
+    foreign or future layout) is rebuilt, not a traceback in the training."""
+    import json
+
+    from framework.dataset import read_starts
+
+    good = [{"run": 0, "pose": None, "target": None, "e0": None}]
+    for foreign in ({"version": 99, "starts": []}, [{"run": 0}], ["x"]):
+        path = tmp_path / "s.starts.json"
+        path.write_text(json.dumps(foreign))
+        with pytest.raises(ValueError, match="not a list of training starts"):
+            read_starts(path)
+    path.write_text(json.dumps(good))
+    assert read_starts(path) == good
+    cache = Cache(tmp_path)
+    target = cache.path("datasets", "k", ".starts.json")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(json.dumps({"version": 99, "starts": []}))
+    built = cache.get_or_build(
+        "datasets", "k", ".starts.json", lambda t: t.write_text(json.dumps(good)), read_starts
+    )
+    assert built == good
 
 
 def test_a_texture_edited_in_place_is_a_new_scene(tmp_path):

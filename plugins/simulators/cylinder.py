@@ -56,7 +56,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from framework import hookimpl
-from framework.cache import atomic_write, digest
+from framework.cache import Cache, digest, read_image, write_image
 from framework.errors import ConfigError, check_range
 from framework.geometry import look_at, make_pose
 from framework.simulator import MAX_IMAGE, Simulator
@@ -163,10 +163,13 @@ def wall_obj(r: float, z0: float, z1: float, n_around: int = N_AROUND, n_up: int
 def mesh_file(cache_dir: Path, r: float, z0: float, z1: float) -> Path:
     """The cached wall OBJ (written on first use)."""
     key = digest("semi_cylinder", 1, round(r, 9), round(z0, 9), round(z1, 9), N_AROUND, N_UP)
-    path = Path(cache_dir) / "meshes" / f"semi_cylinder_{key}.obj"
-    if not path.is_file():
-        atomic_write(path, lambda tmp: tmp.write_text(wall_obj(r, z0, z1)))
-    return path
+    return Cache(cache_dir).get_or_build(
+        "meshes",
+        f"semi_cylinder_{key}",
+        ".obj",
+        lambda tmp: tmp.write_text(wall_obj(r, z0, z1)),
+        lambda path: path,
+    )
 
 
 def texture_file(cfg: CylinderConfig, cache_dir: Path) -> Path:
@@ -183,9 +186,13 @@ def texture_file(cfg: CylinderConfig, cache_dir: Path) -> Path:
         # PyBullet reads PNG/JPEG itself; re-encode anything else into the cache as PNG.
         if src.suffix.lower() in (".png", ".jpg", ".jpeg"):
             return src
-        path = Path(cache_dir) / "textures" / f"cylinder-{digest(str(src.resolve()))}.png"
-        atomic_write(path, lambda tmp: cv2.imwrite(str(tmp), image))
-        return path
+        return Cache(cache_dir).get_or_build(
+            "textures",
+            f"cylinder-{digest(str(src.resolve()), src.stat().st_size, src.stat().st_mtime_ns)}",
+            ".png",
+            lambda tmp: write_image(tmp, image),
+            read_image,
+        )
     height = max(16, round(cfg.texture_width * cfg.wall_height / cfg.arc_length))
     spec = panorama.PanoramaSpec(width=cfg.texture_width, height=height, seed=cfg.panorama_seed)
     return panorama.panorama_file(cache_dir, spec)

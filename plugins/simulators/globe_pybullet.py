@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from framework import hookimpl
-from framework.cache import Cache
+from framework.cache import Cache, write_image
 from framework.types import Frame
 from plugins.simulators import globe_scene
 from plugins.simulators.globe_scene import GlobeCamera, GlobeConfig
@@ -101,11 +101,7 @@ def texture_file(cfg: GlobeConfig, cache_dir: Path, mesh: Path) -> Path:
     digest = hashlib.sha256(texture.tobytes()).hexdigest()[:16]
     path = mesh.parent / f"globe_texture_{texture.shape[1]}x{texture.shape[0]}_{digest}.png"
 
-    def write(tmp: Path) -> None:
-        if not cv2.imwrite(str(tmp), cv2.cvtColor(texture, cv2.COLOR_RGB2BGR)):
-            raise OSError(f"could not write texture '{tmp}'")
-
-    _write_once(path, write)
+    _write_once(path, lambda tmp: write_image(tmp, cv2.cvtColor(texture, cv2.COLOR_RGB2BGR)))
     return path
 
 

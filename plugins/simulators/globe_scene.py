@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from framework.cache import Cache
+from framework.cache import Cache, write_image
 from framework.errors import ConfigError, check_range
 from framework.geometry import look_at, make_pose, random_perturbation
 from framework.simulator import MAX_IMAGE, Simulator
@@ -98,9 +98,7 @@ def load_texture(cfg: GlobeConfig, cache_dir: Path) -> np.ndarray:
         if image is None:
             raise ConfigError(f"simulator.texture: '{src}' is not an image OpenCV can read")
         width = int(cfg.texture_width)
-        resized = cv2.resize(image, (width, width // 2), interpolation=cv2.INTER_AREA)
-        if not cv2.imwrite(str(tmp), resized):
-            raise OSError(f"could not write the prefiltered texture {tmp}")
+        write_image(tmp, cv2.resize(image, (width, width // 2), interpolation=cv2.INTER_AREA))
 
     def load(path: Path) -> np.ndarray:
         image = cv2.imread(str(path), cv2.IMREAD_COLOR)

@@ -26,7 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from framework.cache import atomic_write, digest
+from framework.cache import Cache, digest, read_image, write_image
 
 #: Bumped whenever the construction changes (it is part of the cache key).
 VERSION = 2
@@ -167,13 +167,10 @@ def build(spec: PanoramaSpec) -> np.ndarray:
 
 def panorama_file(cache_dir: Path, spec: PanoramaSpec) -> Path:
     """The cached PNG of :func:`build` (built on first use, atomically)."""
-    path = Path(cache_dir) / "textures" / f"panorama-{digest(VERSION, asdict(spec))}.png"
-    if not path.is_file():
+    key = f"panorama-{digest(VERSION, asdict(spec))}"
 
-        def write(tmp: Path) -> None:
-            image = build(spec)
-            if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
-                raise OSError(f"could not write panorama '{tmp}'")
+    def write(tmp: Path) -> None:
+        write_image(tmp, cv2.cvtColor(build(spec), cv2.COLOR_RGB2BGR))
 
-        atomic_write(path, write)
-    return path
+    # built once under the cache's lock, checked by its checksum whenever it is used
+    return Cache(cache_dir).get_or_build("textures", key, ".png", write, read_image)
