@@ -16,6 +16,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+from framework.cache import UNWRITABLE
 from framework.errors import UserError
 
 log = logging.getLogger(__name__)
@@ -40,6 +41,15 @@ class SweepReport(Callback):
         except UserError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return
+        except OSError as exc:
+            if exc.errno not in UNWRITABLE:
+                log.exception("the sweep report failed; rebuild it with: python -m framework "
+                              "report %s", sweep_dir)  # fmt: skip
+                return
+            from framework.report import unwritable_report
+
+            print(f"error: {unwritable_report(sweep_dir, exc)}", file=sys.stderr)
+            sys.exit(2)
         except Exception:  # a bug in the report must not hide the jobs' results
             log.exception(
                 "the sweep report failed; rebuild it with: python -m framework report %s", sweep_dir

@@ -62,8 +62,9 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
 
 def check_dirs(args: Sequence[str]) -> str | None:
     """The error line for a run or sweep directory (``hydra.run.dir``, ``hydra.sweep.dir``) or
-    a ``cache_dir`` that cannot be used: a file where a directory must be, or a directory that
-    cannot be written (read-only). Hydra writes the run directory before a run starts."""
+    a ``cache_dir`` that cannot be used: a file where a directory must be (or on its path), or
+    a run or sweep directory that cannot be written (read-only): Hydra writes there before a
+    run starts."""
     import os
 
     for arg in args:
@@ -71,12 +72,14 @@ def check_dirs(args: Sequence[str]) -> str | None:
         if key not in ("hydra.run.dir", "hydra.sweep.dir", "cache_dir") or not value:
             continue
         path = Path(value).expanduser()
-        if path.exists() and not path.is_dir():
-            return f"{key}: '{value}' is a file; allowed: a directory (created if missing)"
         existing = path
         while not existing.exists() and existing != existing.parent:
             existing = existing.parent
-        if not os.access(existing, os.W_OK | os.X_OK):
+        if not existing.is_dir():
+            return f"{key}: '{existing}' is a file; allowed: a directory (created if missing)"
+        # a cache need not be writable: a complete one is only read (a missing artefact is
+        # one line when it cannot be written, framework.cache)
+        if key != "cache_dir" and not os.access(existing, os.W_OK | os.X_OK):
             return f"{key}: cannot write in '{existing}' (read-only or not allowed)"
     return None
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from framework.cache import atomic_write
+from framework.cache import UNWRITABLE, atomic_write
 from framework.errors import UserError
 
 
@@ -104,6 +104,15 @@ def build_report(sweep_dir: Path | str, plots: bool = True, baseline: str | None
     return report
 
 
+def unwritable_report(sweep_dir: Path | str, exc: OSError) -> str:
+    """The error line of a report its directory does not take (full, read-only); the files of
+    the previous report are left as they were (every file is written atomically)."""
+    return (
+        f"report: cannot write in {sweep_dir} ({exc.strerror}); allowed: a writable directory "
+        "with room for the report"
+    )
+
+
 REPORT_USAGE = "usage: python -m framework report [--no-plots] [--baseline STRATEGY] SWEEP_DIR"
 
 
@@ -133,6 +142,11 @@ def main(argv: list[str]) -> int:
         report = build_report(rest[0], plots=plots, baseline=baseline)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in UNWRITABLE:
+            raise
+        print(f"error: {unwritable_report(rest[0], exc)}", file=sys.stderr)
         return 2
     for warning in report.warnings:
         print(f"warning: {warning}", file=sys.stderr)

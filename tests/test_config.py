@@ -185,7 +185,7 @@ def test_a_file_where_a_directory_must_be_is_one_line(cli, tmp_path, key):
     assert a_file.read_text() == "not a directory"
 
 
-@pytest.mark.parametrize("key", ["hydra.run.dir", "hydra.sweep.dir", "cache_dir"])
+@pytest.mark.parametrize("key", ["hydra.run.dir", "hydra.sweep.dir"])
 def test_a_read_only_directory_is_one_line_before_hydra_writes(tmp_path, monkeypatch, key):
     """The review's case 83 (a read-only file system): Hydra's log handler would fail in it
     with a traceback. os.access is what a read-only mount (or no permission) answers no to."""
@@ -201,6 +201,18 @@ def test_a_read_only_directory_is_one_line_before_hydra_writes(tmp_path, monkeyp
     problem = check_dirs([f"{key}={tmp_path / 'run' / 'deeper'}"])
     assert problem == f"{key}: cannot write in '{tmp_path}' (read-only or not allowed)"
     assert check_dirs([f"{key}={tmp_path.parent / 'elsewhere'}"]) is None
+    # a read-only cache is fine as long as it has what the run needs (case 84)
+    assert check_dirs([f"cache_dir={tmp_path / 'cache'}"]) is None
+
+
+def test_a_directory_below_a_file_is_said_to_be_below_a_file(tmp_path):
+    from framework.overrides import check_dirs
+
+    (tmp_path / "a_file").write_text("")
+    assert check_dirs([f"hydra.run.dir={tmp_path / 'a_file' / 'sub'}"]) == (
+        f"hydra.run.dir: '{tmp_path / 'a_file'}' is a file; allowed: a directory (created if "
+        "missing)"
+    )
 
 
 GROUPS = ("simulator", "extractor", "controller", "strategy", "estimator", "perturbation")

@@ -324,3 +324,28 @@ def test_an_unreachable_goal_that_a_chain_joins_counts_as_a_failure(sweep):
     jobs, _ = find_jobs(sweep)
     dist = {m.strategy: m for m in method_statistics(jobs)}["distance"]
     assert (dist.converged, dist.success.n, dist.unconnected) == (1, 3, 0)
+
+
+def test_a_report_its_directory_does_not_take_is_one_line(sweep, monkeypatch, capsys):
+    """A full disk under the sweep (the review's note on case 87): one line, exit 2, and the
+    previous report's files as they were."""
+    import errno
+
+    import framework.report as report_module
+    from framework.report import main
+
+    assert main([str(sweep), "--no-plots"]) == 0
+    before = (sweep / "summary.csv").read_bytes()
+
+    def full(path, write):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(report_module, "atomic_write", full)
+    capsys.readouterr()
+    assert main([str(sweep), "--no-plots"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"error: report: cannot write in {sweep} (No space left on device); allowed: a "
+        "writable directory with room for the report"
+    ]
+    assert (sweep / "summary.csv").read_bytes() == before
