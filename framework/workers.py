@@ -9,6 +9,7 @@ thread per worker so that two workers really use two cores.
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -24,6 +25,9 @@ T = TypeVar("T")
 R = TypeVar("R")
 
 _RIGS: dict[str, Rig] = {}
+#: in a worker: whether the parent-death signal is set, and the parent's pid
+_BOUND = False
+_PARENT = 0
 
 
 def available_cores() -> int:
@@ -47,7 +51,27 @@ def _rig(cfg: Config) -> Rig:
     return _RIGS[key]
 
 
-def _call(cfg: Config, fn: Callable[[Rig, Any], Any], item: Any) -> Any:
+def _die_with_parent() -> None:
+    """In a worker: end when the process that started the pool dies, even killed outright
+    (SIGKILL runs no handler that could stop the workers; Linux's parent-death signal does).
+    Elsewhere the pool's own shutdown is all there is."""
+    global _BOUND
+    if _BOUND or not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    _BOUND = True
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG: SIGTERM when the parent goes
+    if os.getppid() != _PARENT:  # it went before the signal was set
+        os._exit(1)
+
+
+def _call(cfg: Config, fn: Callable[[Rig, Any], Any], item: Any, parent: int) -> Any:
+    global _PARENT
+    _PARENT = parent
+    _die_with_parent()
     return fn(_rig(cfg), item)
 
 
@@ -74,7 +98,7 @@ def parallel_map(
             if rig is None:
                 local.close()
     jobs = Parallel(n_jobs=workers, return_as="generator")(
-        delayed(_call)(cfg, fn, item) for item in items
+        delayed(_call)(cfg, fn, item, os.getpid()) for item in items
     )
     try:
         return list(tqdm(jobs, total=len(items), desc=desc, disable=not show))

@@ -105,3 +105,52 @@ def test_the_report_lists_a_job_without_result_as_missing(tmp_path):
     (stats,) = method_statistics(jobs)
     # the killed job is no failed task: one task, converged
     assert (stats.tasks, stats.converged, stats.success.n, stats.not_run) == (2, 1, 1, 1)
+
+
+WORKERS_SCRIPT = """
+import os, sys, time
+sys.path.insert(0, {tests!r})
+from conftest import compose_config
+from framework.schema import validate
+from framework.workers import parallel_map
+
+def work(rig, item):
+    with open({pids!r}, "a") as fh:
+        fh.write(f"{{os.getpid()}}\\n")
+    time.sleep(60)
+
+if __name__ == "__main__":
+    cfg = validate(compose_config(["+experiment=sphere_local", "cache_dir=" + {cache!r}]))
+    parallel_map(cfg, work, list(range(4)), 2, "work")
+"""
+
+
+def test_workers_end_with_a_parent_killed_outright(cache_dir, tmp_path):
+    """SIGKILL runs no handler: the teach-in and training workers would go on writing to the
+    cache for minutes (the review's case 95); they end with their parent instead."""
+    pids = tmp_path / "pids"
+    script = tmp_path / "pool.py"
+    tests = str(Path(__file__).parent)
+    script.write_text(WORKERS_SCRIPT.format(tests=tests, pids=str(pids), cache=str(cache_dir)))
+    proc = subprocess.Popen([sys.executable, str(script)], cwd=ROOT)
+    t0 = time.time()
+    while not (pids.is_file() and len(pids.read_text().split()) >= 2):
+        assert proc.poll() is None and time.time() - t0 < 120, "the workers did not start"
+        time.sleep(0.2)
+    workers = [int(p) for p in pids.read_text().split()]
+    proc.kill()
+    proc.wait(30)
+    t0 = time.time()
+    alive = workers
+    while alive and time.time() - t0 < 10:
+        time.sleep(0.2)
+        alive = [w for w in workers if Path(f"/proc/{w}").exists() and _running(w)]
+    assert not alive, f"workers {alive} outlived their parent"
+
+
+def _running(pid: int) -> bool:
+    """Not a zombie (an ended process its parent has not reaped yet)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
