@@ -13,6 +13,7 @@ import json
 import logging
 import sys
 import time
+import traceback
 from pathlib import Path
 from typing import Any
 
@@ -455,6 +456,14 @@ def _report_interrupted_sweep(sweep_dir: Path, hydra_cfg: Any) -> None:
         print(f"sweep interrupted; no report ({exc})", file=sys.stderr)
 
 
+def _log_to_file(message: str) -> None:
+    """An ERROR record to the run's log file only (Hydra's file handler), not the console."""
+    record = log.makeRecord(log.name, logging.ERROR, __file__, 0, message, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            handler.handle(record)
+
+
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
     from framework.overrides import check_dirs, check_groups, check_keys
@@ -481,13 +490,18 @@ def hydra_main() -> None:
             if sweep:  # this job's result.json says so; the other jobs go on
                 return
             sys.exit(2)
-        except Exception:
-            if not sweep:
-                raise
-            # A bug, not a user mistake: the traceback goes to this job's log, the sweep goes on.
-            log.exception("job failed; its result.json has status error")
-            print(f"error: job {hc.job.num} failed; see {out}", file=sys.stderr)
-            return
+        except Exception as exc:
+            # A bug (of the framework or a plugin), not a user mistake: its traceback goes to
+            # the job's run.log, for whoever fixes it; the console has one line, a sweep goes on.
+            _log_to_file(f"job failed with a bug; its result.json has status error\n"
+                         f"{traceback.format_exc()}")  # fmt: skip
+            what = f"{type(exc).__name__}: {exc}".splitlines()[0][:200]
+            if sweep:
+                print(f"error: job {hc.job.num} failed ({what}); see {out}", file=sys.stderr)
+                return
+            print(f"error: the run failed with a bug ({what}); traceback in "
+                  f"{out / 'run.log'}", file=sys.stderr)  # fmt: skip
+            sys.exit(1)
         except KeyboardInterrupt:
             ignore_further()
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)

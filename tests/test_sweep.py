@@ -74,11 +74,36 @@ def test_a_bug_in_one_job_is_logged_and_the_sweep_goes_on(cli, cache_dir, tmp_pa
         env={"PYTHONPATH": str(Path(__file__).parent)},
     )
     assert proc.returncode == 1, proc.stderr[-3000:]
-    assert "error: job 0 failed; see" in proc.stderr
+    assert "error: job 0 failed (ZeroDivisionError: a bug in a strategy); see" in proc.stderr
+    assert "Traceback" not in proc.stdout + proc.stderr
     got = rows(sweep)
     assert got[0]["status"] == "error" and "ZeroDivisionError" in got[0]["reason"]
     assert got[0]["strategy"] == "buggy" and got[1]["status"] != "error"
     assert "Traceback" in (sweep / "0" / "run.log").read_text()  # for whoever fixes the bug
+
+
+def test_a_bug_in_a_single_run_is_one_line_and_its_traceback_in_the_log(cli, cache_dir, tmp_path):
+    """The review's case 126: a plugin's bug is no user mistake (exit 1, not 2), but the
+    console has one line; the traceback is in run.log, the result.json says error."""
+    run = tmp_path / "run"
+    proc = cli(
+        "run",
+        *TINY,
+        "plugins=[plugin_buggy]",
+        "strategy.name=buggy",
+        f"cache_dir={cache_dir}",
+        f"hydra.run.dir={run}",
+        env={"PYTHONPATH": str(Path(__file__).parent)},
+    )
+    assert proc.returncode == 1
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert lines == [
+        "error: the run failed with a bug (ZeroDivisionError: a bug in a strategy); traceback "
+        f"in {run / 'run.log'}"
+    ]
+    assert "Traceback" not in proc.stdout
+    assert "Traceback" in (run / "run.log").read_text()
+    assert json.loads((run / "result.json").read_text())["status"] == "error"
 
 
 def test_joblib_launcher_reports(cli, cache_dir, tmp_path):
