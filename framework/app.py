@@ -35,7 +35,7 @@ from framework.signals import ignore_further, interrupts_on_termination
 from framework.strategy import Navigation
 from framework.tasks import random_pair
 from framework.trace import Tracer
-from framework.training import ceiling_settings, criteria_settings, label_ceiling, load_training
+from framework.training import ceiling_settings, label_ceiling, load_training
 from framework.types import Features, GridView
 from framework.views import teach
 
@@ -227,7 +227,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             Features.empty(),
             lambda features, vid: rig.matcher.match(views[vid].features, features),
             sim.intrinsics,
-            criteria_settings(cfg),
+            cfg.criteria,
             graph,
             estimator,
             sim.save_state,

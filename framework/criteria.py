@@ -18,10 +18,15 @@ from framework.types import Intrinsics, MatchedSet
 NAMES = ("C_n", "E_u", "E_v", "u_bar", "v_bar", "sigma_u", "sigma_v")
 
 
-@dataclass(frozen=True)
+@dataclass
 class CriteriaSettings:
+    """Control criteria c(I) (eq. 5-9; the config's ``criteria`` group: this class is its
+    schema)."""
+
+    #: fewest matches that count (C_n = 0 below; also the graph's edge threshold)
     n_min: int = 5
     n_max: int = 40
+    #: columns and rows of the entropy histograms
     bins: int = 10
 
 

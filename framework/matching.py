@@ -12,8 +12,11 @@ import numpy as np
 from framework.types import Features, Intrinsics, MatchedSet
 
 
-@dataclass(frozen=True)
+@dataclass
 class MatcherSettings:
+    """Lowe's ratio test, then a RANSAC fundamental matrix when enough matches remain (the
+    config's ``matcher`` group: this class is its schema)."""
+
     ratio: float = 0.8
     ransac_px: float = 1.0
     ransac_min: int = 15

@@ -20,7 +20,7 @@ from framework.registry import Registry
 from framework.rig import Rig
 from framework.scene import unreachable
 from framework.schema import Config
-from framework.training import criteria_settings, load_training, trained_transition
+from framework.training import load_training, trained_transition
 from framework.types import Features, ReferenceView
 
 
@@ -50,7 +50,7 @@ def scene_overlaps(
         views,
         rig.matcher,
         rig.sim.intrinsics,
-        criteria_settings(cfg),
+        cfg.criteria,
         cfg.graph.min_shared,
         rig.max_points,
         cache,

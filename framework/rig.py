@@ -16,7 +16,7 @@ from typing import Any
 from framework.controller import Controller
 from framework.extractor import Extractor
 from framework.loop import Loop
-from framework.matching import Matcher, MatcherSettings
+from framework.matching import Matcher
 from framework.registry import Registry, load_registry
 from framework.schema import Config
 from framework.simulator import Simulator
@@ -46,9 +46,7 @@ class Rig:
         extractor = registry.create("extractor", cfg.extractor)
         sim = registry.create("simulator", cfg.simulator, cache_dir=Path(cfg.cache_dir))
         try:
-            matcher = Matcher(
-                extractor.norm, sim.intrinsics, MatcherSettings(**asdict(cfg.matcher))
-            )
+            matcher = Matcher(extractor.norm, sim.intrinsics, cfg.matcher)
             spec, settings = registry.settings("controller", cfg.controller)
             controller = spec.factory(
                 settings, working_distance=sim.working_distance, intrinsics=sim.intrinsics

@@ -16,7 +16,9 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from framework.criteria import CriteriaSettings
 from framework.errors import ConfigError, check_range
+from framework.matching import MatcherSettings
 from framework.recovery import RecoveryRule
 from framework.stop import StopRule
 
@@ -46,18 +48,6 @@ class MomentsConfig:
 
 
 @dataclass
-class MatcherConfig:
-    """Lowe's ratio test, then a RANSAC fundamental matrix when enough matches remain."""
-
-    ratio: float = 0.8
-    ransac_px: float = 1.0
-    ransac_min: int = 15
-    mutual: bool = True
-    consistency_deg: float = 20.0
-    consistency_scale: float = 1.4
-
-
-@dataclass
 class TaskConfig:
     """Where the camera starts and which reference view it must reach.
 
@@ -78,17 +68,6 @@ class TaskConfig:
     pairs: int = 0
     pair: int = 0
     pair_seed: int = 0
-
-
-@dataclass
-class CriteriaConfig:
-    """Control criteria c(I) (eq. 5-9)."""
-
-    #: fewest matches that count (C_n = 0 below; also the graph's edge threshold)
-    n_min: int = 5
-    n_max: int = 40
-    #: columns and rows of the entropy histograms
-    bins: int = 10
 
 
 @dataclass
@@ -212,10 +191,10 @@ class Config:
     stop: StopRule = field(default_factory=StopRule)
     teach: TeachConfig = field(default_factory=TeachConfig)
     moments: MomentsConfig = field(default_factory=MomentsConfig)
-    matcher: MatcherConfig = field(default_factory=MatcherConfig)
+    matcher: MatcherSettings = field(default_factory=MatcherSettings)
     task: TaskConfig = field(default_factory=TaskConfig)
     recording: RecordingConfig = field(default_factory=RecordingConfig)
-    criteria: CriteriaConfig = field(default_factory=CriteriaConfig)
+    criteria: CriteriaSettings = field(default_factory=CriteriaSettings)
     graph: GraphConfig = field(default_factory=GraphConfig)
     navigation: NavigationConfig = field(default_factory=NavigationConfig)
     training: TrainingConfig = field(default_factory=TrainingConfig)

@@ -6,7 +6,6 @@ import math
 from dataclasses import asdict, replace
 
 from framework.cache import Cache
-from framework.criteria import CriteriaSettings
 from framework.dataset import (
     Dataset,
     TrainingData,
@@ -23,13 +22,9 @@ from framework.transition import TransitionSettings
 from framework.views import teach_paths
 
 
-def criteria_settings(cfg: Config) -> CriteriaSettings:
-    return CriteriaSettings(cfg.criteria.n_min, cfg.criteria.n_max, cfg.criteria.bins)
-
-
 def training_plan(cfg: Config) -> TrainingPlan:
     t = cfg.training
-    criteria = criteria_settings(cfg)
+    criteria = cfg.criteria
     transition = TransitionSettings(t.convergence_ratio, t.max_iterations, criteria)
     return TrainingPlan(
         runs=t.runs,
