@@ -113,44 +113,24 @@ def unwritable_report(sweep_dir: Path | str, exc: OSError) -> str:
     )
 
 
-REPORT_USAGE = "usage: python -m framework report [--no-plots] [--baseline STRATEGY] SWEEP_DIR"
-
-
-def main(argv: list[str]) -> int:
-    """``python -m framework report [--no-plots] [--baseline STRATEGY] SWEEP_DIR``."""
+def report(sweep_dir: str, plots: bool = True, baseline: str | None = None) -> int:
+    """``python -m framework report [--no-plots] [--baseline STRATEGY] SWEEP_DIR``: the exit
+    code."""
     import sys
 
-    if argv and argv[0] in ("-h", "--help"):
-        print(REPORT_USAGE)
-        return 0
-    argv, baseline = list(argv), None
-    if "--baseline" in argv:
-        i = argv.index("--baseline")
-        if i + 1 >= len(argv) or argv[i + 1].startswith("-"):
-            print(f"error: report --baseline needs a strategy; {REPORT_USAGE}", file=sys.stderr)
-            return 2
-        baseline = argv[i + 1]
-        del argv[i : i + 2]
-    plots = "--no-plots" not in argv
-    rest = [a for a in argv if a != "--no-plots"]
-    unknown = [a for a in rest if a.startswith("-")]
-    if unknown or len(rest) != 1:
-        what = f"unknown option {unknown[0]}" if unknown else "expects one directory"
-        print(f"error: report {what}; {REPORT_USAGE}", file=sys.stderr)
-        return 2
     try:
-        report = build_report(rest[0], plots=plots, baseline=baseline)
+        built = build_report(sweep_dir, plots=plots, baseline=baseline)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
         if exc.errno not in UNWRITABLE:
             raise
-        print(f"error: {unwritable_report(rest[0], exc)}", file=sys.stderr)
+        print(f"error: {unwritable_report(sweep_dir, exc)}", file=sys.stderr)
         return 2
-    for warning in report.warnings:
+    for warning in built.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    statuses = ", ".join(f"{n} {s}" for s, n in sorted(report.statuses.items()))
-    print(f"{report.jobs} jobs ({statuses}); wrote " + ", ".join(p.name for p in report.written))
-    print(f"summary: {report.sweep_dir / 'summary.md'}")
+    statuses = ", ".join(f"{n} {s}" for s, n in sorted(built.statuses.items()))
+    print(f"{built.jobs} jobs ({statuses}); wrote " + ", ".join(p.name for p in built.written))
+    print(f"summary: {built.sweep_dir / 'summary.md'}")
     return 0

@@ -20,8 +20,6 @@ from pathlib import Path
 
 from framework.errors import UserError
 
-USAGE = "usage: python -m framework view [--print] RUN_OR_SWEEP_DIR_OR_RRD..."
-
 
 def _natural_key(path: Path) -> list:
     """Sort job directories 0, 1, 2, ..., 10 by number, not as text."""
@@ -84,24 +82,8 @@ def viewer_command(recordings: Iterable[str | Path]) -> list[str]:
     return [*rerun_executable(), *(str(p) for p in recordings)]
 
 
-def main(argv: list[str]) -> int:
-    """The ``view`` verb; returns the exit code (the Viewer's, 2 for bad arguments)."""
-    args = list(argv)
-    if any(a in ("-h", "--help") for a in args):
-        print(USAGE)
-        return 0
-    dry_run = "--print" in args
-    paths = [a for a in args if a != "--print"]
-    unknown = [a for a in paths if a.startswith("-")]
-    if unknown:
-        print(f"error: unknown option {unknown[0]}; {USAGE}", file=sys.stderr)
-        return 2
-    if not paths:
-        print(
-            f"error: 'view' needs a run directory, sweep directory or .rrd; {USAGE}",
-            file=sys.stderr,
-        )
-        return 2
+def view(paths: list[str], dry_run: bool = False) -> int:
+    """The ``view`` verb; returns the exit code (the Viewer's, 2 for bad paths)."""
     try:
         recordings = find_recordings(paths)
     except UserError as exc:

@@ -9,7 +9,6 @@ import re
 import pytest
 from conftest import compose_config
 
-from framework.__main__ import USAGE
 from framework.app import CONF_DIR
 from framework.errors import ConfigError, PluginNotFound
 from framework.registry import load_registry
@@ -165,11 +164,25 @@ def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args
     assert not (tmp_path / "x").exists()  # nothing ran, nothing was written
 
 
-def test_cli_unknown_verb(cli):
+def test_cli_unknown_verb_or_option_is_one_line_with_the_usage(cli):
     proc = cli("fly")
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == [f"error: unknown verb 'fly'; {USAGE}"]
-    assert USAGE.startswith("usage: python -m framework {run [hydra overrides] | plugins")
+    usage = "usage: python -m framework [-h] {run,plugins,report,view} ..."
+    assert proc.stderr.strip().splitlines() == [
+        "error: argument {run,plugins,report,view}: invalid choice: 'fly' (choose from 'run', "
+        f"'plugins', 'report', 'view'); {usage}"
+    ]
+    proc = cli("report", "--bogus", "x")
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [f"error: unrecognized arguments: --bogus; {usage}"]
+    proc = cli()
+    assert proc.returncode == 2 and "the following arguments are required" in proc.stderr
+
+
+@pytest.mark.parametrize("verb", ["plugins", "report", "view"])
+def test_every_verb_has_its_help(cli, verb):
+    proc = cli(verb, "--help")
+    assert proc.returncode == 0 and proc.stdout.startswith(f"usage: python -m framework {verb}")
 
 
 @pytest.mark.parametrize("key", ["hydra.run.dir", "cache_dir"])

@@ -17,7 +17,6 @@ from framework.errors import ConfigError, UserError
 from framework.geometry import look_at
 from framework.plots import angles, scene_centre
 from framework.report import build_report
-from framework.report import main as report_main
 from framework.tasks import random_pair
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -251,14 +250,21 @@ def test_cli_report_of_an_empty_directory_is_one_line_and_exit_2(cli, tmp_path):
     ("args", "expected"),
     [
         (["EMPTY/missing"], "error: report: no such directory"),
-        ([], "error: report expects one directory"),
-        (["--colour", "EMPTY"], "error: report unknown option --colour"),
-        (["EMPTY", "EMPTY"], "error: report expects one directory"),
+        ([], "error: the following arguments are required: SWEEP_DIR; usage:"),
+        (["--colour", "EMPTY"], "error: unrecognized arguments: --colour; usage:"),
+        (["EMPTY", "EMPTY"], "error: unrecognized arguments: "),
+        (["--baseline"], "error: argument --baseline: expected one argument; usage:"),
     ],
 )
 def test_report_bad_arguments_are_one_line_and_exit_2(capsys, tmp_path, args, expected):
+    from framework.cli import main
+
     args = [a.replace("EMPTY", str(tmp_path)) for a in args]
-    assert report_main(args) == 2
+    try:
+        code = main(["report", *args])
+    except SystemExit as exit_:  # argparse's errors exit
+        code = exit_.code
+    assert code == 2
     err = capsys.readouterr().err
     assert err.splitlines() == [err.strip()] and err.startswith(expected)
 
@@ -332,9 +338,9 @@ def test_a_report_its_directory_does_not_take_is_one_line(sweep, monkeypatch, ca
     import errno
 
     import framework.report as report_module
-    from framework.report import main
+    from framework.report import report
 
-    assert main([str(sweep), "--no-plots"]) == 0
+    assert report(str(sweep), plots=False) == 0
     before = (sweep / "summary.csv").read_bytes()
 
     def full(path, write):
@@ -342,7 +348,7 @@ def test_a_report_its_directory_does_not_take_is_one_line(sweep, monkeypatch, ca
 
     monkeypatch.setattr(report_module, "atomic_write", full)
     capsys.readouterr()
-    assert main([str(sweep), "--no-plots"]) == 2
+    assert report(str(sweep), plots=False) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
         f"error: report: cannot write in {sweep} (No space left on device); allowed: a "

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from framework.errors import UserError
-from framework.viewer import find_recordings, main, viewer_command
+from framework.viewer import find_recordings, view, viewer_command
 
 RERUN_CLI = str(Path(sys.executable).parent / "rerun")
 
@@ -72,7 +72,7 @@ def test_viewer_command_is_the_venv_rerun_with_the_files(sweep: Path) -> None:
 
 
 def test_print_prints_the_command_and_starts_nothing(sweep: Path, capsys) -> None:
-    assert main(["--print", str(sweep)]) == 0
+    assert view([str(sweep)], dry_run=True) == 0
     out = capsys.readouterr().out.strip()
     assert shlex.split(out) == viewer_command(find_recordings([sweep]))
 
@@ -87,4 +87,4 @@ def test_cli_view_print_and_errors(cli, sweep: Path) -> None:
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     proc = cli("view", "--bogus", str(sweep))
-    assert proc.returncode == 2 and proc.stderr.startswith("error: unknown option --bogus")
+    assert proc.returncode == 2 and proc.stderr.startswith("error: unrecognized arguments: --bogus")
