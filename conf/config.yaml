@@ -73,7 +73,7 @@ navigation:
   recovery:
     enabled: true
     budget: 10         # recoveries a run may make
-    below: 8           # losing: fewer matches than this with the current view ...
+    below: ${criteria.n_min}  # losing: fewer matches than a candidate needs (n_min) ...
     fraction: 0.5      # ... and fewer than this fraction of its most there
     min_matches: 12    # a view of the route to go back to shares this many with the image
     stall: 200         # stalled: cycles without a new view, the goal included (0: never)

@@ -45,8 +45,10 @@ class RecoveryRule:
     enabled: bool = True
     #: recoveries a run may make; the next failure ends it (lost or diverged)
     budget: int = 10
-    #: losing: fewer matches than this with the current view ...
-    below: int = 8
+    #: losing: fewer matches than this with the current view (the config: a candidate's
+    #: least, criteria.n_min; with 8, 30 % occlusion made every one-row step south of lat-30
+    #: on the globe "losing" on its way, and pole to pole spent its recoveries there) ...
+    below: int = 5
     #: ... and fewer than this fraction of the most it had at this view
     fraction: float = 0.5
     #: a view of the route to go back to must share this many features with the image

@@ -114,9 +114,10 @@ def at_once(view, k):
 
 
 def a_fades(view, k):
-    """View a loses its features after a few cycles; every other view keeps 40."""
+    """View a loses its features after a few cycles (32, 25, 18, 11, 4: losing at 4, fewer
+    than a candidate needs); every other view keeps 40."""
     if view == "a":
-        return max(30 - 6 * k, 0)
+        return max(32 - 7 * k, 0)
     return 40
 
 
@@ -136,7 +137,7 @@ def test_a_transition_losing_its_features_goes_back_and_replans():
         "s",
         "losing",
     )
-    assert event["matches"] < 8 and event["to_matches"] >= 12
+    assert event["matches"] < 5 and event["to_matches"] >= 12
     assert not scene.nav.graph.g.has_edge("s", "a")
     assert ("s", "a") in scene.nav.failed
 
