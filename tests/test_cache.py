@@ -332,3 +332,26 @@ def test_a_cache_that_cannot_take_a_new_file_is_one_line(tmp_path, monkeypatch):
     with pytest.raises(UserError, match=r"cache_dir: cannot write .*No space left on device"):
         Cache(tmp_path).get_or_build("things", "k", ".npz", _npz_build, _npz_load)
     assert not list((tmp_path / "things").glob("k.npz"))
+
+
+def test_an_image_the_disk_does_not_take_is_one_line(tmp_path, monkeypatch):
+    """The review's case 88: cv2.imwrite only returns False on a full disk (an OSError without
+    an errno then was a traceback); images are encoded in memory and written by Python."""
+    import errno
+
+    import numpy as np
+
+    from framework.cache import read_image, write_image
+    from framework.errors import UserError
+
+    image = np.zeros((8, 16, 3), np.uint8)
+    cache = Cache(tmp_path)
+    built = cache.get_or_build("textures", "t", ".png", lambda p: write_image(p, image), read_image)
+    assert read_image(built) == built
+
+    def full(self, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    with pytest.raises(UserError, match=r"^cache_dir: cannot write .*No space left on device"):
+        cache.get_or_build("textures", "u", ".png", lambda p: write_image(p, image), read_image)
