@@ -32,6 +32,7 @@ plugin is registered: runs that need no network (and every sweep worker) start f
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -275,7 +276,9 @@ class MLPEstimator(Estimator):
         import torch
 
         try:
-            state = torch.load(path, weights_only=True)
+            with warnings.catch_warnings():  # a foreign pickle's protocol: the error says it
+                warnings.simplefilter("ignore", UserWarning)
+                state = torch.load(path, weights_only=True)
         except Exception as exc:
             raise UserError(f"model file {path} cannot be read safely ({exc})") from None
         if not isinstance(state, dict) or state.get("format") != FORMAT:
