@@ -34,10 +34,10 @@ from framework.schema import Config, validate
 from framework.signals import ignore_further, interrupts_on_termination
 from framework.strategy import Navigation
 from framework.tasks import random_pair
+from framework.teach_in import teach
 from framework.trace import Tracer
 from framework.training import ceiling_settings, label_ceiling, load_training
 from framework.types import Features, GridView
-from framework.views import teach
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 log = logging.getLogger(__name__)
@@ -219,7 +219,7 @@ def _run(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
             views,
             start_pose,
             cfg.task.goal,
-            extras={"graph": graph},
+            graph=graph,
         )
         nav = Navigation(
             views,

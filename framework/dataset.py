@@ -27,9 +27,9 @@ from framework.errors import ConfigError
 from framework.geometry import random_perturbation
 from framework.moments import feature_error
 from framework.rig import Rig
+from framework.teach_in import load_view
 from framework.transition import Trace, TransitionSettings, run_transition
 from framework.types import ReferenceView
-from framework.views import load_view
 from framework.workers import parallel_map
 
 FORMAT = 2

@@ -29,7 +29,7 @@ from framework.planning import scene_overlaps
 from framework.registry import Registry
 from framework.rig import Rig
 from framework.schema import Config
-from framework.views import teach_paths
+from framework.teach_in import teach_paths
 from framework.workers import parallel_map
 
 

@@ -350,7 +350,7 @@ class RerunRecorder:
         rec.log(f"{image}/matches", style, static=True)
         rec.log(f"{image}/flow", rr.Arrows2D.from_fields(colors=[_FLOW_COLOR]), static=True)
 
-        graph = run.extras.get("graph")
+        graph = run.graph
         if graph is not None:
             pos = {vid: np.asarray(v.pose[:3, 3], dtype=np.float32) for vid, v in run.views.items()}
             edges = {tuple(sorted(e)) for e in graph.g.edges()}
@@ -362,7 +362,7 @@ class RerunRecorder:
                     static=True,
                 )
         rec.set_time(TIMELINE, sequence=0)
-        self._log_plan(rec, run, run.extras.get("initial_view", run.goal))
+        self._log_plan(rec, run, run.initial_view or run.goal)
         text = f"start: goal {run.goal}, {len(run.views)} views"
         rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.INFO))
 
@@ -465,7 +465,7 @@ class RerunRecorder:
 
     def _log_plan(self, rec: rr.RecordingStream, run: RunInfo, view: str) -> None:
         """The planned path from ``view`` to the goal (Dijkstra on the view graph)."""
-        graph = run.extras.get("graph")
+        graph = run.graph
         if graph is None or not graph.reachable(view):
             return
         points = np.array([run.views[v].pose[:3, 3] for v in graph.path(view)], dtype=np.float32)

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from framework.geometry import pose_error
+from framework.graph import ViewGraph
 from framework.loop import Loop
 from framework.recovery import Event, Recovery
 from framework.schema import NavigationConfig
@@ -40,7 +41,10 @@ class RunInfo:
     views: Mapping[str, ReferenceView]
     start_pose: np.ndarray
     goal: str
-    extras: dict[str, Any] = field(default_factory=dict)
+    #: the view graph the strategy navigates (None for a single-view task)
+    graph: ViewGraph | None = None
+    #: the first view the strategy chose (set when the run starts)
+    initial_view: str = ""
 
     @property
     def goal_pose(self) -> np.ndarray:
@@ -171,7 +175,7 @@ class Servo:
         except RuntimeError as exc:
             run.current, run.status, run.reason = info.goal, "lost", f"at the start: {exc}"
         run.sequence = [run.current]
-        info.extras["initial_view"] = run.current
+        info.initial_view = run.current
         self._emit("on_run_start", run=info)
         cycles = range(1, self.stop.max_iterations + 1) if run.status != "lost" else range(0)
         try:

@@ -18,8 +18,8 @@ from framework.errors import ConfigError
 from framework.noise_ceiling import CeilingSettings, noise_ceiling, probe_labels
 from framework.rig import Rig
 from framework.schema import Config
+from framework.teach_in import teach_paths
 from framework.transition import TransitionSettings
-from framework.views import teach_paths
 
 
 def training_plan(cfg: Config) -> TrainingPlan:

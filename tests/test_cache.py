@@ -92,7 +92,7 @@ def test_a_failed_build_leaves_nothing_and_the_next_call_builds(tmp_path):
 
 
 def _teach_worker(root: str, log: str, out: str, barrier) -> None:
-    import framework.views as views
+    import framework.teach_in as views
     from framework.rig import Rig
     from framework.schema import validate
 
@@ -240,7 +240,7 @@ def test_a_truncated_view_is_taught_again(tmp_path):
 
     from framework.rig import Rig
     from framework.schema import validate
-    from framework.views import teach, teach_paths
+    from framework.teach_in import teach, teach_paths
 
     cfg = validate(compose_config(["+experiment=sphere_local", f"cache_dir={tmp_path}"]))
     with Rig.build(cfg) as rig:
@@ -258,7 +258,7 @@ def test_another_views_file_over_a_cached_view_is_taught_again(tmp_path):
 
     from framework.rig import Rig
     from framework.schema import validate
-    from framework.views import teach, teach_paths
+    from framework.teach_in import teach, teach_paths
 
     cfg = validate(compose_config(["+experiment=sphere_local", f"cache_dir={tmp_path}"]))
     with Rig.build(cfg) as rig:

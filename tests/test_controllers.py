@@ -18,7 +18,7 @@ from framework.loop import servo_to
 from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
-from framework.views import teach
+from framework.teach_in import teach
 from plugins.controllers.epipolar import point_interaction, relative_rotation
 
 

@@ -10,7 +10,7 @@ from rerun.chunk import RrdReader
 
 from framework.errors import ConfigError
 from framework.geometry import apply_twist
-from framework.views import relative_twist
+from framework.teach_in import relative_twist
 from plugins.simulators import panorama
 from plugins.simulators.cylinder import CylinderConfig, CylinderSimulator, radius, wall_obj
 
@@ -273,7 +273,7 @@ def test_teach_in_interaction_matrix_is_five_dimensional(sim5):
     sim = sim5
     from framework.matching import Matcher, MatcherSettings
     from framework.schema import TeachConfig
-    from framework.views import teach_view
+    from framework.teach_in import teach_view
     from plugins.extractors.opencv_features import SiftConfig, create_sift
 
     extractor = create_sift(SiftConfig(n_features=300))

@@ -13,7 +13,7 @@ from framework.depth import Sighting, triangulate
 from framework.geometry import make_pose
 from framework.rig import Rig
 from framework.schema import validate
-from framework.views import teach_view
+from framework.teach_in import teach_view
 
 
 def test_exact_sightings_of_a_plane_give_its_depths():

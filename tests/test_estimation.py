@@ -22,9 +22,9 @@ from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
 from framework.study import figure_model
+from framework.teach_in import load_view, teach, teach_paths
 from framework.training import load_training, trained_transition, training_plan
 from framework.transition import run_transition
-from framework.views import load_view, teach, teach_paths
 from plugins.estimators.mlp import FORMAT, MLPConfig, MLPEstimator, create
 
 SMALL = [

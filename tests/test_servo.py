@@ -17,8 +17,8 @@ from framework.rig import Rig
 from framework.runner import RunInfo, Servo
 from framework.schema import validate
 from framework.strategy import Navigation
+from framework.teach_in import teach
 from framework.types import Features
-from framework.views import teach
 from plugins.strategies.fixed import FixedStrategy
 
 LOCAL = ["+experiment=sphere_local", "recording.enabled=false"]
