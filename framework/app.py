@@ -36,7 +36,7 @@ from framework.strategy import Navigation
 from framework.tasks import random_pair
 from framework.teach_in import teach
 from framework.trace import Tracer
-from framework.training import ceiling_settings, label_ceiling, load_training
+from framework.training import Training, ceiling_settings
 from framework.types import Features, GridView
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
@@ -361,7 +361,8 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
         raise ConfigError(f"study.folds: {cfg.study.folds}; allowed: 0 (none) or 2 and more")
     ceiling_probes = ceiling_settings(cfg)  # a bad setting fails before any run is collected
     with Rig.build(cfg, registry) as rig:
-        data = load_training(cfg, rig, cache)
+        training = Training(cfg, rig, cache)
+        data = training.data
         folds = None
         if cfg.study.folds:
             try:
@@ -371,7 +372,7 @@ def _study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
             except ValueError as exc:
                 raise ConfigError(f"study.folds: {exc}") from None
         # after the checks: the replays take minutes
-        ceiling = label_ceiling(cfg, rig, cache, data, ceiling_probes)
+        ceiling = training.ceiling(ceiling_probes)
     report = run_study(
         registry,
         cfg.study.models,

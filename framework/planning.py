@@ -20,7 +20,7 @@ from framework.registry import Registry
 from framework.rig import Rig
 from framework.scene import unreachable
 from framework.schema import Config
-from framework.training import load_training, trained_transition
+from framework.training import Training
 from framework.types import Features, ReferenceView
 
 
@@ -29,11 +29,12 @@ def build_estimator(
 ) -> Estimator:
     spec, _ = registry.settings("estimator", cfg.estimator)
     # an estimator that servoes transitions itself does so as the training runs do
-    transition = trained_transition(cfg, rig, cache) if "transition" in spec.requires else None
+    training = Training(cfg, rig, cache)  # derived once: the oracle's rule and the data
+    transition = training.transition() if "transition" in spec.requires else None
     return registry.create(
         "estimator",
         cfg.estimator,
-        training=lambda: load_training(cfg, rig, cache),
+        training=lambda: training.data,
         cache=cache,
         rig=rig,
         views=views,

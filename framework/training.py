@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, replace
+from functools import cached_property
 
 from framework.cache import Cache
 from framework.dataset import (
@@ -37,22 +38,69 @@ def training_plan(cfg: Config) -> TrainingPlan:
     )
 
 
+class Training:
+    """The estimators' training in one job, derived once from its config: the plan of the runs,
+    the views they go to, their starts, the data; each built (or read from the cache) when
+    first asked for."""
+
+    def __init__(self, cfg: Config, rig: Rig, cache: Cache):
+        self.cfg, self.rig, self.cache = cfg, rig, cache
+        self.plan = training_plan(cfg)
+
+    @cached_property
+    def paths(self) -> dict:
+        """The taught views of the scene's whole grid (cache files)."""
+        return teach_paths(self.rig, self.rig.sim.reference_grid(), self.cache, self.cfg.workers)
+
+    @cached_property
+    def starts(self) -> list[dict]:
+        return draw_starts(self.rig, self.paths, self.plan, self.cache, self.cfg.workers)
+
+    @cached_property
+    def data(self) -> TrainingData:
+        """The training runs, split by run (collected, or read from the cache)."""
+        t = self.cfg.training
+        split = (t.validation_fraction, t.test_fraction)
+        return training_data(self.rig, self.paths, self.plan, split, self.cache, self.cfg.workers)
+
+    def transition(self) -> TransitionSettings:
+        """The transition rule with the training data's convergence thresholds (what the
+        labels mean): what the oracle must use to agree with the learned estimators."""
+        tau = thresholds(self.starts, self.plan.transition.ratio)
+        t = self.plan.transition
+        return TransitionSettings(t.ratio, t.max_iterations, t.criteria, tuple(tau.tolist()))
+
+    def ceiling(self, settings: CeilingSettings) -> dict | None:
+        """The label-noise ceiling of r over the training runs (:mod:`framework.noise_ceiling`),
+        or ``None`` when ``settings.probes`` is 0. The replays use the convergence thresholds
+        the labels were computed with."""
+        if not settings.probes:
+            return None
+        data = self.data
+        transition = replace(self.plan.transition, thresholds=tuple(data.thresholds.tolist()))
+        every = Dataset.concat([data.train, data.validation, data.test])
+        probes = probe_labels(
+            self.rig,
+            self.paths,
+            self.starts,
+            transition,
+            every,
+            data.key,
+            settings,
+            self.cache,
+            self.cfg.workers,
+        )
+        return {**noise_ceiling(probes, every), "settings": asdict(settings)}
+
+
 def load_training(cfg: Config, rig: Rig, cache: Cache) -> TrainingData:
     """Teach every view of the scene's grid and collect (or reuse) the training runs."""
-    paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
-    split = (cfg.training.validation_fraction, cfg.training.test_fraction)
-    return training_data(rig, paths, training_plan(cfg), split, cache, cfg.workers)
+    return Training(cfg, rig, cache).data
 
 
 def trained_transition(cfg: Config, rig: Rig, cache: Cache) -> TransitionSettings:
-    """The transition rule with the training data's convergence thresholds (what the labels
-    mean): what the oracle must use to agree with the learned estimators."""
-    plan = training_plan(cfg)
-    paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
-    starts = draw_starts(rig, paths, plan, cache, cfg.workers)
-    tau = thresholds(starts, plan.transition.ratio)
-    t = plan.transition
-    return TransitionSettings(t.ratio, t.max_iterations, t.criteria, tuple(tau.tolist()))
+    """:meth:`Training.transition` of the config's training."""
+    return Training(cfg, rig, cache).transition()
 
 
 def ceiling_settings(cfg: Config) -> CeilingSettings:
@@ -68,22 +116,3 @@ def ceiling_settings(cfg: Config) -> CeilingSettings:
         if not (math.isfinite(value) and value >= 0):
             raise ConfigError(f"study.ceiling.{name}: {value:g}; allowed: {what}")
     return CeilingSettings(c.probes, c.translation, c.rotation_deg, c.runs, cfg.training.seed)
-
-
-def label_ceiling(
-    cfg: Config, rig: Rig, cache: Cache, data: TrainingData, settings: CeilingSettings
-) -> dict | None:
-    """The label-noise ceiling of r over the training runs of ``data``
-    (:mod:`framework.noise_ceiling`), or ``None`` when ``settings.probes`` is 0. The replays
-    use the convergence thresholds the labels of ``data`` were computed with."""
-    if not settings.probes:
-        return None
-    plan = training_plan(cfg)
-    paths = teach_paths(rig, rig.sim.reference_grid(), cache, cfg.workers)
-    starts = draw_starts(rig, paths, plan, cache, cfg.workers)
-    transition = replace(plan.transition, thresholds=tuple(data.thresholds.tolist()))
-    every = Dataset.concat([data.train, data.validation, data.test])
-    probes = probe_labels(
-        rig, paths, starts, transition, every, data.key, settings, cache, cfg.workers
-    )
-    return {**noise_ceiling(probes, every), "settings": asdict(settings)}
