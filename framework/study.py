@@ -15,13 +15,16 @@ from typing import Any
 import numpy as np
 from scipy.stats import mannwhitneyu, pearsonr
 
-from framework.cache import atomic_write, atomic_write_json
+from framework.cache import Cache, atomic_write, atomic_write_json
 from framework.criteria import NAMES as CRITERIA
 from framework.criteria import normalised_error, total_error
 from framework.dataset import Dataset, TrainingData
 from framework.errors import ConfigError
 from framework.moments import NAMES as MOMENTS
 from framework.registry import Registry
+from framework.rig import Rig
+from framework.schema import Config
+from framework.training import Training, ceiling_settings
 
 
 def parse_model(spec: str) -> tuple[str, str]:
@@ -228,3 +231,94 @@ def figure_model(specs: list[str]) -> str | None:
     default ``study.models``); its f-only variant (when listed) gives the second line."""
     with_c = [spec.partition(":")[0] for spec in specs if spec.endswith(":f+c")]
     return with_c[0] if with_c else None
+
+
+def run_cost_study(cfg: Config, registry: Registry, output_dir: Path) -> dict[str, Any]:
+    """``job=cost_study``: train and compare the estimators (Tables I-II, Fig. 3)."""
+    cache = Cache(cfg.cache_dir)
+    check_models(cfg.study.models, registry)
+    if not 0.0 < cfg.training.test_fraction < 1.0:
+        raise ConfigError(
+            f"training.test_fraction: {cfg.training.test_fraction:g}; the study needs held-out "
+            "runs (allowed: between 0 and 1)"
+        )
+    if cfg.study.folds == 1 or cfg.study.folds < 0:
+        raise ConfigError(f"study.folds: {cfg.study.folds}; allowed: 0 (none) or 2 and more")
+    ceiling_probes = ceiling_settings(cfg)  # a bad setting fails before any run is collected
+    with Rig.build(cfg, registry) as rig:
+        training = Training(cfg, rig, cache)
+        data = training.data
+        folds = None
+        if cfg.study.folds:
+            try:
+                folds = data.cross_validation(
+                    cfg.study.folds, cfg.training.validation_fraction, cfg.training.seed
+                )
+            except ValueError as exc:
+                raise ConfigError(f"study.folds: {exc}") from None
+        # after the checks: the replays take minutes
+        ceiling = training.ceiling(ceiling_probes)
+    report = run_study(
+        registry,
+        cfg.study.models,
+        cfg.estimator,
+        data,
+        output_dir,
+        {"cache": cache},
+        folds,
+        ceiling,
+    )
+    _print_report(report)
+    return {
+        "status": "completed",
+        "reason": f"{len(report['table2'])} models evaluated on {report['runs']['test']} test runs",
+        "report": "estimator_report.json",
+        "table2": report["table2"],
+    }
+
+
+def _print_report(report: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t1 = Table(title="Table I: Pearson r with the time to convergence")
+    for name in report["table1"]:
+        t1.add_column(name)
+    t1.add_row(*(f"{r:.2f}" for r in report["table1"].values()))
+    t2 = Table(title="Table II: estimators on held-out runs (costs normalised / in iterations)")
+    cols = ("model", "inputs", "rmse_train", "rmse_test", "r_test", "rmse_test_iterations")
+    cv = ("r_cv", "r_cv_folds") if report.get("folds") else ()
+    for col in (*cols, *cv, "success_accuracy", "success_auc"):
+        t2.add_column(col)
+    for row in report["table2"]:
+        folds = (
+            (f"{row['r_cv']:.3f}", " ".join(f"{r:.2f}" for r in row["r_cv_folds"])) if cv else ()
+        )
+        t2.add_row(
+            row["model"],
+            row["inputs"],
+            f"{row['rmse_train']:.4f}",
+            f"{row['rmse_test']:.4f}",
+            f"{row['r_test']:.3f}",
+            f"{row['rmse_test_iterations']:.2f}",
+            *folds,
+            f"{row['success_accuracy']:.3f}",
+            f"{row['success_auc']:.3f}",
+        )
+    console = Console(width=max(Console().width, 140))
+    console.print(t1)
+    console.print(t2)
+    ceiling = report.get("ceiling")
+    if ceiling and ceiling["r"] is None:
+        console.print(
+            f"label-noise ceiling of r: not measured ({ceiling['failed_probes']} of "
+            f"{ceiling['probes']} replays did not converge, or the labels do not vary)"
+        )
+    elif ceiling:
+        console.print(
+            f"label-noise ceiling of r: {ceiling['r']:.3f} "
+            f"(noise {ceiling['noise_std_iterations']:.1f}"
+            f" iterations against a label spread of {ceiling['label_std_iterations']:.1f}; "
+            f"{ceiling['probes']} replays of {ceiling['runs']} runs, "
+            f"{ceiling['failed_probes']} did not converge)"
+        )
