@@ -330,3 +330,15 @@ def test_going_back_and_forth_between_two_views_is_a_stall():
     assert event["cause"] == "stalled" and event["iteration"] == 45
     # it flipped every five cycles until then
     assert result["view_sequence"][:9] == ["s", "a", "s", "a", "s", "a", "s", "a", "s"]
+
+
+def test_losing_means_fewer_matches_than_a_candidate_needs():
+    """One floor for both: a view is a candidate with criteria.n_min matches, and the view
+    being servoed to is being lost below it (the config ties the two)."""
+    from conftest import compose_config
+
+    from framework.schema import validate
+
+    assert validate(compose_config([])).navigation.recovery.below == 5
+    cfg = validate(compose_config(["criteria.n_min=7"]))
+    assert cfg.navigation.recovery.below == cfg.criteria.n_min == 7
