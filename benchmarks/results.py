@@ -309,7 +309,49 @@ def scenes() -> list[str]:
         "",
         "    .venv/bin/python benchmarks/navigation.py    # statistics.csv, statistics.png",
         "",
+        *where_the_cycles_go(list(dict.fromkeys(r["scene"] for r in found))),
     ]
+
+
+def where_the_cycles_go(scenes: list[str]) -> list[str]:
+    """Over the pairs both converged on: the cycles each spent in the controller's far phase
+    (moving at its speed limits towards a view) and in the others (closing in, settling)."""
+    out = [
+        "Where the cycles go, over the pairs `cost_optimal` and `static` both converged on:",
+        "the far phase moves the camera at the controller's speed limits",
+        "(`controller.max_translation`, `max_rotation_deg`), the other phases close in on a view",
+        "and settle. Only the latter are what switching early can save; the far phase shrinks",
+        "only with a shorter route.",
+        "",
+        "| scene | pairs | static: far phase share | cost_optimal / static: far cycles "
+        "| cost_optimal / static: other cycles | recoveries (cost_optimal, static) |",
+        "| --- | ---: | ---: | ---: | ---: | --- |",
+    ]
+    for scene in scenes:
+        by: dict[int, dict[str, dict]] = {}
+        for path in (OUT / "navigation" / scene / "pairs").glob("*/result.json"):
+            r = json.loads(path.read_text())
+            if "pair" in r:
+                by.setdefault(int(r["pair"]), {})[r.get("strategy", "")] = r
+        both = [
+            x for x in by.values()
+            if all(x.get(s, {}).get("status") == "converged" for s in ("cost_optimal", "static"))
+        ]  # fmt: skip
+        if not both:
+            continue
+        far = {
+            s: sum(x[s]["phases"].get("far", 0) for x in both) for s in ("cost_optimal", "static")
+        }
+        its = {s: sum(x[s]["iterations"] for x in both) for s in ("cost_optimal", "static")}
+        rec = {s: sum(len(x[s].get("recoveries") or []) for x in both) for s in its}
+        other = {s: its[s] - far[s] for s in its}
+        out.append(
+            f"| `{scene}` | {len(both)} | {far['static'] / its['static']:.2f} "
+            f"| {far['cost_optimal'] / max(far['static'], 1):.2f} "
+            f"| {other['cost_optimal'] / max(other['static'], 1):.2f} "
+            f"| {rec['cost_optimal']}, {rec['static']} |"
+        )
+    return [*out, ""]
 
 
 def robustness() -> list[str]:
