@@ -64,17 +64,19 @@ def run_navigation(
         needed = (
             list(grid) if cfg.job == "scene" else strategy.views_needed(cfg.task.goal, list(grid))
         )
+        setup = {"teach_in": 0.0, "training": 0.0, "graph": 0.0}  # wall seconds of each
         views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
+        setup["teach_in"] = time.time() - started
         if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
             raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
         log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)
         graph, estimator = None, None
         if strategy.needs_graph or cfg.job == "scene":
-            graph, estimator = _plan(cfg, registry, rig, views, cache, started)
+            graph, estimator = _plan(cfg, registry, rig, views, cache, started, setup)
         # before the reachability check: a scene whose goal is out of reach is what they show
         write_diagnostics(output_dir, views, graph, cfg.graph.min_shared)
         if cfg.job == "scene":
-            return _scene_result(views, graph)
+            return {**_scene_result(views, graph), "setup_s": setup}
         if graph is not None:
             sim.set_pose(start_pose)
             start_features = rig.extractor.detect(sim.render())
@@ -117,6 +119,7 @@ def run_navigation(
     _write_trace(output_dir / "trace.json", tracer.trace)
     result["start"] = cfg.task.start or f"{cfg.task.goal} perturbed (seed {cfg.seed})"
     result["goal"] = cfg.task.goal
+    result["setup_s"] = setup
     return result
 
 
@@ -142,11 +145,18 @@ def _task_poses(cfg: Config, sim, grid: dict[str, GridView], header: dict) -> np
     )
 
 
-def _plan(cfg: Config, registry: Registry, rig: Rig, views, cache: Cache, started: float):
-    """The estimator and the view graph towards the goal (section III-C.1)."""
+def _plan(
+    cfg: Config, registry: Registry, rig: Rig, views, cache: Cache, started: float, setup: dict
+):
+    """The estimator and the view graph towards the goal (section III-C.1); their wall
+    seconds into ``setup`` (``training``: the estimator's, its training runs included)."""
+    t = time.time()
     estimator = build_estimator(cfg, registry, rig, views, cache)
+    setup["training"] = time.time() - t
     log.info("estimator %s ready after %.1f s", cfg.estimator["name"], time.time() - started)
+    t = time.time()
     graph = build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+    setup["graph"] = time.time() - t
     log.info(
         "view graph: %d edges, %d of %d views reach the goal; after %.1f s",
         graph.n_edges(),

@@ -178,13 +178,17 @@ class Servo:
         info.initial_view = run.current
         self._emit("on_run_start", run=info)
         cycles = range(1, self.stop.max_iterations + 1) if run.status != "lost" else range(0)
+        looping = time.perf_counter()
         try:
             for run.iteration in cycles:
                 if self._cycle(run, info, nav):
                     break
         except KeyboardInterrupt:
             run.status, run.reason = "interrupted", f"interrupted at iteration {run.iteration}"
+        looped = time.perf_counter() - looping
         result = run.result(sim.get_pose(), info.goal_pose, sim.working_distance)
+        # servo cycles per second of the loop's wall clock (hooks, recording included)
+        result["loop_hz"] = run.iteration / looped if run.iteration and looped > 0 else 0.0
         self._emit("on_run_end", run=info, result=result)
         return result
 

@@ -62,6 +62,8 @@ CSV_COLUMNS = (
     "matches_min",
     "matches_median",
     "wall_time_s",
+    "loop_hz",
+    "setup_s",
     "route",
     "reason",
 )
@@ -136,6 +138,8 @@ class Job:
             "matches_min": matches.get("min"),
             "matches_median": matches.get("median"),
             "wall_time_s": r.get("wall_time_s"),
+            "loop_hz": r.get("loop_hz"),
+            "setup_s": sum((r.get("setup_s") or {}).values()) if r.get("setup_s") else None,
             "route": " -> ".join(seq),
             "reason": r.get("reason", ""),
         }
