@@ -144,9 +144,9 @@ class ViewGraph:
                 continue  # the estimator says this transition does not converge
             g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=shared)
         self.g = g
-        self._plan()
+        self._dijkstra()
 
-    def _plan(self) -> None:
+    def _dijkstra(self) -> None:
         """Dijkstra from the goal on the reversed graph: every view's cost-to-go and path."""
         reverse = self.g.reverse(copy=False)
         dist, paths = nx.single_source_dijkstra(reverse, self.goal, weight="cost")
@@ -157,7 +157,7 @@ class ViewGraph:
         """The transition from ``a`` to ``b`` failed: no edge there any more; re-plan."""
         if self.g.has_edge(a, b):
             self.g.remove_edge(a, b)
-            self._plan()
+            self._dijkstra()
 
     def learn(self, a: str, b: str, iterations: float) -> None:
         """The transition from ``a`` to ``b`` took ``iterations``: that is its cost now (an
@@ -166,7 +166,7 @@ class ViewGraph:
             return
         shared = int(self.shared[self.ids.index(a), self.ids.index(b)])
         self.g.add_edge(a, b, cost=float(max(iterations, 1e-3)), shared=shared)
-        self._plan()
+        self._dijkstra()
 
     def reachable(self, view: str) -> bool:
         return view in self.cost_to_go

@@ -72,7 +72,7 @@ def run_navigation(
         log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)
         graph, estimator = None, None
         if strategy.needs_graph or cfg.job == "scene":
-            graph, estimator = _plan(cfg, registry, rig, views, cache, started, setup)
+            graph, estimator = _costed_graph(cfg, registry, rig, views, cache, started, setup)
         # before the reachability check: a scene whose goal is out of reach is what they show
         write_diagnostics(output_dir, views, graph, cfg.graph.min_shared)
         if cfg.job == "scene":
@@ -145,7 +145,7 @@ def _task_poses(cfg: Config, sim, grid: dict[str, GridView], header: dict) -> np
     )
 
 
-def _plan(
+def _costed_graph(
     cfg: Config, registry: Registry, rig: Rig, views, cache: Cache, started: float, setup: dict
 ):
     """The estimator and the view graph towards the goal (section III-C.1); their wall
