@@ -68,7 +68,7 @@ graph:
 
 # The navigation's rules beyond the paper, for every strategy (framework/recovery.py).
 # The paper: navigation.recovery.enabled=false navigation.learn_costs=false
-# navigation.min_success=0
+# navigation.min_success=0 (and for cost_optimal strategy.progress=false)
 navigation:
   recovery:
     enabled: true

@@ -100,6 +100,9 @@ def test_cost_optimal_never_switches_back_to_more_cost_to_go():
     assert score(scene.nav, cands["s"], "relative", "a") < score(
         scene.nav, cands["a"], "relative", "a"
     )
+    paper = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0, progress=False))
+    paper.start(scene.nav)
+    assert [paper.select(scene.observe(it, "a")) for it in (5, 10)] == ["a", "s"]
 
 
 def test_cost_optimal_evaluates_only_every_fifth_cycle():

@@ -68,6 +68,8 @@ class CostOptimalConfig:
     #: matches a view needs with the current image to be a candidate (the config sets it to
     #: the graph's edge threshold; n_min at the least, and 0 means n_min)
     min_matches: int = 0
+    #: a switch must lower the cost-to-go (false: the paper's hop weighting alone)
+    progress: bool = True
 
 
 WEIGHTINGS = ("relative", "hops", "none")
@@ -103,17 +105,16 @@ class CostOptimalStrategy(Strategy):
         found = nav.candidates(features, views, self.cfg.min_matches, current)
         graph = nav.graph
         if current is not None and graph.reachable(current):
-            # a switch makes progress: to a view with less cost-to-go (the current one stays
-            # a candidate unless settled)
             ahead = [c for c in found if c.view != current and graph.reachable(c.view)]
-            ahead = [c for c in ahead if graph.cost_to_go[c.view] < graph.cost_to_go[current]]
-            if leave:
+            if self.cfg.progress:  # a switch makes progress: to less cost-to-go
+                ahead = [c for c in ahead if graph.cost_to_go[c.view] < graph.cost_to_go[current]]
+            if leave:  # settled: the current view is no candidate, the plan's next one is
                 ahead = [c for c in ahead if np.isfinite(c.cost)]
                 ahead += self._planned(features, current, ahead)
-                if not ahead:  # a dead end: the best of the rest, as before
+                if not ahead:  # a dead end: the best of the rest
                     ahead = [c for c in found if c.view != current]
-            elif any(c.view == current for c in found):
-                ahead.append(next(c for c in found if c.view == current))
+            else:
+                ahead += [c for c in found if c.view == current]
             found = ahead
         scored = [
             (score(nav, c, self.cfg.weighting, current), c)
