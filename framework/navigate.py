@@ -65,8 +65,9 @@ def run_navigation(
             list(grid) if cfg.job == "scene" else strategy.views_needed(cfg.task.goal, list(grid))
         )
         setup = {"teach_in": 0.0, "training": 0.0, "graph": 0.0}  # wall seconds of each
+        t = time.time()
         views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
-        setup["teach_in"] = time.time() - started
+        setup["teach_in"] = time.time() - t
         if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
             raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
         log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)

@@ -51,7 +51,7 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
             return (
                 f"{group}: '{value}' needs a '+': +{group}={value} (allowed: {', '.join(allowed)})"
             )
-        choices = [v for v in re.split(r",(?![^\[(]*[\])])", value) if v]
+        choices = [v for v in _choices(value) if v]
         if value.startswith(("range(", "choice(", "glob(")):
             continue  # a sweep function Hydra expands
         for choice in choices:
@@ -116,7 +116,11 @@ def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
     # the overrides that shape the config (group choices, appended keys), first values only
     base = [(k, _choices(v)) for k, v in pairs if k not in plain]
     variants = [[f"{k}={vs[0]}" for k, vs in base]]
+    dirs = _search_dirs(conf_dir, args)
     for j, (key, values) in enumerate(base):
+        group = key.lstrip("+")
+        if "." in group or not any((d / group).is_dir() for d in dirs):
+            continue  # not a config group: its value shapes no other key
         for value in values[1:]:  # every option of a swept group in turn
             variant = list(variants[0])
             variant[j] = f"{key}={value}"

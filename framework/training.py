@@ -93,16 +93,6 @@ class Training:
         return {**noise_ceiling(probes, every), "settings": asdict(settings)}
 
 
-def load_training(cfg: Config, rig: Rig, cache: Cache) -> TrainingData:
-    """Teach every view of the scene's grid and collect (or reuse) the training runs."""
-    return Training(cfg, rig, cache).data
-
-
-def trained_transition(cfg: Config, rig: Rig, cache: Cache) -> TransitionSettings:
-    """:meth:`Training.transition` of the config's training."""
-    return Training(cfg, rig, cache).transition()
-
-
 def ceiling_settings(cfg: Config) -> CeilingSettings:
     c = cfg.study.ceiling
     allowed = {

@@ -23,7 +23,7 @@ from framework.rig import Rig
 from framework.schema import validate
 from framework.study import figure_model
 from framework.teach_in import load_view, teach, teach_paths
-from framework.training import load_training, trained_transition, training_plan
+from framework.training import Training, training_plan
 from framework.transition import run_transition
 from plugins.estimators.mlp import FORMAT, MLPConfig, MLPEstimator, create
 
@@ -42,7 +42,7 @@ SMALL = [
 def small(cache_dir):
     cfg = validate(compose_config([*SMALL, f"cache_dir={cache_dir}"]))
     rig = Rig.build(cfg)
-    data = load_training(cfg, rig, Cache(cache_dir))
+    data = Training(cfg, rig, Cache(cache_dir)).data
     yield cfg, rig, data
     rig.close()
 
@@ -119,7 +119,7 @@ def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
         raise AssertionError("the cached dataset was built again")
 
     monkeypatch.setattr(dataset_module, "parallel_map", no_work)
-    again = load_training(cfg, rig, Cache(cache_dir))
+    again = Training(cfg, rig, Cache(cache_dir)).data
     assert again.key == data.key
     np.testing.assert_array_equal(again.train.label, data.train.label)
     paths = {v.id: None for v in rig.sim.reference_grid()}
@@ -318,7 +318,7 @@ def test_oracle_equals_the_iterations_of_running_the_transition(small, cache_dir
     cache = Cache(cache_dir)
     grid = rig.sim.reference_grid()
     views = teach(rig, grid, cache)
-    transition = trained_transition(cfg, rig, cache)
+    transition = Training(cfg, rig, cache).transition()
     assert transition.thresholds is not None
     # the training runs' own starts, and the iterations their recorded transitions took
     starts = draw_starts(rig, teach_paths(rig, grid, cache, 1), training_plan(cfg), cache, 1)
@@ -447,7 +447,7 @@ def test_replays_without_a_disturbance_repeat_the_run_exactly(small, cache_dir):
     starts = draw_starts(rig, paths, training_plan(cfg), cache, 1)
     every = Dataset.concat([data.train, data.validation, data.test])
     settings = CeilingSettings(probes=1, translation=0.0, rotation_deg=0.0, runs=2)
-    transition = trained_transition(cfg, rig, cache)
+    transition = Training(cfg, rig, cache).transition()
     probes = probe_labels(rig, paths, starts, transition, every, "zero", settings, cache, 1)
     assert len(probes) == 2 and all(p.replayed == p.iterations for p in probes)
     assert noise_ceiling(probes, every)["r"] == 1.0
@@ -458,7 +458,7 @@ def test_a_disturbance_moves_the_camera_at_its_step_and_not_before(small, cache_
     cache = Cache(cache_dir)
     paths = teach_paths(rig, rig.sim.reference_grid(), cache)
     starts = draw_starts(rig, paths, training_plan(cfg), cache, 1)
-    transition = trained_transition(cfg, rig, cache)
+    transition = Training(cfg, rig, cache).transition()
     run = next(r for r in data.train.runs if r["status"] == "converged" and r["iterations"] > 2)
     start = next(s for s in starts if s["run"] == run["run"])
     view = load_view(paths[start["target"]])
