@@ -1,4 +1,11 @@
-"""The feature-extractor interface: image -> keypoints with orientation, scale, descriptor."""
+"""The feature-extractor interface: image -> keypoints with orientation, scale, descriptor.
+
+:meth:`Extractor.detect` sees one image on its own (teach-in, the view graph, training
+starts). The servo loop's camera delivers a sequence: :meth:`Extractor.follow` is given its
+frames in order, and :meth:`Extractor.restart` says the sequence broke (a new transition, a
+restored state). A detector treats both alike; a tracker (``sift_klt``) follows keypoints
+between detections.
+"""
 
 from __future__ import annotations
 
@@ -20,3 +27,10 @@ class Extractor(ABC):
     def detect(self, frame: Frame) -> Features:
         """Keypoints of one frame. Orientations are radians in the image frame (from +u
         towards +v), scales are keypoint diameters in pixels."""
+
+    def follow(self, frame: Frame) -> Features:
+        """Keypoints of the next frame of the camera's sequence (the servo loop's)."""
+        return self.detect(frame)
+
+    def restart(self) -> None:  # noqa: B027 (optional: a detector keeps no sequence)
+        """The sequence broke: the next frame :meth:`follow` sees follows nothing."""

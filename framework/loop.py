@@ -71,6 +71,7 @@ class Loop:
         draw the perturbations from ``seed``)."""
         self._target = None
         self._last = None
+        self.extractor.restart()
         if self.perturbation is not None and seed is not None:
             self.perturbation.reset(seed)
 
@@ -93,7 +94,7 @@ class Loop:
         t0 = time.perf_counter()
         frame = self.camera()
         t1 = time.perf_counter()
-        features = self.extractor.detect(frame)
+        features = self.extractor.follow(frame)
         t2 = time.perf_counter()
         matched = self.matcher.match(view.features, features)
         t3 = time.perf_counter()

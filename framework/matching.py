@@ -1,6 +1,11 @@
 """Descriptor matching: Lowe's ratio test, mutual nearest neighbours (one match per reference
 keypoint), agreement on the change of orientation and scale, then geometric outlier rejection
-with a RANSAC fundamental matrix (OpenCV)."""
+with a RANSAC fundamental matrix (OpenCV).
+
+Keypoints an extractor follows from frame to frame (:class:`framework.types.Tracks`) keep the
+descriptor match their detection made with a reference view: the descriptor stages run once per
+detection and reference view, the geometric ones on every frame.
+"""
 
 from __future__ import annotations
 
@@ -45,11 +50,67 @@ class Matcher:
         self._bf = cv2.BFMatcher(norm)
         self._intrinsics = intrinsics
         self._settings = settings
+        #: for the detection followed now, per reference view (by identity): the reference
+        #: keypoint each of the detection's keypoints matched (-1: none)
+        self._kept: dict[int, tuple[Features, np.ndarray]] = {}
+        self._generation: int | None = None
 
     def match(self, reference: Features, current: Features) -> MatchedSet:
         s = self._settings
         if len(reference) < 2 or len(current) < 2:
             return _to_set(reference, current, np.zeros(0, int), np.zeros(0, int), self._intrinsics)
+        cur_idx, ref_idx = self._descriptor_matches(reference, current)
+        if s.consistency_deg > 0 and len(cur_idx) >= 2:
+            keep = consistent(
+                current.angles[cur_idx] - reference.angles[ref_idx],
+                np.log(current.scales[cur_idx] / reference.scales[ref_idx]),
+                np.radians(s.consistency_deg),
+                np.log(s.consistency_scale),
+            )
+            cur_idx, ref_idx = cur_idx[keep], ref_idx[keep]
+        if len(cur_idx) >= s.ransac_min:
+            _, inliers = cv2.findFundamentalMat(
+                current.positions[cur_idx].astype(np.float32),
+                reference.positions[ref_idx].astype(np.float32),
+                cv2.FM_RANSAC,
+                s.ransac_px,
+                0.999,
+            )
+            if inliers is not None:
+                good = inliers.ravel().astype(bool)
+                cur_idx, ref_idx = cur_idx[good], ref_idx[good]
+        return _to_set(reference, current, cur_idx, ref_idx, self._intrinsics)
+
+    def _descriptor_matches(
+        self, reference: Features, current: Features
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(current index, reference index) of the descriptor matches: kept from the detection
+        ``current``'s keypoints were followed from, or made now (and kept for the next frame)."""
+        tracks = current.tracks
+        if tracks is None:
+            return self._match_descriptors(reference, current)
+        if tracks.generation != self._generation:
+            self._kept, self._generation = {}, tracks.generation
+        kept = self._kept.get(id(reference))
+        if kept is None or kept[0] is not reference:
+            cur_idx, ref_idx = self._match_descriptors(reference, current)
+            to_ref = np.full(int(tracks.ids.max()) + 1, -1)
+            to_ref[tracks.ids[cur_idx]] = ref_idx
+            self._kept[id(reference)] = (reference, to_ref)
+            return cur_idx, ref_idx
+        to_ref = kept[1]
+        ids = tracks.ids
+        ref_of = np.full(len(ids), -1)
+        known = ids < len(to_ref)
+        ref_of[known] = to_ref[ids[known]]
+        cur_idx = np.flatnonzero(ref_of >= 0)
+        return cur_idx, ref_of[cur_idx]
+
+    def _match_descriptors(
+        self, reference: Features, current: Features
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Lowe's ratio test, one match per reference keypoint, mutual nearest neighbours."""
+        s = self._settings
         knn = self._bf.knnMatch(current.descriptors, reference.descriptors, k=2)
         cur_idx, ref_idx, dist = [], [], []
         for pair in knn:
@@ -72,26 +133,7 @@ class Matcher:
             best_current[[m.queryIdx for m in back]] = [m.trainIdx for m in back]
             mutual = best_current[ref_idx] == cur_idx
             cur_idx, ref_idx = cur_idx[mutual], ref_idx[mutual]
-        if s.consistency_deg > 0 and len(cur_idx) >= 2:
-            keep = consistent(
-                current.angles[cur_idx] - reference.angles[ref_idx],
-                np.log(current.scales[cur_idx] / reference.scales[ref_idx]),
-                np.radians(s.consistency_deg),
-                np.log(s.consistency_scale),
-            )
-            cur_idx, ref_idx = cur_idx[keep], ref_idx[keep]
-        if len(cur_idx) >= s.ransac_min:
-            _, inliers = cv2.findFundamentalMat(
-                current.positions[cur_idx].astype(np.float32),
-                reference.positions[ref_idx].astype(np.float32),
-                cv2.FM_RANSAC,
-                s.ransac_px,
-                0.999,
-            )
-            if inliers is not None:
-                good = inliers.ravel().astype(bool)
-                cur_idx, ref_idx = cur_idx[good], ref_idx[good]
-        return _to_set(reference, current, cur_idx, ref_idx, self._intrinsics)
+        return cur_idx, ref_idx
 
 
 def _to_set(

@@ -30,6 +30,7 @@ BUILTINS = (
     "plugins.simulators.globe_pybullet",
     "plugins.simulators.cylinder",
     "plugins.extractors.opencv_features",
+    "plugins.extractors.sift_klt",
     "plugins.controllers.moments",
     "plugins.controllers.epipolar",
     "plugins.strategies.fixed",

@@ -60,15 +60,28 @@ class Frame:
     mask: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class Tracks:
+    """Where followed keypoints came from: keypoint i of a followed frame is keypoint
+    ``ids[i]`` of detection ``generation`` (a number no other detection of the process has),
+    tracked since. A matcher that matched that detection against a reference view can keep
+    the match of each keypoint instead of matching descriptors again."""
+
+    generation: int
+    ids: np.ndarray
+
+
 @dataclass
 class Features:
     """Keypoints of one image: positions (n, 2) in pixels, orientations (n,) in radians,
-    scales (n,) in pixels (keypoint diameter) and descriptors (n, d)."""
+    scales (n,) in pixels (keypoint diameter) and descriptors (n, d). ``tracks``: set by an
+    extractor that follows keypoints from frame to frame (``None``: detected independently)."""
 
     positions: np.ndarray
     angles: np.ndarray
     scales: np.ndarray
     descriptors: np.ndarray
+    tracks: Tracks | None = None
 
     def __len__(self) -> int:
         return int(self.positions.shape[0])

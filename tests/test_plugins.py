@@ -14,7 +14,7 @@ from framework.registry import PLURAL, Registry, load_registry, plugin_manager
 def test_in_tree_plugins_are_registered_by_kind():
     registry = load_registry()
     assert registry.names("simulator") == ["cylinder", "globe", "globe_pybullet"]
-    assert registry.names("extractor") == ["orb", "sift"]
+    assert registry.names("extractor") == ["orb", "sift", "sift_klt"]
     assert "fixed" in registry.names("strategy")
     for spec in registry.specs():
         assert spec.source.startswith("in-tree (plugins.")
