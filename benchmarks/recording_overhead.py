@@ -1,9 +1,10 @@
 """What the Rerun recording costs the servo loop: pole to pole with recording off and on.
 
-Runs ``+experiment=sphere`` (warm cache) alternately without and with ``recording.enabled``,
-``--runs`` times each, and prints each run's ``loop_hz`` (servo cycles per second of the loop,
-result.json) and the ratio of the medians, on over off: measured in one run of this script, so a
-noisy machine affects both sides alike.
+Runs ``+experiment=sphere`` (warm cache) in turn without recording, with it on the recorder's
+own thread (``recording.background=true``, the default) and with it in the loop
+(``background=false``), ``--runs`` times each, and prints each run's ``loop_hz`` (servo cycles
+per second of the loop, result.json) and the ratios of the medians to "off": measured in one
+run of this script, so a noisy machine affects all sides alike.
 
     .venv/bin/python benchmarks/recording_overhead.py [--runs 2] [--cache-dir runs/cache]
 """
@@ -23,13 +24,16 @@ sys.path.insert(0, str(ROOT))
 
 from framework.app import CONF_DIR, execute  # noqa: E402
 
+#: name -> the recording overrides
+MODES = {
+    "off": ["recording.enabled=false"],
+    "background": ["recording.enabled=true", "recording.background=true"],
+    "in the loop": ["recording.enabled=true", "recording.background=false"],
+}
 
-def loop_hz(recording: bool, cache_dir: str, out: Path) -> float:
-    overrides = [
-        "+experiment=sphere",
-        f"recording.enabled={str(recording).lower()}",
-        f"cache_dir={cache_dir}",
-    ]
+
+def loop_hz(mode: str, cache_dir: str, out: Path) -> float:
+    overrides = ["+experiment=sphere", *MODES[mode], f"cache_dir={cache_dir}"]
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     result = execute(cfg, out, overrides)
@@ -46,16 +50,18 @@ def main() -> int:
     if args.runs < 1:
         print("error: --runs must be at least 1", file=sys.stderr)
         return 2
-    hz: dict[bool, list[float]] = {False: [], True: []}
+    hz: dict[str, list[float]] = {mode: [] for mode in MODES}
     with tempfile.TemporaryDirectory() as tmp:
-        loop_hz(False, args.cache_dir, Path(tmp) / "warm")  # teach-in, training: not timed
+        loop_hz("off", args.cache_dir, Path(tmp) / "warm")  # teach-in, training: not timed
         for k in range(args.runs):
-            for recording in (False, True):
-                value = loop_hz(recording, args.cache_dir, Path(tmp) / f"{k}-{recording}")
-                hz[recording].append(value)
-                print(f"run {k}, recording {'on ' if recording else 'off'}: {value:.1f} Hz")
-    off, on = float(np.median(hz[False])), float(np.median(hz[True]))
-    print(f"\nloop_hz median: off {off:.1f}, on {on:.1f}; on / off = {on / off:.3f}")
+            for mode in MODES:
+                value = loop_hz(mode, args.cache_dir, Path(tmp) / f"{k}-{mode}")
+                hz[mode].append(value)
+                print(f"run {k}, recording {mode}: {value:.1f} Hz")
+    median = {mode: float(np.median(values)) for mode, values in hz.items()}
+    print("\nloop_hz median: " + ", ".join(f"{m} {v:.1f}" for m, v in median.items()))
+    for mode in ("background", "in the loop"):
+        print(f"recording {mode} / off = {median[mode] / median['off']:.3f}")
     return 0
 
 

@@ -123,6 +123,7 @@ recording:
   enabled: true
   jpeg_quality: 80
   image_every: 1
+  background: true   # encode and log on the recorder's own thread, off the loop's path
 
 hydra:
   # After every multirun: summary.csv, summary.md and the figures in the sweep directory

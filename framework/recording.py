@@ -80,7 +80,9 @@ import hashlib
 import json
 import logging
 import uuid
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -203,6 +205,12 @@ def log_moving_parts(rec: rr.RecordingStream, state: dict[str, np.ndarray]) -> N
     rec.log("world/robot/joints", rr.Points3D(origins))
 
 
+def _log_plan(rec: rr.RecordingStream, points: np.ndarray | None) -> None:
+    """The planned path (the views' positions), if there is one."""
+    if points is not None:
+        rec.log("world/plan", rr.LineStrips3D([points], colors=[_PLAN_COLOR], radii=[-2.5]))
+
+
 def _text(value: Any) -> str:
     return json.dumps(value, indent=2, sort_keys=True, default=str)
 
@@ -280,11 +288,15 @@ class RerunRecorder:
         self._pending: StepRecord | None = None  # last step whose image was not logged
         self._scalars: dict[str, tuple[list[int], list[float]]] = {}
         self._stream: rr.RecordingStream | None = None
+        self._worker: ThreadPoolExecutor | None = None
+        self._failure: BaseException | None = None
         if settings.enabled:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             stream = rr.RecordingStream(APPLICATION_ID, recording_id=self.recording_id)
             stream.save(self.path, default_blueprint=default_blueprint(TIMELINE))
             self._stream = stream
+            if settings.background:
+                self._worker = ThreadPoolExecutor(1, thread_name_prefix="recording")
 
     @property
     def is_open(self) -> bool:
@@ -362,12 +374,20 @@ class RerunRecorder:
                     static=True,
                 )
         rec.set_time(TIMELINE, sequence=0)
-        self._log_plan(rec, run, run.initial_view or run.goal)
+        _log_plan(rec, self._plan(run, run.initial_view or run.goal))
         text = f"start: goal {run.goal}, {len(run.views)} views"
         rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.INFO))
 
     @hookimpl
     def on_step(self, run: RunInfo, step: StepRecord) -> None:
+        if self._stream is None:
+            return
+        # what the loop changes after this call is taken now: the scene's moving parts, the
+        # strategy's diagnostics (one dict it refills), the timings
+        step = replace(step, timings_ms=dict(step.timings_ms), diagnostics=dict(step.diagnostics))
+        self._submit(self._log_step, run, step, run.simulator.scene_state())
+
+    def _log_step(self, run: RunInfo, step: StepRecord, scene_state: dict) -> None:
         rec = self._stream
         if rec is None:
             return
@@ -376,7 +396,7 @@ class RerunRecorder:
 
         pose = np.asarray(step.pose, dtype=float)
         rec.log("world/camera", transform(pose))
-        log_moving_parts(rec, run.simulator.scene_state())
+        log_moving_parts(rec, scene_state)
         self._trajectory.append(pose[:3, 3].astype(np.float32))
         if len(self._trajectory) >= 2:
             rec.log("world/trajectory", rr.LineStrips3D([np.asarray(self._trajectory)]))
@@ -419,57 +439,87 @@ class RerunRecorder:
 
     @hookimpl
     def on_switch(self, run: RunInfo, step: StepRecord, previous: str, chosen: str) -> None:
-        rec = self._stream
-        if rec is None:
+        if self._stream is None:
             return
-        rec.set_time(TIMELINE, sequence=int(step.iteration))
-        rec.log("events", rr.TextLog(f"switch {previous} -> {chosen}", level=rr.TextLogLevel.INFO))
-        self._log_plan(rec, run, chosen)
+        text = rr.TextLog(f"switch {previous} -> {chosen}", level=rr.TextLogLevel.INFO)
+        self._submit(self._log_event, int(step.iteration), text, self._plan(run, chosen))
 
     @hookimpl
     def on_recovery(self, run: RunInfo, iteration: int, event: dict[str, Any]) -> None:
-        rec = self._stream
-        if rec is None:
+        if self._stream is None:
             return
-        rec.set_time(TIMELINE, sequence=int(iteration))
         text = (
             f"recovery: {event['cause']} at {event['failed']} ({event['matches']} matches); "
             f"back to {event['to']} ({event['to_matches']} matches)"
         )
-        rec.log("events", rr.TextLog(text, level=rr.TextLogLevel.WARN))
-        self._log_plan(rec, run, event["to"])
+        entry = rr.TextLog(text, level=rr.TextLogLevel.WARN)
+        self._submit(self._log_event, int(iteration), entry, self._plan(run, event["to"]))
 
     @hookimpl
     def on_run_end(self, run: RunInfo, result: dict[str, Any]) -> None:
+        if self._stream is None:
+            return
+        try:
+            self._submit(self._log_end, run, result)
+            self._drain()
+        finally:
+            self.close()
+        if self._failure is not None:
+            raise self._failure
+
+    def _log_event(self, iteration: int, text: rr.TextLog, plan: np.ndarray | None) -> None:
         rec = self._stream
         if rec is None:
             return
-        try:
-            if self._pending is not None:
-                K = self._intrinsics or run.simulator.intrinsics
-                rec.set_time(TIMELINE, sequence=int(self._pending.iteration))
-                self._log_image(rec, K, self._pending)
-                self._pending = None
-            status = str(result.get("status", "?"))
-            reason = str(result.get("reason", ""))
-            iterations = int(result.get("iterations", self._steps))
-            rec.set_time(TIMELINE, sequence=iterations)
-            level = rr.TextLogLevel.INFO if status == "converged" else rr.TextLogLevel.WARN
-            text = f"{status}: {reason}" if reason else status
-            rec.log("events", rr.TextLog(text, level=level))
-            rec.log("result", rr.TextDocument(_text(result)), static=True)
-        finally:
-            self.close()
+        rec.set_time(TIMELINE, sequence=iteration)
+        rec.log("events", text)
+        _log_plan(rec, plan)
+
+    def _log_end(self, run: RunInfo, result: dict[str, Any]) -> None:
+        rec = self._stream
+        if rec is None:
+            return
+        if self._pending is not None:
+            K = self._intrinsics or run.simulator.intrinsics
+            rec.set_time(TIMELINE, sequence=int(self._pending.iteration))
+            self._log_image(rec, K, self._pending)
+            self._pending = None
+        status = str(result.get("status", "?"))
+        reason = str(result.get("reason", ""))
+        iterations = int(result.get("iterations", self._steps))
+        rec.set_time(TIMELINE, sequence=iterations)
+        level = rr.TextLogLevel.INFO if status == "converged" else rr.TextLogLevel.WARN
+        text = f"{status}: {reason}" if reason else status
+        rec.log("events", rr.TextLog(text, level=level))
+        rec.log("result", rr.TextDocument(_text(result)), static=True)
 
     # -- helpers -----------------------------------------------------------------------------
 
-    def _log_plan(self, rec: rr.RecordingStream, run: RunInfo, view: str) -> None:
-        """The planned path from ``view`` to the goal (Dijkstra on the view graph)."""
+    def _submit(self, log: Callable[..., None], *args: Any) -> None:
+        """Log now, or hand over to the recorder's thread (``background``): one thread, so
+        the recording keeps the order of the hooks; the loop only waits at the run's end."""
+        if self._worker is None:
+            log(*args)
+            return
+        self._worker.submit(log, *args).add_done_callback(self._note_failure)
+
+    def _note_failure(self, done: Future) -> None:
+        if done.exception() is not None and self._failure is None:
+            self._failure = done.exception()
+
+    def _drain(self) -> None:
+        """Wait until the recorder's thread has logged everything handed over."""
+        worker, self._worker = self._worker, None
+        if worker is not None:
+            worker.shutdown(wait=True)
+
+    def _plan(self, run: RunInfo, view: str) -> np.ndarray | None:
+        """The planned path from ``view`` to the goal (Dijkstra on the view graph), as the
+        graph is now (a recovery changes it)."""
         graph = run.graph
         if graph is None or not graph.reachable(view):
-            return
-        points = np.array([run.views[v].pose[:3, 3] for v in graph.path(view)], dtype=np.float32)
-        rec.log("world/plan", rr.LineStrips3D([points], colors=[_PLAN_COLOR], radii=[-2.5]))
+            return None
+        return np.array([run.views[v].pose[:3, 3] for v in graph.path(view)], dtype=np.float32)
 
     def _log_image(self, rec: rr.RecordingStream, K: Intrinsics, step: StepRecord) -> None:
         # Colours and radii are static (logged at run start): only positions go per step.
@@ -500,6 +550,7 @@ class RerunRecorder:
 
     def close(self) -> None:
         """Flush and close the file (idempotent); the ``.rrd`` is complete afterwards."""
+        self._drain()
         rec, self._stream = self._stream, None
         if rec is None:
             return

@@ -177,6 +177,9 @@ class RecordingConfig:
     jpeg_quality: int = 80
     #: Log every n-th image (scalars are logged every step).
     image_every: int = 1
+    #: Encode and log on a thread of the recorder's own, off the servo loop's path (the
+    #: loop hands each cycle over and goes on); false: in the loop, as it happens.
+    background: bool = True
 
 
 @dataclass

@@ -152,6 +152,7 @@ def _drive(recorder: RerunRecorder, run: RunInfo, sim: Simulator) -> None:
     steps = [_step(i, "a" if i < 3 else GOAL, sim) for i in (1, 2, 3)]
     for step in steps:
         pm.hook.on_step(run=run, step=step)
+        step.diagnostics["estimated_cost"] = -1.0  # the strategy refills its dict next cycle
         if step.iteration == 2:
             pm.hook.on_switch(run=run, step=step, previous="a", chosen=GOAL)
     recovery = {"iteration": 3, "failed": GOAL, "origin": "a", "cause": "losing", "matches": 4,
@@ -160,13 +161,13 @@ def _drive(recorder: RerunRecorder, run: RunInfo, sim: Simulator) -> None:
     pm.hook.on_run_end(run=run, result={"status": "converged", "reason": f"settled at view {GOAL}"})
 
 
-@pytest.fixture
-def recorded(tmp_path: Path) -> Iterator[Path]:
+@pytest.fixture(params=[True, False], ids=["background", "in-loop"])
+def recorded(tmp_path: Path, request) -> Iterator[Path]:
     sim = FakeSimulator()
     path = tmp_path / "run" / "run.rrd"
     recorder = RerunRecorder(
         path,
-        RecordingConfig(jpeg_quality=70, image_every=3),
+        RecordingConfig(jpeg_quality=70, image_every=3, background=request.param),
         recording_id=RECORDING_ID,
         properties={"seed": "0"},
         overrides=OVERRIDES,
@@ -242,6 +243,18 @@ def test_rows_per_entity(recorded: Path) -> None:
     assert _rows(recorded, "/world/camera/image") == 2
     # start, one switch, one recovery, end
     assert _rows(recorded, "/events") == 4
+
+
+def test_values_are_those_of_the_step_they_were_logged_at(recorded: Path) -> None:
+    """Logged from the recorder's thread or not, each step's values are as the loop handed
+    them over, not as the loop changed them later."""
+    chunks = RrdReader(recorded).store().stream().to_chunks()
+    (chunk,) = [
+        c for c in chunks if c.entity_path == "/strategy/estimated_cost" and not c.is_static
+    ]
+    batch = chunk.to_record_batch()
+    assert batch.column("iteration").to_pylist() == [1, 2, 3]
+    assert [v[0] for v in batch.column("Scalars:scalars").to_pylist()] == [9.0, 8.0, 7.0]
 
 
 def test_disabled_writes_nothing(tmp_path: Path) -> None:
