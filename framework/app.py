@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
+from threadpoolctl import threadpool_limits
 
 from framework.cache import UNWRITABLE, atomic_write_json
 from framework.errors import ConfigError, UnreachableGoal, UserError
@@ -52,7 +53,10 @@ def execute(
         header.update(seed=cfg.seed, experiment=cfg.experiment)
         registry = registry or load_registry(cfg.plugins)
         _check_plugin_groups(cfg, registry, header)
-        result = _job(cfg, registry, output_dir, header)
+        # numpy's BLAS on one thread: its operations here are small (a frame's rays, a 6x6
+        # law), and a BLAS pool that spins on a busy machine made rendering ten times slower
+        with threadpool_limits(limits=1, user_api="blas"):
+            result = _job(cfg, registry, output_dir, header)
     except UserError as exc:
         failed = _failed(header, "error", str(exc), started)
         if isinstance(exc, UnreachableGoal):  # sweeps count a task no chain reaches apart

@@ -15,6 +15,7 @@ from typing import Any, TypeVar
 
 import cv2
 from joblib import Parallel, delayed
+from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
 from framework.cache import digest
@@ -47,6 +48,7 @@ def _rig(cfg: Config) -> Rig:
     key = digest(cfg)
     if key not in _RIGS:
         cv2.setNumThreads(1)
+        threadpool_limits(limits=1)  # and numpy's BLAS (a worker is one core's)
         _RIGS[key] = Rig.build(cfg)
     return _RIGS[key]
 
