@@ -102,12 +102,16 @@ class CostOptimalStrategy(Strategy):
         self, features, views, current=None, leave: bool = False
     ) -> tuple[str | None, float, int]:
         nav = self.nav
-        found = nav.candidates(features, views, self.cfg.min_matches, current)
         graph = nav.graph
+        if current is not None and graph.reachable(current) and self.cfg.progress and not leave:
+            # only the current view and views nearer the goal can win (below): the others
+            # need not be matched and estimated at all
+            views = [v for v in views if v == current or _nearer(graph, v, current)]
+        found = nav.candidates(features, views, self.cfg.min_matches, current)
         if current is not None and graph.reachable(current):
             ahead = [c for c in found if c.view != current and graph.reachable(c.view)]
             if self.cfg.progress:  # a switch makes progress: to less cost-to-go
-                ahead = [c for c in ahead if graph.cost_to_go[c.view] < graph.cost_to_go[current]]
+                ahead = [c for c in ahead if _nearer(graph, c.view, current)]
             if leave:  # settled: the current view is no candidate, the plan's next one is
                 ahead = [c for c in ahead if np.isfinite(c.cost)]
                 ahead += self._planned(features, current, ahead)
@@ -183,6 +187,11 @@ class CostOptimalStrategy(Strategy):
             self._pending, self._wins = None, 0
             return best
         return obs.current_view
+
+
+def _nearer(graph, view: str, current: str) -> bool:
+    """Whether ``view`` is reachable with less cost-to-go than ``current``."""
+    return graph.reachable(view) and graph.cost_to_go[view] < graph.cost_to_go[current]
 
 
 def create(cfg: CostOptimalConfig, **_: object) -> CostOptimalStrategy:
