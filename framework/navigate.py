@@ -32,7 +32,7 @@ from framework.strategy import Navigation
 from framework.tasks import random_pair
 from framework.teach_in import teach
 from framework.trace import Tracer
-from framework.types import Features, GridView
+from framework.types import GridView
 
 log = logging.getLogger(__name__)
 
@@ -78,9 +78,16 @@ def run_navigation(
         write_diagnostics(output_dir, views, graph, cfg.graph.min_shared)
         if cfg.job == "scene":
             return {**_scene_result(views, graph), "setup_s": setup}
+        servo = Servo(
+            rig.live or rig.loop,
+            strategy,
+            rig.stop,
+            hook=registry.pm.hook,
+            navigation=cfg.navigation,
+            seed=run_seed(cfg.seed, cfg.task.pair),
+        )
+        start_features = servo.start(start_pose)  # the camera's first image, as it sees it
         if graph is not None:
-            sim.set_pose(start_pose)
-            start_features = rig.extractor.detect(sim.render())
             check_reachable(
                 graph, start_features, rig, views, cfg.criteria.n_min, cfg.graph.min_shared
             )
@@ -96,7 +103,7 @@ def run_navigation(
         nav = Navigation(
             views,
             cfg.task.goal,
-            Features.empty(),
+            start_features,
             lambda features, vid: rig.matcher.match(views[vid].features, features),
             sim.intrinsics,
             cfg.criteria,
@@ -105,14 +112,6 @@ def run_navigation(
             sim.save_state,
             rig.max_points,
             min_success=cfg.navigation.min_success,
-        )
-        servo = Servo(
-            rig.live or rig.loop,
-            strategy,
-            rig.stop,
-            hook=registry.pm.hook,
-            navigation=cfg.navigation,
-            seed=run_seed(cfg.seed, cfg.task.pair),
         )
         result, tracer = _servo(cfg, registry, servo, info, nav, header)
     result["switches"] = tracer.switches

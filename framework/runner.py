@@ -161,13 +161,19 @@ class Servo:
         if self.hook is not None:
             getattr(self.hook, name)(**kwargs)
 
+    def start(self, start_pose: np.ndarray) -> Features:
+        """Put the camera at ``start_pose``, begin the loop (its perturbations drawn from the
+        run's seed) and return the features of the camera's first image: what the strategy
+        chooses its first view from (:attr:`Navigation.start_features`). Then :meth:`run`."""
+        self.loop.sim.set_pose(start_pose)
+        self.loop.begin(self.seed)
+        return self.loop.extractor.detect(self.loop.camera())
+
     def run(self, info: RunInfo, nav: Navigation) -> dict[str, Any]:
-        """Servo from ``info.start_pose`` until the goal view is reached, the run fails or the
-        iterations run out; emits the lifecycle hooks and returns the run's result."""
-        sim, loop = self.loop.sim, self.loop
-        sim.set_pose(info.start_pose)
-        loop.begin(self.seed)
-        nav.start_features = loop.extractor.detect(loop.camera())
+        """Servo from where :meth:`start` put the camera until the goal view is reached, the
+        run fails or the iterations run out; emits the lifecycle hooks and returns the run's
+        result."""
+        sim = self.loop.sim
         monitor = Monitor(self.stop, sim.working_distance)
         run = _Run(monitor, Recovery(self.navigation.recovery, nav.least_matches()))
         try:

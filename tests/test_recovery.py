@@ -106,6 +106,7 @@ def navigate(scene, strategy, matches, offset, navigation=None, max_iterations=2
     loop = ScriptedLoop(scene, matches, offset, seen)
     servo = Servo(loop, strategy, StopRule(max_iterations=max_iterations), navigation=navigation)
     info = RunInfo(Path("."), {}, loop.sim, scene.nav.views, np.eye(4), "g")
+    scene.nav.start_features = servo.start(info.start_pose)
     return servo.run(info, scene.nav)
 
 

@@ -18,7 +18,6 @@ from framework.runner import RunInfo, Servo
 from framework.schema import validate
 from framework.strategy import Navigation
 from framework.teach_in import teach
-from framework.types import Features
 from plugins.strategies.fixed import FixedStrategy
 
 LOCAL = ["+experiment=sphere_local", "recording.enabled=false"]
@@ -72,7 +71,7 @@ def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
         nav = Navigation(
             views,
             goal.id,
-            Features.empty(),
+            servo.start(looking_away),
             lambda features, vid: rig.matcher.match(views[vid].features, features),
             rig.sim.intrinsics,
             CriteriaSettings(),
