@@ -1,0 +1,114 @@
+"""The tracking benchmark: ``extractor=sift_klt`` against SIFT on every frame.
+
+For each extractor, the robustness benchmark's measurements on clean images
+(``benchmarks/robustness.py`` at level 0: ``sphere_local`` seeds 0-19, the edge study of
+``sphere``, pole to pole with ``cost_optimal``), then the loop's rate: pole to pole with
+``recording.enabled=false``, the two extractors in turn, ``--runs`` times each (warm cache), the
+median ``loop_hz`` of each and their ratio, measured in one run of this script so that a noisy
+machine affects both alike.
+
+``OUT/tracking.csv`` has one row per extractor and measurement; ``OUT/tracking.png`` draws the
+success rates and the loop rates.
+
+    .venv/bin/python benchmarks/tracking.py                # about 10 min
+    .venv/bin/python benchmarks/tracking.py --seeds 5 --runs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.robustness import measure, run  # noqa: E402
+from framework.cache import atomic_write  # noqa: E402
+from framework.summary import csv_text  # noqa: E402
+
+EXTRACTORS = ("sift", "sift_klt")
+COLUMNS = ("extractor", "measurement", "converged", "tasks", "rate", "ci_low", "ci_high",
+           "iterations", "loop_hz", "command")  # fmt: skip
+
+
+def rates(extractor: str, out: Path, seeds: int, extra: list[str]) -> list[dict]:
+    rows = measure(0.0, out / extractor, seeds, [f"extractor={extractor}", *extra])
+    pole = json.loads((out / extractor / "level0" / "pole" / "result.json").read_text())
+    for r in rows:
+        del r["level"], r["occlusion"], r["noise_sigma"]
+        r.update(extractor=extractor, iterations="", loop_hz="")
+        if r["measurement"] == "pole to pole":
+            r["iterations"] = pole["iterations"]
+    return rows
+
+
+def loop_rates(out: Path, runs: int, extra: list[str]) -> dict[str, list[float]]:
+    """Pole to pole without recording, the extractors in turn: each run's loop_hz."""
+    hz: dict[str, list[float]] = {e: [] for e in EXTRACTORS}
+    for k in range(runs):
+        for e in EXTRACTORS:
+            where = out / "rate" / f"{e}-{k}"
+            run(["+experiment=sphere", f"extractor={e}", "recording.enabled=false", *extra],
+                where, sweep=False)  # fmt: skip
+            result = json.loads((where / "result.json").read_text())
+            if result["status"] != "converged":
+                raise SystemExit(f"error: pole to pole with {e} did not converge: {where}")
+            hz[e].append(float(result["loop_hz"]))
+            print(f"run {k}, {e}: {hz[e][-1]:.1f} Hz", flush=True)
+    return hz
+
+
+def figure(rows: list[dict], hz: dict[str, float], path: Path) -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.2, 3.2), layout="constrained")
+    left, right = fig.subplots(1, 2, width_ratios=[3, 1])
+    what = [r["measurement"] for r in rows if r["extractor"] == EXTRACTORS[0]]
+    x = np.arange(len(what))
+    for k, e in enumerate(EXTRACTORS):
+        mine = [r for r in rows if r["extractor"] == e]
+        y = np.array([r["rate"] for r in mine])
+        err = [y - [r["ci_low"] for r in mine], [r["ci_high"] for r in mine] - y]
+        left.bar(x + (k - 0.5) * 0.38, y, 0.38, yerr=err, capsize=3, label=e)
+    left.set_xticks(x, what, fontsize=8)
+    left.set_ylabel("converged (95% Wilson)", fontsize=8)
+    left.set_ylim(0, 1.08)
+    left.legend(fontsize=7, loc="lower right")
+    right.bar(list(hz), list(hz.values()), color=["C0", "C1"])
+    right.set_ylabel("loop_hz, pole to pole (median)", fontsize=8)
+    right.tick_params(labelsize=8)
+    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "tracking")
+    ap.add_argument("--seeds", type=int, default=20, help="sphere_local seeds")
+    ap.add_argument("--runs", type=int, default=3, help="timed pole-to-pole runs each")
+    ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
+    args = ap.parse_args(argv)
+    if args.seeds < 1 or args.runs < 1:
+        print("error: --seeds and --runs must be at least 1", file=sys.stderr)
+        return 2
+    out = args.out.resolve()
+    rows = [r for e in EXTRACTORS for r in rates(e, out, args.seeds, args.extra)]
+    hz = {e: float(np.median(v)) for e, v in loop_rates(out, args.runs, args.extra).items()}
+    for r in rows:
+        if r["measurement"] == "pole to pole":
+            r["loop_hz"] = round(hz[r["extractor"]], 1)
+    for r in rows:
+        print(f"{r['extractor']}: {r['measurement']} {r['converged']}/{r['tasks']}")
+    print("loop_hz median: " + ", ".join(f"{e} {v:.1f}" for e, v in hz.items()))
+    print(f"sift_klt / sift = {hz['sift_klt'] / hz['sift']:.2f}")
+    atomic_write(out / "tracking.csv", lambda tmp: tmp.write_text(csv_text(rows, COLUMNS)))
+    figure(rows, hz, out / "tracking.png")
+    print(f"wrote {out / 'tracking.csv'} and {out / 'tracking.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
