@@ -1,13 +1,17 @@
 """The view graph (paper, section III-C.1): reference views as nodes, overlaps as edges.
 
-The number of shared features is computed for every pair of reference views; an edge joins two
-views sharing at least ``min_shared`` (five). Each direction of an edge carries the estimated
-time to converge from one view to the other, from the matched set between them (eq. 1-9 through
-the configured estimator); a direction the estimator says does not converge (infinite expected
-cost, see :mod:`framework.estimator`) has no edge. Dijkstra (networkx) gives every view's
-cost-to-go to the goal, the number of nodes on that path and the next view on it. The pairwise
-matches are cached; costs are
-recomputed for the estimator at hand.
+An edge joins two views sharing at least ``min_shared`` (five) features. Which pairs are
+matched is ``graph.index``: ``all_pairs`` matches every pair (O(n^2) matchings); ``flann``
+matches only the pairs the descriptor index over all views votes for
+(:mod:`framework.view_index`), those with at least ``min_shared`` votes: a pair sharing
+``min_shared`` features has about twice as many votes, so the index leaves out the pairs
+that share (almost) nothing and keeps the edges. Each direction of an edge carries the
+estimated time to converge from one view to the other, from the matched set between them
+(eq. 1-9 through the configured estimator); a direction the estimator says does not converge
+(infinite expected cost, see :mod:`framework.estimator`) has no edge. Dijkstra (networkx)
+gives every view's cost-to-go to the goal, the number of nodes on that path and the next view
+on it. The pairwise matches are cached (keyed by the method too); costs are recomputed for
+the estimator at hand.
 """
 
 from __future__ import annotations
@@ -27,16 +31,24 @@ from framework.estimator import Estimate, Estimator, Start
 from framework.matching import Matcher
 from framework.moments import feature_error
 from framework.types import Intrinsics, ReferenceView
+from framework.view_index import votes
 
 FORMAT = 1
+#: how the pairs to match are chosen (``graph.index``)
+METHODS = ("flann", "all_pairs")
 
 
 @dataclass
 class Overlaps:
-    """Shared features of every ordered pair, and f(I), c(I) of every directed edge."""
+    """Shared features of the matched pairs, and f(I), c(I) of every directed edge.
+
+    ``shared[i, j]`` (symmetric) is the number of matches of view min(i, j)'s image (current)
+    against view max(i, j) (reference) for every pair that was matched; a pair the index left
+    out (``graph.index=flann``, fewer votes than ``min_shared``) has 0, which only the
+    diagnostics of a broken chain of views read (:func:`framework.scene.unreachable`)."""
 
     ids: list[str]
-    shared: np.ndarray  # (n, n): matches of view i's image (current) against view j (reference)
+    shared: np.ndarray  # (n, n)
     edges: np.ndarray  # (m, 2) indices (i, j), i -> j, shared >= min_shared
     f: np.ndarray  # (m, 6)
     c: np.ndarray  # (m, 7)
@@ -61,6 +73,22 @@ class Overlaps:
             return cls(json.loads(str(z["ids"])), z["shared"], z["edges"], z["f"], z["c"])
 
 
+def candidate_pairs(
+    views: Mapping[str, ReferenceView], norm: int, method: str, min_shared: int, neighbours: int
+) -> list[tuple[int, int]]:
+    """The pairs (i, j), i < j, of view indices to match: every pair (``all_pairs``) or those
+    with at least ``min_shared`` votes of the descriptor index (``flann``, ``neighbours``
+    nearest descriptors per descriptor)."""
+    n = len(views)
+    if method == "all_pairs":
+        return [(i, j) for i in range(n) for j in range(i + 1, n)]
+    if method != "flann":
+        raise ValueError(f"graph.index: '{method}'; allowed: {', '.join(METHODS)}")
+    count = votes([v.features for v in views.values()], norm, neighbours)
+    i, j = np.nonzero(np.triu(count >= min_shared, k=1))
+    return list(zip(i.tolist(), j.tolist(), strict=True))
+
+
 def overlaps(
     views: Mapping[str, ReferenceView],
     matcher: Matcher,
@@ -68,20 +96,21 @@ def overlaps(
     criteria: CriteriaSettings,
     min_shared: int,
     max_points: int,
+    method: str = "flann",
+    neighbours: int = 32,
 ) -> Overlaps:
-    """Match every pair of views (each unordered pair once for the count, both directions for
-    the edges' f(I) and c(I))."""
+    """Match the candidate pairs of views (:func:`candidate_pairs`): each pair once for the
+    count, both directions for the edges' f(I) and c(I)."""
     ids = list(views)
     n = len(ids)
     shared = np.zeros((n, n), dtype=int)
     sets: dict[tuple[int, int], Any] = {}
-    for i in range(n):
-        for j in range(i + 1, n):
-            m = matcher.match(views[ids[j]].features, views[ids[i]].features)
-            shared[i, j] = shared[j, i] = len(m)
-            if len(m) >= min_shared:
-                sets[i, j] = m
-                sets[j, i] = matcher.match(views[ids[i]].features, views[ids[j]].features)
+    for i, j in candidate_pairs(views, matcher.norm, method, min_shared, neighbours):
+        m = matcher.match(views[ids[j]].features, views[ids[i]].features)
+        shared[i, j] = shared[j, i] = len(m)
+        if len(m) >= min_shared:
+            sets[i, j] = m
+            sets[j, i] = matcher.match(views[ids[i]].features, views[ids[j]].features)
     edges, fs, cs = [], [], []
     for (i, j), m in sorted(sets.items()):
         if len(m) < 3 or not np.all(np.isfinite(views[ids[j]].interaction)):
@@ -107,11 +136,18 @@ def cached_overlaps(
     max_points: int,
     cache: Cache,
     views_key: Any,
+    method: str = "flann",
+    neighbours: int = 32,
 ) -> Overlaps:
-    key = digest(FORMAT, views_key, sorted(views), criteria, min_shared, max_points)
+    """:func:`overlaps`, from the cache when the views and settings are the same (the
+    method too: another method may miss an edge this one finds)."""
+    index = [method] if method == "all_pairs" else [method, neighbours]
+    key = digest(FORMAT, views_key, sorted(views), criteria, min_shared, max_points, index)
 
     def build(tmp: Path) -> None:
-        overlaps(views, matcher, intrinsics, criteria, min_shared, max_points).save(tmp)
+        overlaps(
+            views, matcher, intrinsics, criteria, min_shared, max_points, method, neighbours
+        ).save(tmp)
 
     return cache.get_or_build("graphs", key, ".npz", build, Overlaps.load)
 

@@ -42,6 +42,8 @@ class Matcher:
     """Matches current features against a reference view's features."""
 
     def __init__(self, norm: int, intrinsics: Intrinsics, settings: MatcherSettings):
+        #: the OpenCV norm of the descriptors (the extractor's)
+        self.norm = norm
         self._bf = cv2.BFMatcher(norm)
         self._intrinsics = intrinsics
         self._settings = settings

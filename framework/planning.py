@@ -45,8 +45,8 @@ def build_estimator(
 def scene_overlaps(
     cfg: Config, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
 ) -> Overlaps:
-    """The views' pairwise shared features and the graph's edges (``graph.min_shared``),
-    cached."""
+    """The views' pairwise shared features and the graph's edges (``graph.min_shared``,
+    the pairs matched as ``graph.index`` says), cached."""
     return cached_overlaps(
         views,
         rig.matcher,
@@ -56,6 +56,8 @@ def scene_overlaps(
         rig.max_points,
         cache,
         rig.view_key(),
+        cfg.graph.index,
+        cfg.graph.neighbours,
     )
 
 

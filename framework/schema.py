@@ -18,6 +18,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from framework.criteria import CriteriaSettings
 from framework.errors import ConfigError, check_range
+from framework.graph import METHODS
 from framework.matching import MatcherSettings
 from framework.recovery import RecoveryRule
 from framework.stop import StopRule
@@ -76,6 +77,12 @@ class GraphConfig:
 
     #: an edge joins two views sharing at least this many features
     min_shared: int = 5
+    #: which pairs of views are matched: flann, those the descriptor index votes for
+    #: (framework/view_index.py); all_pairs, every pair (O(n^2) matchings)
+    index: str = "flann"
+    #: nearest descriptors each descriptor asks the index for (more: fewer edges missed on
+    #: dense grids of views, where one feature is seen by many views, but a slower index)
+    neighbours: int = 32
 
 
 @dataclass
@@ -254,6 +261,7 @@ RANGES = (
     ("criteria.n_max", 4, None),
     ("criteria.bins", 1, None),
     ("graph.min_shared", 3, None),
+    ("graph.neighbours", 1, None),
     ("training.runs", 1, None),
     ("training.seed", 0, None),
     ("training.candidates", 0, None),
@@ -285,6 +293,8 @@ def check_ranges(cfg: Config) -> None:
             f"criteria.n_max: {cfg.criteria.n_max}; allowed: more than criteria.n_min "
             f"({cfg.criteria.n_min})"
         )
+    if cfg.graph.index not in METHODS:
+        raise ConfigError(f"graph.index: '{cfg.graph.index}'; allowed: {', '.join(METHODS)}")
     if cfg.training.starts not in ("views", "scene"):
         raise ConfigError(f"training.starts: '{cfg.training.starts}'; allowed: views, scene")
     if 0 < cfg.matcher.consistency_scale < 1:
