@@ -106,11 +106,10 @@ def overlaps(
     shared = np.zeros((n, n), dtype=int)
     sets: dict[tuple[int, int], Any] = {}
     for i, j in candidate_pairs(views, matcher.norm, method, min_shared, neighbours):
-        m = matcher.match(views[ids[j]].features, views[ids[i]].features)
+        m, back = matcher.match_both(views[ids[j]].features, views[ids[i]].features, min_shared)
         shared[i, j] = shared[j, i] = len(m)
-        if len(m) >= min_shared:
-            sets[i, j] = m
-            sets[j, i] = matcher.match(views[ids[i]].features, views[ids[j]].features)
+        if back is not None:
+            sets[i, j], sets[j, i] = m, back
     edges, fs, cs = [], [], []
     for (i, j), m in sorted(sets.items()):
         if len(m) < 3 or not np.all(np.isfinite(views[ids[j]].interaction)):

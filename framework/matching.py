@@ -38,6 +38,41 @@ def consistent(d_angle: np.ndarray, log_scale: np.ndarray, tol_rad: float, tol_l
     return agree[int(np.argmax(agree.sum(axis=1)))]
 
 
+@dataclass
+class Neighbours:
+    """The nearest-neighbour table of one matching: for every current keypoint its nearest
+    reference keypoint and the distances to its two nearest; for every reference keypoint
+    its nearest current keypoint."""
+
+    nearest: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+    back: np.ndarray
+
+    @classmethod
+    def of(cls, distances: np.ndarray) -> Neighbours:
+        """From the ``(current, reference)`` distance matrix; ties go to the lower index, as
+        in OpenCV's brute-force matcher."""
+        rows = np.arange(distances.shape[0])
+        nearest = distances.argmin(axis=1)
+        first = distances[rows, nearest]
+        rest = distances.copy()
+        rest[rows, nearest] = np.inf
+        second = rest.min(axis=1)
+        return cls(nearest, first, second, distances.argmin(axis=0))
+
+
+def l2_distances(current: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Euclidean distances between descriptor rows, as float32 like OpenCV's: through one
+    matrix product (OpenCV's, which keeps to its own threads), which is exact (the same values
+    as OpenCV's brute force) for integer-valued descriptors such as SIFT's (0-255: every sum
+    stays below 2^24)."""
+    a, b = current.astype(np.float32), reference.astype(np.float32)
+    squared = cv2.gemm(a, b, -2.0, None, 0.0, flags=cv2.GEMM_2_T)
+    squared += (a * a).sum(axis=1)[:, None] + (b * b).sum(axis=1)[None, :]
+    return np.sqrt(np.maximum(squared, 0.0), dtype=np.float32)
+
+
 class Matcher:
     """Matches current features against a reference view's features."""
 
@@ -49,17 +84,48 @@ class Matcher:
         self._settings = settings
 
     def match(self, reference: Features, current: Features) -> MatchedSet:
-        s = self._settings
         if len(reference) < 2 or len(current) < 2:
             return _to_set(reference, current, np.zeros(0, int), np.zeros(0, int), self._intrinsics)
+        return self._select(reference, current, self._neighbours(reference, current))
+
+    def match_both(self, a: Features, b: Features, min_matches: int = 0):
+        """``(match(a, b), match(b, a))``, the second only when the first has at least
+        ``min_matches`` (else None): the view graph's two directions of a pair of views, from
+        one distance matrix for float descriptors."""
+        if self.norm != cv2.NORM_L2 or min(len(a), len(b)) < 2:
+            forward = self.match(a, b)
+            return forward, (self.match(b, a) if len(forward) >= min_matches else None)
+        distances = l2_distances(b.descriptors, a.descriptors)
+        forward = self._select(a, b, Neighbours.of(distances))
+        if len(forward) < min_matches:
+            return forward, None
+        return forward, self._select(b, a, Neighbours.of(distances.T))
+
+    def _neighbours(self, reference: Features, current: Features) -> Neighbours:
+        """The neighbour table: float descriptors from their distance matrix (one matrix
+        product), binary ones with OpenCV's brute force."""
+        if self.norm == cv2.NORM_L2:
+            return Neighbours.of(l2_distances(current.descriptors, reference.descriptors))
         knn = self._bf.knnMatch(current.descriptors, reference.descriptors, k=2)
-        cur_idx, ref_idx, dist = [], [], []
-        for pair in knn:
-            if len(pair) == 2 and pair[0].distance < s.ratio * pair[1].distance:
-                cur_idx.append(pair[0].queryIdx)
-                ref_idx.append(pair[0].trainIdx)
-                dist.append(pair[0].distance)
-        cur_idx, ref_idx, dist = np.array(cur_idx, int), np.array(ref_idx, int), np.array(dist)
+        back = np.full(len(reference), -1)
+        if self._settings.mutual:
+            pairs = self._bf.match(reference.descriptors, current.descriptors)
+            back[[m.queryIdx for m in pairs]] = [m.trainIdx for m in pairs]
+        return Neighbours(
+            np.array([p[0].trainIdx for p in knn], int),
+            np.array([p[0].distance for p in knn], np.float32),
+            np.array([p[1].distance for p in knn], np.float32),
+            back,
+        )
+
+    def _select(self, reference: Features, current: Features, nb: Neighbours) -> MatchedSet:
+        """Ratio test, one match per reference keypoint, mutual nearest neighbours, the
+        orientation and scale vote, then RANSAC."""
+        s = self._settings
+        # the ratio test in double precision, as on OpenCV's distances before
+        good = nb.first.astype(float) < s.ratio * nb.second.astype(float)
+        cur_idx = np.nonzero(good)[0]
+        ref_idx, dist = nb.nearest[cur_idx], nb.first[cur_idx].astype(float)
         # One match per reference keypoint: the closest descriptor.
         order = np.lexsort((dist, ref_idx))
         first = np.ones(len(order), bool)
@@ -69,10 +135,7 @@ class Matcher:
         # current keypoint. This removes many chance matches between unrelated views, which
         # the ratio test alone lets through.
         if s.mutual and len(ref_idx):
-            back = self._bf.match(reference.descriptors, current.descriptors)
-            best_current = np.full(len(reference), -1)
-            best_current[[m.queryIdx for m in back]] = [m.trainIdx for m in back]
-            mutual = best_current[ref_idx] == cur_idx
+            mutual = nb.back[ref_idx] == cur_idx
             cur_idx, ref_idx = cur_idx[mutual], ref_idx[mutual]
         if s.consistency_deg > 0 and len(cur_idx) >= 2:
             keep = consistent(

@@ -48,6 +48,8 @@ def check(overrides: list[str]) -> None:
         ("matcher.consistency_scale=0.5", "matcher.consistency_scale: 0.5; allowed: 0 (off)"),
         ("workers=-3", "workers: -3; allowed: an integer >= 0"),
         ("graph.min_shared=0", "graph.min_shared: 0; allowed: an integer >= 3"),
+        ("graph.index=kdtree", "graph.index: 'kdtree'; allowed: flann, all_pairs"),
+        ("graph.neighbours=0", "graph.neighbours: 0; allowed: an integer >= 1"),
         ("training.convergence_ratio=1", "training.convergence_ratio: 1; allowed"),
         ("training.starts=everywhere", "training.starts: 'everywhere'; allowed: views, scene"),
         ("task=random_pairs task.pairs=-3", "task.pairs: -3; allowed: an integer >= 0"),
