@@ -10,6 +10,8 @@ features enter them, with the same weights as the current ones.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from framework.types import MatchedSet
@@ -61,8 +63,13 @@ def orientation_error(angles: np.ndarray, ref_angles: np.ndarray) -> float:
     return float(np.mean(wrap_angle(np.asarray(angles) - np.asarray(ref_angles))))
 
 
+@lru_cache(maxsize=128)
 def _pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
-    return np.triu_indices(n, k=1)
+    """The index pairs i < j of n points, computed once per n (read-only: they are shared)."""
+    i, j = np.triu_indices(n, k=1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
 
 
 def line_moments(positions: np.ndarray) -> tuple[float, float]:
