@@ -1,16 +1,22 @@
 """Which pairs of reference views may overlap: votes from one descriptor index over all views.
 
-Matching every pair of views (:class:`framework.matching.Matcher`) costs O(n^2) matchings; on
-a dense grid of views almost all of those pairs share nothing. Instead every view's
-descriptors go into one approximate nearest-neighbour index (OpenCV FLANN: randomised KD-trees
-for float descriptors such as SIFT, locality-sensitive hashing for binary ones such as ORB,
-as the extractor's ``norm`` says), every descriptor queries it for its ``neighbours`` nearest
-descriptors, and each hit in another view is one vote for that pair of views (a descriptor
-votes for a view at most once). A feature two views share is a mutual nearest neighbour
-between them (the matcher's test), so it is among the nearest descriptors of the whole index
-unless more than ``neighbours`` descriptors of other views lie closer: the votes of a pair are
-then about twice its shared features (one from each side). The view graph verifies only the
-pairs with enough votes, with the matcher (:func:`framework.graph.overlaps`).
+Matching every pair of views (:class:`framework.matching.Matcher`) costs O(n^2) matchings.
+Instead every view's descriptors go into one approximate nearest-neighbour index (OpenCV
+FLANN: randomised KD-trees for float descriptors such as SIFT, locality-sensitive hashing for
+binary ones such as ORB, as the extractor's ``norm`` says), every descriptor queries it for its
+``neighbours`` nearest descriptors, and each hit in another view is one vote for that pair of
+views (a descriptor votes for a view at most once). A feature two views share is a mutual
+nearest neighbour between them (the matcher's test), so it is among the nearest descriptors of
+the whole index unless more than ``neighbours`` descriptors of other views lie closer: the
+votes of a pair are then about twice its shared features (one from each side). The view graph
+matches only the pairs with at least ``graph.min_shared`` votes (:func:`framework.graph.overlaps`).
+
+Two limits, both measured on the globe (``benchmarks/view_graph_scaling.py``): every
+descriptor votes for some view, so a pair that shares nothing still gets about
+``2 x features x neighbours / views`` chance votes, and the index leaves out pairs only when
+that is below ``min_shared``; and where one feature is seen by more views than ``neighbours``
+(a dense grid), the nearest views' descriptors crowd out the farther views', whose edges (few
+shared features) then get fewer votes. Few neighbours leave out more pairs and risk more edges.
 """
 
 from __future__ import annotations
