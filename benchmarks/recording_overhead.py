@@ -7,6 +7,7 @@ per second of the loop, result.json) and the ratios of the medians to "off": mea
 run of this script, so a noisy machine affects all sides alike.
 
     .venv/bin/python benchmarks/recording_overhead.py [--runs 2] [--cache-dir runs/cache]
+        [--out runs/results/recording]      # OUT/recording.csv
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from framework.app import CONF_DIR, execute  # noqa: E402
+from framework.cache import atomic_write  # noqa: E402
+from framework.summary import csv_text  # noqa: E402
 
 #: name -> the recording overrides
 MODES = {
@@ -46,6 +49,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=2, help="runs with and without recording")
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "recording")
     args = parser.parse_args()
     if args.runs < 1:
         print("error: --runs must be at least 1", file=sys.stderr)
@@ -60,8 +64,17 @@ def main() -> int:
                 print(f"run {k}, recording {mode}: {value:.1f} Hz")
     median = {mode: float(np.median(values)) for mode, values in hz.items()}
     print("\nloop_hz median: " + ", ".join(f"{m} {v:.1f}" for m, v in median.items()))
-    for mode in ("background", "in the loop"):
-        print(f"recording {mode} / off = {median[mode] / median['off']:.3f}")
+    rows = []
+    for mode in MODES:
+        ratio = median[mode] / median["off"]
+        rows.append({"recording": mode, "runs": args.runs, "loop_hz": round(median[mode], 1),
+                     "ratio_vs_off": round(ratio, 3)})  # fmt: skip
+        if mode != "off":
+            print(f"recording {mode} / off = {ratio:.3f}")
+    table = args.out / "recording.csv"
+    table.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(table, lambda tmp: tmp.write_text(csv_text(rows, list(rows[0]))))
+    print(f"wrote {table}")
     return 0
 
 
