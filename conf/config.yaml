@@ -119,6 +119,13 @@ edge_study:
   budget: 80
   min_shared: 15
 
+# A share of the training runs (framework/shards.py): with count K > 0 the job collects only
+# block `index` of K into the cache and exits; a later job without shards joins the K blocks.
+#   python -m framework run -m +experiment=sphere_cost shard.count=4 'shard.index=range(4)'
+shard:
+  index: 0
+  count: 0
+
 recording:
   enabled: true
   jpeg_quality: 80

@@ -1,7 +1,8 @@
 """One run, from a composed config to ``result.json``: the Hydra application behind
 ``python -m framework run``. The jobs themselves are their modules' (``job=servo`` and
 ``scene``: :mod:`framework.navigate`; ``cost_study``: :mod:`framework.study`; ``edge_study``:
-:mod:`framework.edge_study`); this one validates, dispatches and writes the result.
+:mod:`framework.edge_study`; a shard of the training runs: :mod:`framework.shards`); this one
+validates, dispatches and writes the result.
 
 Everything a config names is checked before anything runs (schemas, plugin names and their
 settings, the task's view ids); only then is the scene built, the reference views taught
@@ -114,7 +115,12 @@ def _check_plugin_groups(cfg: Config, registry: Registry, header: dict) -> None:
 
 
 def _job(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dict[str, Any]:
-    """The job ``cfg.job`` names: its result."""
+    """The job ``cfg.job`` names (or only its share of the training runs, ``shard.count`` >
+    0): its result."""
+    if cfg.shard.count:
+        from framework.shards import run_shard
+
+        return run_shard(cfg, registry)
     if cfg.job in ("servo", "scene"):
         from framework.navigate import run_navigation
 

@@ -165,8 +165,14 @@ class Dataset:
 
     @classmethod
     def from_traces(cls, traces: list[tuple[int, Trace | None]], budget: int) -> Dataset:
+        """Samples of every run (:meth:`of_runs`); ``RuntimeError`` when no run converged."""
+        return cls.of_runs(traces, budget).checked()
+
+    @classmethod
+    def of_runs(cls, traces: list[tuple[int, Trace | None]], budget: int) -> Dataset:
         """Samples of every run: a converged run's label counts down to its convergence; a run
-        that did not converge (lost, timeout) counts down from ``budget``, censored."""
+        that did not converge (lost, timeout) counts down from ``budget``, censored. Any share
+        of the runs (a shard, :mod:`framework.shards`), even one without a sample."""
         cols: dict[str, list] = {k: [] for k in ("run", "step", "f", "c", "n", "label", "censored")}
         runs = []
         for run_id, trace in traces:
@@ -195,10 +201,34 @@ class Dataset:
             cols["n"].append(trace.n[:end])
             cols["label"].append(last - steps)
             cols["censored"].append(np.full(end, trace.converged_at is None))
-        if not any(r.get("iterations") is not None for r in runs):
-            raise RuntimeError("no training run converged: nothing to learn from")
+        if not cols["run"]:  # no run with a sample: empty columns of the usual shapes
+            return cls(*_empty_columns(), runs, np.zeros(0, dtype=bool))
         arrays = {k: np.concatenate(v) for k, v in cols.items()}
         return cls(runs=runs, **arrays)
+
+    @classmethod
+    def join(cls, parts: list[Dataset]) -> Dataset:
+        """The datasets of consecutive shares of the runs as one, in their order: samples and
+        run records as :meth:`of_runs` gives them for all the runs at once."""
+        full = [p for p in parts if len(p)]  # an empty share adds its run records only
+        runs = [r for p in parts for r in p.runs]
+        if not full:
+            return cls(*_empty_columns(), runs, np.zeros(0, dtype=bool))
+        keys = ("run", "step", "f", "c", "n", "label", "censored")
+        arrays = {k: np.concatenate([getattr(p, k) for p in full]) for k in keys}
+        return cls(runs=runs, **arrays)
+
+    def checked(self) -> Dataset:
+        """This dataset, if any of its runs converged (else there is nothing to learn)."""
+        if not any(r.get("iterations") is not None for r in self.runs):
+            raise RuntimeError("no training run converged: nothing to learn from")
+        return self
+
+
+def _empty_columns() -> tuple[np.ndarray, ...]:
+    """Columns run, step, f, c, n, label of a dataset without samples."""
+    ints = np.zeros(0, dtype=np.int64)
+    return ints, ints, np.zeros((0, 6)), np.zeros((0, 7)), ints, ints
 
 
 @dataclass
@@ -374,6 +404,30 @@ def dataset_key(rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan) -> st
     )
 
 
+def labelled_transition(starts: list[dict[str, Any]], plan: TrainingPlan) -> TransitionSettings:
+    """The transition rule of ``plan``'s runs: convergence at the thresholds of all its
+    ``starts`` (so every run, and every shard of the runs, labels by the same rule)."""
+    tau = thresholds(starts, plan.transition.ratio)
+    return replace(plan.transition, thresholds=tuple(tau.tolist()))
+
+
+def run_all(
+    rig: Rig,
+    view_paths: dict[str, Path],
+    starts: list[dict[str, Any]],
+    transition: TransitionSettings,
+    workers: int,
+) -> Dataset:
+    """The samples of the training runs from ``starts`` (any share of them), over
+    ``workers`` processes; the rig's simulator is left as it was."""
+    paths = {vid: str(p) for vid, p in view_paths.items()}
+    jobs = [(start, transition, paths) for start in starts]
+    saved = rig.sim.save_state()
+    traces = parallel_map(rig.cfg, _one_run, jobs, workers, "training runs", rig=rig)
+    rig.sim.restore_state(saved)
+    return Dataset.of_runs(traces, transition.max_iterations + 1)
+
+
 def collect(
     rig: Rig,
     view_paths: dict[str, Path],
@@ -382,21 +436,22 @@ def collect(
     workers: int,
 ) -> tuple[Dataset, str, np.ndarray]:
     """The dataset of ``plan`` (from the cache when its settings match), its cache key and the
-    convergence thresholds its labels were computed with."""
+    convergence thresholds its labels were computed with. When the cache holds shards of it
+    (:mod:`framework.shards`), they are joined instead of running the training runs here."""
+    from framework.shards import stored_shards  # shards are built from this module's parts
+
     starts = draw_starts(rig, view_paths, plan, cache, workers)
-    tau = thresholds(starts, plan.transition.ratio)
-    transition = replace(plan.transition, thresholds=tuple(tau.tolist()))
+    transition = labelled_transition(starts, plan)
     key = dataset_key(rig, view_paths, plan)
 
     def build(tmp: Path) -> None:
-        paths = {vid: str(p) for vid, p in view_paths.items()}
-        jobs = [(start, transition, paths) for start in starts]
-        saved = rig.sim.save_state()
-        traces = parallel_map(rig.cfg, _one_run, jobs, workers, "training runs", rig=rig)
-        rig.sim.restore_state(saved)
-        Dataset.from_traces(traces, transition.max_iterations + 1).save(tmp)
+        dataset = stored_shards(cache, key, plan.runs)
+        if dataset is None:
+            dataset = run_all(rig, view_paths, starts, transition, workers)
+        dataset.checked().save(tmp)
 
-    return cache.get_or_build("datasets", key, ".npz", build, Dataset.load), key, tau
+    dataset = cache.get_or_build("datasets", key, ".npz", build, Dataset.load)
+    return dataset, key, np.array(transition.thresholds)
 
 
 def training_data(

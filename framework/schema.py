@@ -169,6 +169,29 @@ class EdgeStudyConfig:
 
 
 @dataclass
+class ShardConfig:
+    """One share of the training runs for a job of a multirun (framework/shards.py): with
+    ``count`` K > 0, the job collects only block ``index`` of K of the runs into the cache."""
+
+    index: int = 0
+    #: shards the training runs are split into; 0: none (the job runs as configured)
+    count: int = 0
+
+    def check(self, runs: int) -> None:
+        if not 0 <= self.count <= runs:
+            raise ConfigError(
+                f"shard.count: {self.count}; allowed: 0 (no shards) to training.runs ({runs})"
+            )
+        if self.count == 0 and self.index != 0:
+            raise ConfigError(f"shard.index: {self.index}; allowed: 0 (shard.count is 0)")
+        if self.count and not 0 <= self.index < self.count:
+            raise ConfigError(
+                f"shard.index: {self.index}; allowed: 0 to {self.count - 1} "
+                f"(shard.count {self.count})"
+            )
+
+
+@dataclass
 class RecordingConfig:
     """The Rerun recording ``run.rrd`` of every run."""
 
@@ -200,6 +223,7 @@ class Config:
     training: TrainingConfig = field(default_factory=TrainingConfig)
     study: StudyConfig = field(default_factory=StudyConfig)
     edge_study: EdgeStudyConfig = field(default_factory=EdgeStudyConfig)
+    shard: ShardConfig = field(default_factory=ShardConfig)
     #: what a run does: servo (a task), cost_study (train and compare the estimators) or
     #: edge_study (servo along sampled view-graph edges)
     job: str = "servo"
@@ -229,6 +253,7 @@ def validate(cfg: DictConfig | dict) -> Config:
     cfg.teach.check()
     cfg.edge_study.check()
     check_ranges(cfg)
+    cfg.shard.check(cfg.training.runs)
     return cfg
 
 

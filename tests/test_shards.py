@@ -1,0 +1,120 @@
+"""Training runs split into shards (framework/shards.py): the shards joined are the dataset one
+process collects, the study on them gives the same numbers, and a missing shard or a bad
+setting is one clear line."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import compose_config
+
+import framework.dataset as dataset_module
+from framework.cache import Cache
+from framework.errors import ConfigError, UserError
+from framework.registry import load_registry
+from framework.rig import Rig
+from framework.schema import validate
+from framework.shards import check_shardable, share
+from framework.training import Training
+
+SMALL = [
+    "+experiment=sphere_cost",
+    "simulator.lat_step_deg=45",
+    "simulator.lon_step_deg=45",
+    "training.runs=8",
+    "workers=2",
+    "study.models=[linear:f,linear:f+c]",
+    "study.folds=0",
+]
+COLUMNS = ("run", "step", "f", "c", "n", "label", "censored")
+
+
+def _dataset(cfg, cache_dir):
+    """The dataset of ``cfg`` as collected (in run order), and its split."""
+    with Rig.build(cfg) as rig:
+        data = Training(cfg, rig, Cache(cache_dir)).data
+    return dataset_module.Dataset.load(cache_dir / "datasets" / f"{data.key}.npz"), data
+
+
+def _forget(cache_dir, key: str, name: str = "") -> None:
+    """Remove the dataset ``key`` (or its file ``key + name``) from the cache."""
+    for path in (cache_dir / "datasets").glob(f"{key}{name or '.npz'}*"):
+        path.unlink()
+
+
+def test_joined_shards_are_the_one_process_dataset_and_give_its_study(
+    run_task, cache_dir, monkeypatch
+):
+    cfg = validate(compose_config([*SMALL, f"cache_dir={cache_dir}"]))
+    whole, data = _dataset(cfg, cache_dir)
+    study, _ = run_task(SMALL, name="one_process")
+    _forget(cache_dir, data.key)
+    for index in (0, 1):
+        result, _ = run_task([*SMALL, "shard.count=2", f"shard.index={index}"], f"shard{index}")
+        ids = share(8, index, 2)
+        assert result["shard"]["runs"] == [ids.start, ids.stop], result
+    assert not (cache_dir / "datasets" / f"{data.key}.npz").exists()  # shards only
+
+    def no_runs(*args, **kwargs):
+        raise AssertionError("training runs were collected again instead of joined")
+
+    monkeypatch.setattr(dataset_module, "parallel_map", no_runs)
+    joined, again = _dataset(cfg, cache_dir)
+    assert again.key == data.key and (cache_dir / "datasets" / f"{data.key}.npz").is_file()
+    assert joined.runs == whole.runs
+    for column in COLUMNS:
+        np.testing.assert_array_equal(getattr(joined, column), getattr(whole, column))
+        assert getattr(joined, column).dtype == getattr(whole, column).dtype
+    np.testing.assert_array_equal(again.thresholds, data.thresholds)
+    joined_study, _ = run_task(SMALL, name="joined")
+    assert json.dumps(joined_study["table2"]) == json.dumps(study["table2"])  # NaN == NaN
+
+    # a missing shard: one line naming it, nothing collected in its place
+    _forget(cache_dir, data.key)
+    _forget(cache_dir, data.key, ".shard-1-of-2.npz")
+    with pytest.raises(UserError, match=r"^training runs: shard\.index 1 of shard\.count 2 miss"):
+        _dataset(cfg, cache_dir)
+    assert not (cache_dir / "datasets" / f"{data.key}.npz").exists()
+
+
+def test_shards_are_contiguous_blocks_covering_every_run_once():
+    blocks = [share(10, k, 4) for k in range(4)]
+    assert [list(b) for b in blocks] == [[0, 1], [2, 3, 4], [5, 6], [7, 8, 9]]
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["shard.count=2", "shard.index=2"], r"^shard\.index: 2; allowed: 0 to 1 \(shard\.count 2"),
+        (["shard.count=2", "shard.index=-1"], r"^shard\.index: -1; allowed: 0 to 1"),
+        (["shard.index=1"], r"^shard\.index: 1; allowed: 0 \(shard\.count is 0\)$"),
+        (["shard.count=-1"], r"^shard\.count: -1; allowed: 0 \(no shards\) to training\.runs"),
+        (["training.runs=3", "shard.count=4"], r"^shard\.count: 4; allowed: 0 .* \(3\)$"),
+    ],
+)
+def test_bad_shard_setting_is_one_line(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        validate(compose_config(overrides))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["job=edge_study"], r"^shard\.count: 2; allowed: 0 with job=edge_study \(shards are"),
+        (["estimator=oracle"], r"^shard\.count: 2; allowed: 0 with estimator=oracle \("),
+    ],
+)
+def test_a_job_without_training_runs_refuses_shards(overrides, message):
+    cfg = validate(compose_config([*overrides, "shard.count=2"]))
+    with pytest.raises(ConfigError, match=message):
+        check_shardable(cfg, load_registry())
+
+
+def test_bad_shard_setting_on_the_command_line_exits_with_one_line(cli, tmp_path):
+    proc = cli("run", "shard.count=2", "shard.index=5", f"hydra.run.dir={tmp_path / 'bad'}")
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "error: shard.index: 5; allowed: 0 to 1 (shard.count 2)"
+    result = json.loads((tmp_path / "bad" / "result.json").read_text())
+    assert result["status"] == "error" and result["reason"].startswith("shard.index: 5")
