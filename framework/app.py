@@ -120,7 +120,7 @@ def _job(cfg: Config, registry: Registry, output_dir: Path, header: dict) -> dic
     if cfg.shard.count:
         from framework.shards import run_shard
 
-        return run_shard(cfg, registry)
+        return run_shard(cfg, registry, header)
     if cfg.job in ("servo", "scene"):
         from framework.navigate import run_navigation
 

@@ -92,6 +92,13 @@ class Estimator(ABC):
     ) -> Estimate:
         """Time to convergence and probability of convergence of each transition."""
 
+    def shard_key(self) -> Any:
+        """For an estimator that simulates transitions (slow: the view graph's edges can then
+        be estimated in shards by the jobs of a multirun, :mod:`framework.shards`), every
+        setting its estimate of a transition depends on beyond the rig and the views; ``None``
+        (the default): its estimates are made where they are needed."""
+        return None
+
     def predict(
         self, f: np.ndarray, c: np.ndarray, starts: Sequence[Start] | None = None
     ) -> np.ndarray:

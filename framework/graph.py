@@ -205,12 +205,16 @@ def edge_estimates(
     estimator: Estimator,
     views: Mapping[str, ReferenceView],
     state_at: Any,
+    block: range | None = None,
 ) -> Estimate:
-    """The estimate of every directed edge, in one batch (its expected iterations are the
-    edge's cost). ``state_at(view)`` gives the simulator state at a view's pose (only
-    estimators that simulate use it)."""
-    if len(overlaps.edges) == 0:
+    """The estimate of every directed edge (or of the edges numbered ``block``, a shard of
+    them: :mod:`framework.shards`), in one batch (its expected iterations are the edge's cost).
+    ``state_at(view)`` gives the simulator state at a view's pose (only estimators that
+    simulate use it)."""
+    part = slice(None) if block is None else slice(block.start, block.stop)
+    edges = overlaps.edges[part]
+    if len(edges) == 0:
         return Estimate(np.zeros(0), np.zeros(0))
     ids = overlaps.ids
-    starts = [Start(state_at(views[ids[i]]), ids[j]) for i, j in overlaps.edges]
-    return estimator.estimate(overlaps.f, overlaps.c, starts)
+    starts = [Start(state_at(views[ids[i]]), ids[j]) for i, j in edges]
+    return estimator.estimate(overlaps.f[part], overlaps.c[part], starts)

@@ -59,17 +59,10 @@ def run_navigation(
     strategy = registry.create("strategy", cfg.strategy)
     with Rig.build(cfg, registry) as rig:
         sim = rig.sim
-        grid = {gv.id: gv for gv in sim.reference_grid()}
-        start_pose = _task_poses(cfg, sim, grid, header)
-        needed = (
-            list(grid) if cfg.job == "scene" else strategy.views_needed(cfg.task.goal, list(grid))
-        )
         setup = {"teach_in": 0.0, "training": 0.0, "graph": 0.0}  # wall seconds of each
         t = time.time()
-        views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
+        views, start_pose = task_views(cfg, strategy, rig, cache, header)
         setup["teach_in"] = time.time() - t
-        if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
-            raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
         log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)
         graph, estimator = None, None
         if strategy.needs_graph or cfg.job == "scene":
@@ -122,6 +115,18 @@ def run_navigation(
     result["goal"] = cfg.task.goal
     result["setup_s"] = setup
     return result
+
+
+def task_views(cfg: Config, strategy, rig: Rig, cache: Cache, header: dict):
+    """The taught reference views the task's strategy needs (every view for ``job=scene``) and
+    the task's start pose; the task's start and goal into ``header``."""
+    grid = {gv.id: gv for gv in rig.sim.reference_grid()}
+    start_pose = _task_poses(cfg, rig.sim, grid, header)
+    needed = list(grid) if cfg.job == "scene" else strategy.views_needed(cfg.task.goal, list(grid))
+    views = teach(rig, [grid[v] for v in needed], cache, cfg.workers)
+    if not np.all(np.isfinite(views[cfg.task.goal].interaction)):
+        raise ConfigError(f"task.goal: view '{cfg.task.goal}' has too few features to servo to")
+    return views, start_pose
 
 
 def _task_poses(cfg: Config, sim, grid: dict[str, GridView], header: dict) -> np.ndarray:

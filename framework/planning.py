@@ -14,12 +14,13 @@ import numpy as np
 
 from framework.cache import Cache
 from framework.errors import UnreachableGoal
-from framework.estimator import Estimator
+from framework.estimator import Estimate, Estimator
 from framework.graph import Overlaps, ViewGraph, cached_overlaps, edge_estimates
 from framework.registry import Registry
 from framework.rig import Rig
 from framework.scene import unreachable
 from framework.schema import Config
+from framework.shards import stored_edge_shards
 from framework.training import Training
 from framework.types import Features, ReferenceView
 
@@ -68,15 +69,31 @@ def build_graph(
     cache: Cache,
 ) -> ViewGraph:
     overlaps = scene_overlaps(cfg, rig, views, cache)
+    estimate = stored_edge_shards(cache, rig, estimator, overlaps)
+    if estimate is None:  # no shards of the edges in the cache: estimated here
+        estimate = edge_costs(rig, views, estimator, overlaps)
+    return ViewGraph(overlaps, estimate.expected, goal, np.asarray(estimate.success, float))
+
+
+def edge_costs(
+    rig: Rig,
+    views: Mapping[str, ReferenceView],
+    estimator: Estimator,
+    overlaps: Overlaps,
+    block: range | None = None,
+) -> Estimate:
+    """The estimate of every directed edge of ``overlaps`` (or of those numbered ``block``);
+    an estimator that simulates starts each at its source view's pose. The simulator is put
+    back as it was."""
     saved = rig.sim.save_state()
 
     def state_at(view: ReferenceView):
         rig.sim.set_pose(view.pose)
         return rig.sim.save_state()
 
-    estimate = edge_estimates(overlaps, estimator, views, state_at)
+    estimate = edge_estimates(overlaps, estimator, views, state_at, block)
     rig.sim.restore_state(saved)
-    return ViewGraph(overlaps, estimate.expected, goal, np.asarray(estimate.success, float))
+    return estimate
 
 
 def check_reachable(

@@ -1,43 +1,62 @@
-"""Shards: the training runs of one dataset split over the jobs of a Hydra multirun.
+"""Shards: the slow part of a job split over the jobs of a Hydra multirun, joined in the cache.
 
-A job with ``shard.count`` K > 0 and ``shard.index`` k runs only the k-th of K contiguous
-blocks of the training runs (run ids ``k * runs // K`` up to ``(k + 1) * runs // K``) and
-exits. Its samples go to the shared cache beside the dataset they belong to, as
-``datasets/KEY.shard-k-of-K.npz`` (KEY: the full dataset's key, :func:`framework.dataset.
-dataset_key`). A later job of the same settings without shards (the study, a navigation with
-a learned estimator) finds the K files, joins them in run-id order into exactly the dataset
-one process would have collected, and caches that under KEY; when some of the K are missing
-it fails with one line naming them.
+The slow parts are the training runs of the estimators' dataset (the study, a navigation with
+a learned estimator) and the view graph's edge costs of an estimator that simulates them (the
+oracle: one servoed transition per edge). A job with ``shard.count`` K > 0 and
+``shard.index`` k does only the k-th of K contiguous blocks of that work (items ``k * n // K``
+up to ``(k + 1) * n // K``) and exits. Its part goes to the shared cache under the key of the
+whole plus the shard, ``datasets/KEY.shard-k-of-K.npz`` (KEY: the dataset's key,
+:func:`framework.dataset.dataset_key`) or ``edge_shards/KEY.shard-k-of-K.npz`` (:func:`edges_key`).
+A later job of the same settings without shards finds the K files and joins them in order:
+the training runs into exactly the dataset one process collects (then cached under KEY, so
+every later job reads it as before), the edges into the estimates the planner would have
+made. When some of the K are missing it fails with one line naming them; without any shard
+files everything is done in the job, as before.
 
-Sharding cannot change a run: its start and target are drawn from the seed and its run id
-alone (:func:`framework.dataset.draw_starts`, cached, drawn once by whichever shard comes
-first while the others wait on the cache's lock), and it servoes from that start with the
-convergence thresholds of all the starts. So the joined dataset, and everything learned from
-it, equals the one-process run's. Locally (joblib) and on Slurm (submitit)::
+Sharding cannot change a run: a training run's start and target are drawn from the seed and
+its run id alone (:func:`framework.dataset.draw_starts`, cached: drawn once, by whichever
+shard comes first while the others wait on the cache's lock), and it servoes from that start
+with the convergence thresholds of all the starts; an edge's transition starts at its source
+view's pose. So what is joined, and everything learned or planned from it, equals the
+one-process run's. Locally (joblib) and on Slurm (submitit)::
 
     python -m framework run -m +experiment=sphere_cost shard.count=4 'shard.index=range(4)' \\
         hydra/launcher=joblib
     python -m framework run -m +experiment=sphere_cost shard.count=4 'shard.index=range(4)' \\
         hydra/launcher=slurm hydra.launcher.partition=PART
     python -m framework run +experiment=sphere_cost      # joins the 4 shards, then the study
+    python -m framework run -m +experiment=sphere estimator=oracle shard.count=8 \\
+        'shard.index=range(8)'                          # the oracle's edges, 8 shards
+    python -m framework run +experiment=sphere estimator=oracle
 
 The cache directory must be one every job sees. Each shard job uses ``workers`` processes
-(0: the cores it was given).
+(0: the cores it was given) for its training runs; the oracle servoes its edges in the job's
+own process.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-from framework.cache import Cache, load_checked
+import numpy as np
+
+from framework.cache import Cache, digest, load_checked
 from framework.dataset import Dataset, dataset_key, labelled_transition, run_all
 from framework.errors import ConfigError, UserError
+from framework.estimator import Estimate, Estimator
+from framework.graph import Overlaps
 from framework.registry import Registry
 from framework.rig import Rig
 from framework.schema import Config
 from framework.training import Training
+from framework.types import ReferenceView
+
+T = TypeVar("T")
+#: the cache's kind of the shards of the view graph's edge estimates
+EDGES = "edge_shards"
 
 
 def share(runs: int, index: int, count: int) -> range:
@@ -68,13 +87,15 @@ def collect_shard(training: Training, index: int, count: int) -> Dataset:
     )
 
 
-def stored_shards(cache: Cache, key: str, runs: int) -> Dataset | None:
-    """The dataset ``key`` of ``runs`` runs joined from its shards in the cache; ``None``
-    when there are none. With shards of several counts, a complete set is used (the largest
-    count); :class:`UserError` naming the missing ones when no set is complete."""
+def _stored(
+    cache: Cache, kind: str, key: str, what: str, load: Callable[[Path], T]
+) -> list[T] | None:
+    """The parts of the artefact ``key`` from its shards in the cache, in shard order;
+    ``None`` when there are none. With shards of several counts, a complete set is used (the
+    largest count); :class:`UserError` naming the missing ones when no set is complete."""
     pattern = re.compile(re.escape(key) + r"\.shard-(\d+)-of-(\d+)\.npz")
     found: dict[int, set[int]] = {}
-    for path in cache.path("datasets", key, ".npz").parent.glob(f"{key}.shard-*-of-*.npz"):
+    for path in cache.path(kind, key, ".npz").parent.glob(f"{key}.shard-*-of-*.npz"):
         match = pattern.fullmatch(path.name)
         if match and int(match[1]) < int(match[2]):
             found.setdefault(int(match[2]), set()).add(int(match[1]))
@@ -83,61 +104,164 @@ def stored_shards(cache: Cache, key: str, runs: int) -> Dataset | None:
     complete = [count for count, have in found.items() if len(have) == count]
     count = max(complete) if complete else max(found, key=lambda n: (len(found[n]), n))
     parts = [
-        load_checked(cache.path("datasets", shard_key(key, k, count), ".npz"), Dataset.load)
-        for k in range(count)
+        load_checked(cache.path(kind, shard_key(key, k, count), ".npz"), load) for k in range(count)
     ]
     missing = [str(k) for k, part in enumerate(parts) if part is None]
     if missing:
         raise UserError(
-            f"training runs: shard.index {', '.join(missing)} of shard.count {count} missing "
-            f"from {cache.root / 'datasets'} (dataset {key}); allowed: run those shards "
-            f"(shard.count={count} shard.index={','.join(missing)}), or delete "
-            f"{key}.shard-* there to collect every run in one job"
+            f"{what}: shard.index {', '.join(missing)} of shard.count {count} missing from "
+            f"{cache.root / kind} ({key}); allowed: run those shards (shard.count="
+            f"{count} shard.index={','.join(missing)}), or delete {key}.shard-* there to do "
+            "all the work in one job"
         )
-    dataset = Dataset.join(parts)  # type: ignore[arg-type]
-    if [r["run"] for r in dataset.runs] != list(range(runs)):
-        raise UserError(
-            f"training runs: the {count} shards of dataset {key} in {cache.root / 'datasets'} "
-            f"do not hold runs 0 to {runs - 1}; allowed: delete {key}.shard-* there and run "
-            "the shards again"
-        )
-    return dataset
+    return parts  # type: ignore[return-value]
 
 
-def check_shardable(cfg: Config, registry: Registry) -> None:
-    """Shards are of training runs: a job that uses them (the study, or a navigation with an
-    estimator that learns from them), else one :class:`ConfigError` line."""
-    estimator = registry.get("estimator", cfg.estimator["name"])
-    navigates = cfg.job in ("servo", "scene")
-    if cfg.job == "cost_study" or (navigates and "rig" not in estimator.requires):
-        return
-    what = f"estimator={estimator.name}" if navigates else f"job={cfg.job}"
-    raise ConfigError(
-        f"shard.count: {cfg.shard.count}; allowed: 0 with {what} (shards are of training "
-        "runs: job=cost_study, or a navigation with a learned estimator)"
+def _foreign(cache: Cache, kind: str, key: str, what: str, count: int) -> UserError:
+    return UserError(
+        f"{what}: the {count} shards of {key} in {cache.root / kind} do not add up to "
+        f"the whole; allowed: delete {key}.shard-* there and run the shards again"
     )
 
 
-def run_shard(cfg: Config, registry: Registry) -> dict[str, Any]:
-    """``shard.count`` > 0: collect shard ``shard.index``'s training runs into the cache, and
-    nothing else."""
-    check_shardable(cfg, registry)
-    index, count = cfg.shard.index, cfg.shard.count
+def stored_shards(cache: Cache, key: str, runs: int) -> Dataset | None:
+    """The dataset ``key`` of ``runs`` runs joined from its shards in the cache (``None``
+    without any)."""
+    parts = _stored(cache, "datasets", key, "training runs", Dataset.load)
+    if parts is None:
+        return None
+    dataset = Dataset.join(parts)
+    if [r["run"] for r in dataset.runs] != list(range(runs)):
+        raise _foreign(cache, "datasets", key, "training runs", len(parts))
+    return dataset
+
+
+def edges_key(rig: Rig, estimator: Estimator, overlaps: Overlaps) -> str | None:
+    """The cache key of the estimates of ``overlaps``' edges by ``estimator``, if it is one
+    that simulates (:meth:`Estimator.shard_key`); else ``None``."""
+    settings = estimator.shard_key()
+    if settings is None:
+        return None
+    stop = rig.stop  # as in the training runs: the noise floor and when a transition is lost
+    used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
+    edges = overlaps.edges.tolist()
+    return digest(
+        "edges", rig.view_key(), rig.controller_key(), used, settings, overlaps.ids, edges
+    )
+
+
+def collect_edge_shard(
+    rig: Rig,
+    views: Mapping[str, ReferenceView],
+    estimator: Estimator,
+    overlaps: Overlaps,
+    cache: Cache,
+    index: int,
+    count: int,
+) -> Estimate:
+    """The estimates of shard ``index`` of ``count`` of the view graph's edges (cached)."""
+    from framework.planning import edge_costs  # the planner reads the shards: built after it
+
+    key = edges_key(rig, estimator, overlaps)
+    block = share(len(overlaps.edges), index, count)
+
+    def build(tmp: Path) -> None:
+        _save_estimate(edge_costs(rig, views, estimator, overlaps, block), tmp)
+
+    return cache.get_or_build(EDGES, shard_key(key, index, count), ".npz", build, _load_estimate)
+
+
+def stored_edge_shards(
+    cache: Cache, rig: Rig, estimator: Estimator, overlaps: Overlaps
+) -> Estimate | None:
+    """The estimates of every edge of ``overlaps`` joined from their shards in the cache;
+    ``None`` without any (or for an estimator that does not simulate)."""
+    key = edges_key(rig, estimator, overlaps)
+    parts = None if key is None else _stored(cache, EDGES, key, "view-graph edges", _load_estimate)
+    if parts is None:
+        return None
+    time = np.concatenate([p.time for p in parts])
+    if len(time) != len(overlaps.edges):
+        raise _foreign(cache, EDGES, key, "view-graph edges", len(parts))
+    success = np.concatenate([p.success for p in parts])
+    return Estimate(time, success, max(p.failure_cost for p in parts))
+
+
+def _save_estimate(estimate: Estimate, path: Path) -> None:
+    with open(path, "wb") as fh:
+        np.savez(
+            fh,
+            time=np.asarray(estimate.time, dtype=float),
+            success=np.asarray(estimate.success, dtype=float),
+            failure_cost=float(estimate.failure_cost),
+        )
+
+
+def _load_estimate(path: Path) -> Estimate:
+    with np.load(path) as z:
+        return Estimate(z["time"], z["success"], float(z["failure_cost"]))
+
+
+def check_shardable(cfg: Config) -> None:
+    """Shards are of training runs or of view-graph edges: a job that has them, else one
+    :class:`ConfigError` line."""
+    if cfg.job not in ("cost_study", "servo", "scene"):
+        raise ConfigError(
+            f"shard.count: {cfg.shard.count}; allowed: 0 with job={cfg.job} (shards are of "
+            "training runs or view-graph edges: job=cost_study, servo or scene)"
+        )
+
+
+def run_shard(cfg: Config, registry: Registry, header: dict) -> dict[str, Any]:
+    """``shard.count`` > 0: only shard ``shard.index`` of the job's slow part into the cache:
+    the view graph's edges when the estimator simulates them, else the training runs."""
+    check_shardable(cfg)
+    cache = Cache(cfg.cache_dir)
+    simulates = "rig" in registry.get("estimator", cfg.estimator["name"]).requires
     with Rig.build(cfg, registry) as rig:
-        data = collect_shard(Training(cfg, rig, Cache(cfg.cache_dir)), index, count)
-    ids = share(cfg.training.runs, index, count)
-    converged = sum(r.get("iterations") is not None for r in data.runs)
+        if cfg.job != "cost_study" and simulates:
+            done, total, info = _edge_shard(cfg, registry, rig, cache, header)
+            what = "view-graph edges"
+        else:
+            done, total, info = _training_shard(cfg, rig, cache)
+            what = "training runs"
+    index, count = cfg.shard.index, cfg.shard.count
+    ids = share(total, index, count)
     return {
         "status": "completed",
         "reason": (
-            f"shard {index} of {count}: training runs {ids.start} to {ids.stop - 1}, "
-            f"{converged} converged, {len(data)} samples"
+            f"shard {index} of {count}: {what} {ids.start} to {ids.stop - 1} of {total}, "
+            f"{done} converged"
         ),
         "shard": {
             "index": index,
             "count": count,
-            "runs": [ids.start, ids.stop],
-            "converged": converged,
-            "samples": len(data),
+            "of": what,
+            "items": [ids.start, ids.stop],
+            "converged": done,
+            **info,
         },
     }
+
+
+def _training_shard(cfg: Config, rig: Rig, cache: Cache) -> tuple[int, int, dict]:
+    """The job's share of the training runs: (runs converged, runs in all, details)."""
+    data = collect_shard(Training(cfg, rig, cache), cfg.shard.index, cfg.shard.count)
+    converged = sum(r.get("iterations") is not None for r in data.runs)
+    return converged, cfg.training.runs, {"samples": len(data)}
+
+
+def _edge_shard(
+    cfg: Config, registry: Registry, rig: Rig, cache: Cache, header: dict
+) -> tuple[int, int, dict]:
+    """The job's share of the view graph's edges, estimated by the simulating estimator on the
+    views the navigation would use: (edges converged, edges in all, details)."""
+    from framework.navigate import task_views
+    from framework.planning import build_estimator, scene_overlaps
+
+    views, _ = task_views(cfg, registry.create("strategy", cfg.strategy), rig, cache, header)
+    estimator = build_estimator(cfg, registry, rig, views, cache)
+    overlaps = scene_overlaps(cfg, rig, views, cache)
+    index, count = cfg.shard.index, cfg.shard.count
+    estimate = collect_edge_shard(rig, views, estimator, overlaps, cache, index, count)
+    return int(np.sum(estimate.success > 0)), len(overlaps.edges), {}

@@ -11,12 +11,15 @@ import pytest
 from conftest import compose_config
 
 import framework.dataset as dataset_module
+from framework import planning
 from framework.cache import Cache
 from framework.errors import ConfigError, UserError
+from framework.navigate import task_views
+from framework.planning import build_estimator, scene_overlaps
 from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
-from framework.shards import check_shardable, share
+from framework.shards import EDGES, check_shardable, edges_key, share, stored_edge_shards
 from framework.training import Training
 
 SMALL = [
@@ -54,7 +57,7 @@ def test_joined_shards_are_the_one_process_dataset_and_give_its_study(
     for index in (0, 1):
         result, _ = run_task([*SMALL, "shard.count=2", f"shard.index={index}"], f"shard{index}")
         ids = share(8, index, 2)
-        assert result["shard"]["runs"] == [ids.start, ids.stop], result
+        assert result["shard"]["items"] == [ids.start, ids.stop], result
     assert not (cache_dir / "datasets" / f"{data.key}.npz").exists()  # shards only
 
     def no_runs(*args, **kwargs):
@@ -99,17 +102,59 @@ def test_bad_shard_setting_is_one_line(overrides, message):
         validate(compose_config(overrides))
 
 
-@pytest.mark.parametrize(
-    ("overrides", "message"),
-    [
-        (["job=edge_study"], r"^shard\.count: 2; allowed: 0 with job=edge_study \(shards are"),
-        (["estimator=oracle"], r"^shard\.count: 2; allowed: 0 with estimator=oracle \("),
-    ],
-)
-def test_a_job_without_training_runs_refuses_shards(overrides, message):
-    cfg = validate(compose_config([*overrides, "shard.count=2"]))
-    with pytest.raises(ConfigError, match=message):
-        check_shardable(cfg, load_registry())
+def test_a_job_without_shardable_work_refuses_shards():
+    cfg = validate(compose_config(["job=edge_study", "shard.count=2"]))
+    with pytest.raises(ConfigError, match=r"^shard\.count: 2; allowed: 0 with job=edge_study \("):
+        check_shardable(cfg)
+
+
+ORACLE = [
+    "+experiment=sphere",
+    "simulator.lat_step_deg=45",
+    "simulator.lon_step_deg=45",
+    "training.runs=8",
+    "workers=2",
+    "estimator=oracle",
+    "estimator.max_iterations=22",  # short transitions: most edges converge, some do not
+    "graph.min_shared=45",  # a few edges (6)
+    "recording.enabled=false",
+]
+
+
+def test_the_oracles_edges_joined_from_shards_are_its_edges_in_one_process(
+    run_task, cache_dir, monkeypatch
+):
+    for index in (0, 1):
+        result, _ = run_task([*ORACLE, "shard.count=2", f"shard.index={index}"], f"edges{index}")
+        assert result["shard"]["of"] == "view-graph edges" and result["shard"]["count"] == 2
+    cfg = validate(compose_config([*ORACLE, f"cache_dir={cache_dir}"]))
+    registry, cache = load_registry(), Cache(cache_dir)
+    with Rig.build(cfg, registry) as rig:
+        views, _ = task_views(cfg, registry.create("strategy", cfg.strategy), rig, cache, {})
+        estimator = build_estimator(cfg, registry, rig, views, cache)
+        overlaps = scene_overlaps(cfg, rig, views, cache)
+        whole = planning.edge_costs(rig, views, estimator, overlaps)
+        assert len(whole.time) >= 4 and 0 < whole.success.sum() < len(whole.time)
+        joined = stored_edge_shards(cache, rig, estimator, overlaps)
+        np.testing.assert_array_equal(joined.time, whole.time)
+        np.testing.assert_array_equal(joined.success, whole.success)
+        assert joined.failure_cost == whole.failure_cost
+
+        def no_edges(*args, **kwargs):
+            raise AssertionError("the edges were servoed again instead of joined")
+
+        monkeypatch.setattr(planning, "edge_costs", no_edges)
+        graph = planning.build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+        costs = whole.expected
+        for (i, j), cost in zip(overlaps.edges, costs, strict=True):
+            a, b = overlaps.ids[i], overlaps.ids[j]
+            assert (
+                graph.edge_cost(a, b) == cost if np.isfinite(cost) else not graph.g.has_edge(a, b)
+            )
+        (stored,) = (cache_dir / EDGES).glob(f"{edges_key(rig, estimator, overlaps)}.shard-0-*.npz")
+        stored.unlink()
+        with pytest.raises(UserError, match=r"^view-graph edges: shard\.index 0 of shard\.count 2"):
+            stored_edge_shards(cache, rig, estimator, overlaps)
 
 
 def test_bad_shard_setting_on_the_command_line_exits_with_one_line(cli, tmp_path):

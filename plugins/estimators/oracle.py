@@ -10,7 +10,7 @@ on what any learned estimator can do, and the reference that tests hold them aga
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from tqdm import tqdm
@@ -49,6 +49,11 @@ class OracleEstimator(Estimator):
             transition = replace(transition, max_iterations=cfg.max_iterations)
         self.cfg, self.rig, self.views, self.transition = cfg, rig, views, transition
         self.inputs = cfg.inputs
+
+    def shard_key(self) -> dict:
+        """The transition rule it servoes by (its budget included): with the rig and the views,
+        all an estimate depends on."""
+        return {"estimator": "oracle", "transition": asdict(self.transition)}
 
     def estimate(self, f, c, starts=None) -> Estimate:
         if starts is None:
