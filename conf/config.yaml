@@ -119,9 +119,11 @@ edge_study:
   budget: 80
   min_shared: 15
 
-# A share of the training runs (framework/shards.py): with count K > 0 the job collects only
-# block `index` of K into the cache and exits; a later job without shards joins the K blocks.
+# A share of the job's slow part (framework/shards.py): its training runs, or the oracle's
+# view-graph edges. With count K > 0 the job does only block `index` of K into the cache and
+# exits; a later job of the same settings without shards joins the K blocks.
 #   python -m framework run -m +experiment=sphere_cost shard.count=4 'shard.index=range(4)'
+#   python -m framework run +experiment=sphere_cost
 shard:
   index: 0
   count: 0

@@ -170,18 +170,17 @@ class EdgeStudyConfig:
 
 @dataclass
 class ShardConfig:
-    """One share of the training runs for a job of a multirun (framework/shards.py): with
-    ``count`` K > 0, the job collects only block ``index`` of K of the runs into the cache."""
+    """One share of a job's slow part (its training runs, or the view-graph edges of an
+    estimator that simulates them) for a job of a multirun (framework/shards.py): with
+    ``count`` K > 0, the job does only block ``index`` of K into the cache and exits."""
 
     index: int = 0
-    #: shards the training runs are split into; 0: none (the job runs as configured)
+    #: shards the work is split into; 0: none (the job runs as configured)
     count: int = 0
 
-    def check(self, runs: int) -> None:
-        if not 0 <= self.count <= runs:
-            raise ConfigError(
-                f"shard.count: {self.count}; allowed: 0 (no shards) to training.runs ({runs})"
-            )
+    def check(self) -> None:
+        if self.count < 0:
+            raise ConfigError(f"shard.count: {self.count}; allowed: 0 (no shards) or more")
         if self.count == 0 and self.index != 0:
             raise ConfigError(f"shard.index: {self.index}; allowed: 0 (shard.count is 0)")
         if self.count and not 0 <= self.index < self.count:
@@ -253,7 +252,7 @@ def validate(cfg: DictConfig | dict) -> Config:
     cfg.teach.check()
     cfg.edge_study.check()
     check_ranges(cfg)
-    cfg.shard.check(cfg.training.runs)
+    cfg.shard.check()
     return cfg
 
 

@@ -21,7 +21,7 @@ view's pose. So what is joined, and everything learned or planned from it, equal
 one-process run's. Locally (joblib) and on Slurm (submitit)::
 
     python -m framework run -m +experiment=sphere_cost shard.count=4 'shard.index=range(4)' \\
-        hydra/launcher=joblib
+        hydra/launcher=joblib workers=1
     python -m framework run -m +experiment=sphere_cost shard.count=4 'shard.index=range(4)' \\
         hydra/launcher=slurm hydra.launcher.partition=PART
     python -m framework run +experiment=sphere_cost      # joins the 4 shards, then the study
@@ -30,8 +30,9 @@ one-process run's. Locally (joblib) and on Slurm (submitit)::
     python -m framework run +experiment=sphere estimator=oracle
 
 The cache directory must be one every job sees. Each shard job uses ``workers`` processes
-(0: the cores it was given) for its training runs; the oracle servoes its edges in the job's
-own process.
+for its training runs (0: the cores it was given, e.g. the Slurm task's ``cpus_per_task``;
+under the local joblib launcher, whose processes are already the parallelism, ``workers=1``);
+the oracle servoes its edges in the job's own process.
 """
 
 from __future__ import annotations
@@ -59,14 +60,14 @@ T = TypeVar("T")
 EDGES = "edge_shards"
 
 
-def share(runs: int, index: int, count: int) -> range:
-    """The run ids of shard ``index`` of ``count``: a contiguous block, the blocks in order
-    (so their samples, joined in shard order, are in run-id order)."""
-    return range(index * runs // count, (index + 1) * runs // count)
+def share(items: int, index: int, count: int) -> range:
+    """The items (run ids, edge numbers) of shard ``index`` of ``count``: a contiguous block,
+    the blocks in order (so the shards, joined in shard order, are in the items' order)."""
+    return range(index * items // count, (index + 1) * items // count)
 
 
 def shard_key(key: str, index: int, count: int) -> str:
-    """The cache key of a shard of the dataset ``key``."""
+    """The cache key of shard ``index`` of ``count`` of the artefact ``key``."""
     return f"{key}.shard-{index}-of-{count}"
 
 

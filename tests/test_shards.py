@@ -93,8 +93,7 @@ def test_shards_are_contiguous_blocks_covering_every_run_once():
         (["shard.count=2", "shard.index=2"], r"^shard\.index: 2; allowed: 0 to 1 \(shard\.count 2"),
         (["shard.count=2", "shard.index=-1"], r"^shard\.index: -1; allowed: 0 to 1"),
         (["shard.index=1"], r"^shard\.index: 1; allowed: 0 \(shard\.count is 0\)$"),
-        (["shard.count=-1"], r"^shard\.count: -1; allowed: 0 \(no shards\) to training\.runs"),
-        (["training.runs=3", "shard.count=4"], r"^shard\.count: 4; allowed: 0 .* \(3\)$"),
+        (["shard.count=-1"], r"^shard\.count: -1; allowed: 0 \(no shards\) or more$"),
     ],
 )
 def test_bad_shard_setting_is_one_line(overrides, message):
@@ -157,9 +156,12 @@ def test_the_oracles_edges_joined_from_shards_are_its_edges_in_one_process(
             stored_edge_shards(cache, rig, estimator, overlaps)
 
 
-def test_bad_shard_setting_on_the_command_line_exits_with_one_line(cli, tmp_path):
-    proc = cli("run", "shard.count=2", "shard.index=5", f"hydra.run.dir={tmp_path / 'bad'}")
+def test_bad_shard_setting_on_the_command_line_exits_with_one_line(cli, cache_dir, tmp_path):
+    out = tmp_path / "bad"
+    proc = cli(
+        "run", "shard.count=2", "shard.index=5", f"cache_dir={cache_dir}", f"hydra.run.dir={out}"
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "error: shard.index: 5; allowed: 0 to 1 (shard.count 2)"
-    result = json.loads((tmp_path / "bad" / "result.json").read_text())
+    result = json.loads((out / "result.json").read_text())
     assert result["status"] == "error" and result["reason"].startswith("shard.index: 5")
