@@ -13,14 +13,24 @@ from conftest import compose_config
 import framework.dataset as dataset_module
 from framework import planning
 from framework.cache import Cache
+from framework.dataset import Dataset
 from framework.errors import ConfigError, UserError
 from framework.navigate import task_views
 from framework.planning import build_estimator, scene_overlaps
 from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
-from framework.shards import EDGES, check_shardable, edges_key, share, stored_edge_shards
+from framework.shards import (
+    EDGES,
+    check_shardable,
+    edges_key,
+    shard_key,
+    share,
+    stored_edge_shards,
+    stored_shards,
+)
 from framework.training import Training
+from framework.transition import Trace
 
 SMALL = [
     "+experiment=sphere_cost",
@@ -38,7 +48,7 @@ def _dataset(cfg, cache_dir):
     """The dataset of ``cfg`` as collected (in run order), and its split."""
     with Rig.build(cfg) as rig:
         data = Training(cfg, rig, Cache(cache_dir)).data
-    return dataset_module.Dataset.load(cache_dir / "datasets" / f"{data.key}.npz"), data
+    return Dataset.load(cache_dir / "datasets" / f"{data.key}.npz"), data
 
 
 def _forget(cache_dir, key: str, name: str = "") -> None:
@@ -80,6 +90,39 @@ def test_joined_shards_are_the_one_process_dataset_and_give_its_study(
     with pytest.raises(UserError, match=r"^training runs: shard\.index 1 of shard\.count 2 miss"):
         _dataset(cfg, cache_dir)
     assert not (cache_dir / "datasets" / f"{data.key}.npz").exists()
+
+
+def _trace(run: int, steps: int, converged: bool) -> Trace:
+    """A run of ``steps`` cycles whose feature errors are its id."""
+    end, status = (steps - 1, "converged") if converged else (None, "lost")
+    f = np.full((steps, 6), float(run))
+    return Trace("v", f, np.zeros((steps, 7)), np.full(steps, 10), end, status)
+
+
+def test_shards_join_from_the_complete_set_and_refuse_parts_that_do_not_add_up(tmp_path):
+    traces = [(i, _trace(i, 2 + i % 3, i % 2 == 0)) for i in range(6)] + [(6, None)]
+    whole = Dataset.from_traces(traces, 9)
+    cache = Cache(tmp_path)
+
+    def store(index: int, count: int) -> None:
+        ids = share(len(traces), index, count)
+        part = Dataset.of_runs(traces[ids.start : ids.stop], 9)
+        key = shard_key("KEY", index, count)
+        cache.get_or_build("datasets", key, ".npz", part.save, Dataset.load)
+
+    for index in range(7):  # one run each; the last has no sample (no target)
+        store(index, 7)
+    store(1, 3)  # a partial set of another count: the complete one is joined
+    joined = stored_shards(cache, "KEY", 7)
+    assert joined.runs == whole.runs
+    for column in COLUMNS:
+        np.testing.assert_array_equal(getattr(joined, column), getattr(whole, column))
+    assert stored_shards(cache, "OTHER", 7) is None  # no shards: the job collects them
+    with pytest.raises(UserError, match=r"^training runs: the 7 shards of KEY .* do not add up"):
+        stored_shards(cache, "KEY", 8)
+    (tmp_path / "datasets" / f"{shard_key('KEY', 3, 7)}.npz").write_bytes(b"garbled")
+    with pytest.raises(UserError, match=r"shard\.index 3 of shard\.count 7 missing"):
+        stored_shards(cache, "KEY", 7)
 
 
 def test_shards_are_contiguous_blocks_covering_every_run_once():
