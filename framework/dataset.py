@@ -10,7 +10,9 @@ converged runs (exact labels), the success models from all of them, so that a ho
 transition is not called cheap (see :mod:`framework.estimator`). Scores (Table II) use the
 converged runs only. Runs execute in
 worker processes, reproducibly from their seed, and the dataset is cached under
-``runs/cache/datasets/``, keyed by every setting that changes it.
+``runs/cache/datasets/``, keyed by every setting that changes it. The runs may also be split
+over the jobs of a multirun (:mod:`framework.shards`), whose blocks are then joined into the
+same dataset.
 """
 
 from __future__ import annotations
