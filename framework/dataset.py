@@ -166,11 +166,6 @@ class Dataset:
             )
 
     @classmethod
-    def from_traces(cls, traces: list[tuple[int, Trace | None]], budget: int) -> Dataset:
-        """Samples of every run (:meth:`of_runs`); ``RuntimeError`` when no run converged."""
-        return cls.of_runs(traces, budget).checked()
-
-    @classmethod
     def of_runs(cls, traces: list[tuple[int, Trace | None]], budget: int) -> Dataset:
         """Samples of every run: a converged run's label counts down to its convergence; a run
         that did not converge (lost, timeout) counts down from ``budget``, censored. Any share

@@ -101,7 +101,7 @@ def _trace(run: int, steps: int, converged: bool) -> Trace:
 
 def test_shards_join_from_the_complete_set_and_refuse_parts_that_do_not_add_up(tmp_path):
     traces = [(i, _trace(i, 2 + i % 3, i % 2 == 0)) for i in range(6)] + [(6, None)]
-    whole = Dataset.from_traces(traces, 9)
+    whole = Dataset.of_runs(traces, 9)
     cache = Cache(tmp_path)
 
     def store(index: int, count: int) -> None:
