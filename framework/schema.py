@@ -176,6 +176,28 @@ class EdgeStudyConfig:
 
 
 @dataclass
+class ShardConfig:
+    """One share of a job's slow part (its training runs, or the view-graph edges of an
+    estimator that simulates them) for a job of a multirun (framework/shards.py): with
+    ``count`` K > 0, the job does only block ``index`` of K into the cache and exits."""
+
+    index: int = 0
+    #: shards the work is split into; 0: none (the job runs as configured)
+    count: int = 0
+
+    def check(self) -> None:
+        if self.count < 0:
+            raise ConfigError(f"shard.count: {self.count}; allowed: 0 (no shards) or more")
+        if self.count == 0 and self.index != 0:
+            raise ConfigError(f"shard.index: {self.index}; allowed: 0 (shard.count is 0)")
+        if self.count and not 0 <= self.index < self.count:
+            raise ConfigError(
+                f"shard.index: {self.index}; allowed: 0 to {self.count - 1} "
+                f"(shard.count {self.count})"
+            )
+
+
+@dataclass
 class RecordingConfig:
     """The Rerun recording ``run.rrd`` of every run."""
 
@@ -210,6 +232,7 @@ class Config:
     training: TrainingConfig = field(default_factory=TrainingConfig)
     study: StudyConfig = field(default_factory=StudyConfig)
     edge_study: EdgeStudyConfig = field(default_factory=EdgeStudyConfig)
+    shard: ShardConfig = field(default_factory=ShardConfig)
     #: what a run does: servo (a task), cost_study (train and compare the estimators) or
     #: edge_study (servo along sampled view-graph edges)
     job: str = "servo"
@@ -239,6 +262,7 @@ def validate(cfg: DictConfig | dict) -> Config:
     cfg.teach.check()
     cfg.edge_study.check()
     check_ranges(cfg)
+    cfg.shard.check()
     return cfg
 
 
