@@ -38,7 +38,10 @@ FORMAT = 2
 
 
 @dataclass(frozen=True)
-class TrainingPlan:
+class TrainingDesign:
+    """The design of the training runs (section III-B): how many, from which starts, to which
+    views, and the transition rule that labels their cycles."""
+
     runs: int = 150
     seed: int = 0
     #: nearest reference views (by camera position) tried as targets of a run; 0: every
@@ -297,30 +300,30 @@ def worker_views(paths: dict[str, str]) -> dict[str, ReferenceView]:
     return _VIEWS[key]
 
 
-def _draw_start(rig: Rig, job: tuple[int, TrainingPlan, dict[str, str]]) -> dict[str, Any]:
+def _draw_start(rig: Rig, job: tuple[int, TrainingDesign, dict[str, str]]) -> dict[str, Any]:
     """A random start and a target view sharing >= n_min features with it."""
-    run_id, plan, paths = job
+    run_id, design, paths = job
     usable = [v for v in worker_views(paths).values() if np.all(np.isfinite(v.interaction))]
     positions = np.array([v.pose[:3, 3] for v in usable])
-    rng = np.random.default_rng([plan.seed, run_id])
-    n_min = plan.transition.criteria.n_min
+    rng = np.random.default_rng([design.seed, run_id])
+    n_min = design.transition.criteria.n_min
     sim = rig.sim
     grid = sim.reference_grid()
     wd = sim.working_distance
-    for _ in range(plan.attempts):
-        if plan.starts == "views":
+    for _ in range(design.attempts):
+        if design.starts == "views":
             view = grid[int(rng.integers(len(grid)))]
             pose = view.pose @ random_perturbation(
                 rng,
-                rng.uniform(0.0, plan.spread_translation) * wd,
-                rng.uniform(0.0, plan.spread_rotation_deg),
+                rng.uniform(0.0, design.spread_translation) * wd,
+                rng.uniform(0.0, design.spread_rotation_deg),
             )
         else:
             pose = sim.random_pose(rng)
         sim.set_pose(pose)
         features = rig.extractor.detect(sim.render())
         near = np.argsort(np.linalg.norm(positions - pose[:3, 3], axis=1))
-        near = near[: plan.candidates] if plan.candidates > 0 else near
+        near = near[: design.candidates] if design.candidates > 0 else near
         matched = [rig.matcher.match(usable[i].features, features) for i in near]
         ok = [(usable[i], m) for i, m in zip(near, matched, strict=True) if len(m) >= n_min]
         if ok:
@@ -330,24 +333,24 @@ def _draw_start(rig: Rig, job: tuple[int, TrainingPlan, dict[str, str]]) -> dict
     return {"run": run_id, "pose": None, "target": None, "e0": None}
 
 
-def plan_key(plan: TrainingPlan) -> dict[str, Any]:
-    """The settings of ``plan`` that change its runs: the spread about a view only matters
+def design_key(design: TrainingDesign) -> dict[str, Any]:
+    """The settings of ``design`` that change its runs: the spread about a view only matters
     for starts near the views."""
-    key = asdict(plan)
-    if plan.starts == "scene":
+    key = asdict(design)
+    if design.starts == "scene":
         del key["spread_translation"], key["spread_rotation_deg"]
     return key
 
 
 def draw_starts(
-    rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan, cache: Cache, workers: int
+    rig: Rig, view_paths: dict[str, Path], design: TrainingDesign, cache: Cache, workers: int
 ) -> list[dict[str, Any]]:
     """The start pose, target view and initial feature error of every training run (cached)."""
-    key = digest(FORMAT, rig.view_key(), plan_key(plan), sorted(view_paths))
+    key = digest(FORMAT, rig.view_key(), design_key(design), sorted(view_paths))
     paths = {vid: str(p) for vid, p in view_paths.items()}
 
     def build(tmp: Path) -> None:
-        jobs = [(i, plan, paths) for i in range(plan.runs)]
+        jobs = [(i, design, paths) for i in range(design.runs)]
         starts = parallel_map(rig.cfg, _draw_start, jobs, workers, "training starts", rig=rig)
         tmp.write_text(json.dumps(starts))
 
@@ -391,21 +394,21 @@ def _one_run(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str]]) -> 
     return start["run"], run_transition(rig, view, rig.sim.save_state(), transition)
 
 
-def dataset_key(rig: Rig, view_paths: dict[str, Path], plan: TrainingPlan) -> str:
+def dataset_key(rig: Rig, view_paths: dict[str, Path], design: TrainingDesign) -> str:
     """Every setting that changes the dataset: the views (scene, extractor, matcher), the
-    controller, the parts of the stop rule a transition uses, the training plan."""
+    controller, the parts of the stop rule a transition uses, the training design."""
     stop = rig.stop  # the tolerances set the noise floor; lost_below ends a lost run
     used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
     return digest(
-        FORMAT, rig.view_key(), rig.controller_key(), used, plan_key(plan), sorted(view_paths)
+        FORMAT, rig.view_key(), rig.controller_key(), used, design_key(design), sorted(view_paths)
     )
 
 
-def labelled_transition(starts: list[dict[str, Any]], plan: TrainingPlan) -> TransitionSettings:
-    """The transition rule of ``plan``'s runs: convergence at the thresholds of all its
+def labelled_transition(starts: list[dict[str, Any]], design: TrainingDesign) -> TransitionSettings:
+    """The transition rule of ``design``'s runs: convergence at the thresholds of all its
     ``starts`` (so every run, and every shard of the runs, labels by the same rule)."""
-    tau = thresholds(starts, plan.transition.ratio)
-    return replace(plan.transition, thresholds=tuple(tau.tolist()))
+    tau = thresholds(starts, design.transition.ratio)
+    return replace(design.transition, thresholds=tuple(tau.tolist()))
 
 
 def run_all(
@@ -428,21 +431,21 @@ def run_all(
 def collect(
     rig: Rig,
     view_paths: dict[str, Path],
-    plan: TrainingPlan,
+    design: TrainingDesign,
     cache: Cache,
     workers: int,
 ) -> tuple[Dataset, str, np.ndarray]:
-    """The dataset of ``plan`` (from the cache when its settings match), its cache key and the
+    """The dataset of ``design`` (from the cache when its settings match), its cache key and the
     convergence thresholds its labels were computed with. When the cache holds shards of it
     (:mod:`framework.shards`), they are joined instead of running the training runs here."""
     from framework.shards import stored_shards  # shards are built from this module's parts
 
-    starts = draw_starts(rig, view_paths, plan, cache, workers)
-    transition = labelled_transition(starts, plan)
-    key = dataset_key(rig, view_paths, plan)
+    starts = draw_starts(rig, view_paths, design, cache, workers)
+    transition = labelled_transition(starts, design)
+    key = dataset_key(rig, view_paths, design)
 
     def build(tmp: Path) -> None:
-        dataset = stored_shards(cache, key, plan.runs)
+        dataset = stored_shards(cache, key, design.runs)
         if dataset is None:
             dataset = run_all(rig, view_paths, starts, transition, workers)
         dataset.checked().save(tmp)
@@ -454,20 +457,20 @@ def collect(
 def training_data(
     rig: Rig,
     view_paths: dict[str, Path],
-    plan: TrainingPlan,
+    design: TrainingDesign,
     split: tuple[float, float],
     cache: Cache,
     workers: int,
 ) -> TrainingData:
-    """The dataset of ``plan``, split by run into train / validation / test with the
+    """The dataset of ``design``, split by run into train / validation / test with the
     ``split`` fractions (validation, test)."""
-    dataset, key, tau = collect(rig, view_paths, plan, cache, workers)
+    dataset, key, tau = collect(rig, view_paths, design, cache, workers)
     try:
-        train, validation, test = dataset.split(split[0], split[1], plan.seed)
+        train, validation, test = dataset.split(split[0], split[1], design.seed)
     except ValueError as exc:  # the user's number of runs: one line, the runs stay cached
         raise ConfigError(
-            f"training.runs: {plan.runs} ({exc} into training, validation "
+            f"training.runs: {design.runs} ({exc} into training, validation "
             f"{split[0]:g} and test {split[1]:g}); allowed: more runs"
         ) from None
-    how = f"validation {split[0]:g}, test {split[1]:g}, seed {plan.seed}"
-    return TrainingData(train, validation, test, key, tau, plan.transition.max_iterations, how)
+    how = f"validation {split[0]:g}, test {split[1]:g}, seed {design.seed}"
+    return TrainingData(train, validation, test, key, tau, design.transition.max_iterations, how)

@@ -73,11 +73,11 @@ def shard_key(key: str, index: int, count: int) -> str:
 
 def collect_shard(training: Training, index: int, count: int) -> Dataset:
     """The samples of shard ``index`` of ``count`` of ``training``'s runs (cached)."""
-    rig, plan = training.rig, training.plan
+    rig, design = training.rig, training.design
     starts = training.starts
-    transition = labelled_transition(starts, plan)
-    key = dataset_key(rig, training.paths, plan)
-    ids = share(plan.runs, index, count)
+    transition = labelled_transition(starts, design)
+    key = dataset_key(rig, training.paths, design)
+    ids = share(design.runs, index, count)
 
     def build(tmp: Path) -> None:
         mine = starts[ids.start : ids.stop]

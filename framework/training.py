@@ -10,7 +10,7 @@ from framework.cache import Cache
 from framework.dataset import (
     Dataset,
     TrainingData,
-    TrainingPlan,
+    TrainingDesign,
     draw_starts,
     thresholds,
     training_data,
@@ -23,11 +23,11 @@ from framework.teach_in import teach_paths
 from framework.transition import TransitionSettings
 
 
-def training_plan(cfg: Config) -> TrainingPlan:
+def training_design(cfg: Config) -> TrainingDesign:
     t = cfg.training
     criteria = cfg.criteria
     transition = TransitionSettings(t.convergence_ratio, t.max_iterations, criteria)
-    return TrainingPlan(
+    return TrainingDesign(
         runs=t.runs,
         seed=t.seed,
         candidates=t.candidates,
@@ -39,13 +39,13 @@ def training_plan(cfg: Config) -> TrainingPlan:
 
 
 class Training:
-    """The estimators' training in one job, derived once from its config: the plan of the runs,
+    """The estimators' training in one job, derived once from its config: the design of the runs,
     the views they go to, their starts, the data; each built (or read from the cache) when
     first asked for."""
 
     def __init__(self, cfg: Config, rig: Rig, cache: Cache):
         self.cfg, self.rig, self.cache = cfg, rig, cache
-        self.plan = training_plan(cfg)
+        self.design = training_design(cfg)
 
     @cached_property
     def paths(self) -> dict:
@@ -54,20 +54,20 @@ class Training:
 
     @cached_property
     def starts(self) -> list[dict]:
-        return draw_starts(self.rig, self.paths, self.plan, self.cache, self.cfg.workers)
+        return draw_starts(self.rig, self.paths, self.design, self.cache, self.cfg.workers)
 
     @cached_property
     def data(self) -> TrainingData:
         """The training runs, split by run (collected, or read from the cache)."""
         t = self.cfg.training
         split = (t.validation_fraction, t.test_fraction)
-        return training_data(self.rig, self.paths, self.plan, split, self.cache, self.cfg.workers)
+        return training_data(self.rig, self.paths, self.design, split, self.cache, self.cfg.workers)
 
     def transition(self) -> TransitionSettings:
         """The transition rule with the training data's convergence thresholds (what the
         labels mean): what the oracle must use to agree with the learned estimators."""
-        tau = thresholds(self.starts, self.plan.transition.ratio)
-        t = self.plan.transition
+        tau = thresholds(self.starts, self.design.transition.ratio)
+        t = self.design.transition
         return TransitionSettings(t.ratio, t.max_iterations, t.criteria, tuple(tau.tolist()))
 
     def ceiling(self, settings: CeilingSettings) -> dict | None:
@@ -77,7 +77,7 @@ class Training:
         if not settings.probes:
             return None
         data = self.data
-        transition = replace(self.plan.transition, thresholds=tuple(data.thresholds.tolist()))
+        transition = replace(self.design.transition, thresholds=tuple(data.thresholds.tolist()))
         every = Dataset.concat([data.train, data.validation, data.test])
         probes = probe_labels(
             self.rig,

@@ -214,12 +214,12 @@ def test_a_controller_written_outside_the_tree_runs_through_plugins(cli, tmp_pat
 def test_everything_learned_is_keyed_by_the_controller(cache_dir):
     """Training runs (hence networks, edge costs, the oracle's transitions) belong to one
     controller; the taught views (images, L, depths) are shared by all."""
-    from framework.dataset import TrainingPlan, dataset_key
+    from framework.dataset import TrainingDesign, dataset_key
 
     keys, views = {}, {}
     for controller in ("controller=moments", "controller=epipolar", "controller.gain=0.4"):
         with rig_for([controller], cache_dir) as rig:
-            keys[controller] = dataset_key(rig, {"a": Path("a.npz")}, TrainingPlan())
+            keys[controller] = dataset_key(rig, {"a": Path("a.npz")}, TrainingDesign())
             views[controller] = json.dumps(rig.view_key(), sort_keys=True, default=str)
     assert len(set(keys.values())) == 3
     assert len(set(views.values())) == 1

@@ -23,7 +23,7 @@ from framework.rig import Rig
 from framework.schema import validate
 from framework.study import figure_model
 from framework.teach_in import load_view, teach, teach_paths
-from framework.training import Training, training_plan
+from framework.training import Training, training_design
 from framework.transition import run_transition
 from plugins.estimators.mlp import FORMAT, MLPConfig, MLPEstimator, create
 
@@ -92,7 +92,7 @@ def test_too_few_training_runs_are_one_line_naming_the_setting(monkeypatch):
     """training.runs=10 with three of them converging: no traceback after the runs, a
     ConfigError that says which setting to raise (the runs stay cached)."""
     from framework import dataset as dataset_module
-    from framework.dataset import TrainingPlan, training_data
+    from framework.dataset import TrainingDesign, training_data
     from framework.errors import ConfigError
 
     three = Dataset(
@@ -107,7 +107,7 @@ def test_too_few_training_runs_are_one_line_naming_the_setting(monkeypatch):
     )
     monkeypatch.setattr(dataset_module, "collect", lambda *a, **k: (three, "key", np.ones(6)))
     with pytest.raises(ConfigError, match=r"^training\.runs: 10 \(3 converged runs are too few"):
-        training_data(None, {}, TrainingPlan(runs=10), (0.15, 0.25), None, 1)
+        training_data(None, {}, TrainingDesign(runs=10), (0.15, 0.25), None, 1)
 
 
 def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
@@ -123,19 +123,19 @@ def test_second_collection_comes_from_the_cache_and_keys_follow_the_settings(
     assert again.key == data.key
     np.testing.assert_array_equal(again.train.label, data.train.label)
     paths = {v.id: None for v in rig.sim.reference_grid()}
-    dataset_key = dataset_module.dataset_key(rig, paths, training_plan(cfg))
+    dataset_key = dataset_module.dataset_key(rig, paths, training_design(cfg))
     assert dataset_key == data.key
     for change in ("training.seed=7", "training.runs=17", "training.convergence_ratio=0.2"):
         other = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", change]))
-        assert dataset_module.dataset_key(rig, paths, training_plan(other)) != dataset_key, change
+        assert dataset_module.dataset_key(rig, paths, training_design(other)) != dataset_key, change
     assert cfg.training.starts == "scene"  # then the spread about a view changes nothing
     same = validate(compose_config([*SMALL, "training.spread_translation=0.1"]))
-    assert dataset_module.dataset_key(rig, paths, training_plan(same)) == dataset_key
+    assert dataset_module.dataset_key(rig, paths, training_design(same)) == dataset_key
     near = validate(compose_config([*SMALL, "training.starts=views"]))
-    assert dataset_module.dataset_key(rig, paths, training_plan(near)) != dataset_key
+    assert dataset_module.dataset_key(rig, paths, training_design(near)) != dataset_key
     slower = validate(compose_config([*SMALL, f"cache_dir={cache_dir}", "controller.gain=0.2"]))
     with Rig.build(slower) as other_rig:
-        assert dataset_module.dataset_key(other_rig, paths, training_plan(cfg)) != dataset_key
+        assert dataset_module.dataset_key(other_rig, paths, training_design(cfg)) != dataset_key
 
 
 def test_mlp_beats_a_constant_predictor_on_held_out_runs(small, cache_dir):
@@ -321,7 +321,7 @@ def test_oracle_equals_the_iterations_of_running_the_transition(small, cache_dir
     transition = Training(cfg, rig, cache).transition()
     assert transition.thresholds is not None
     # the training runs' own starts, and the iterations their recorded transitions took
-    starts = draw_starts(rig, teach_paths(rig, grid, cache, 1), training_plan(cfg), cache, 1)
+    starts = draw_starts(rig, teach_paths(rig, grid, cache, 1), training_design(cfg), cache, 1)
     run = next(r for r in data.train.runs if r["status"] == "converged" and r["iterations"] > 1)
     start = next(s for s in starts if s["run"] == run["run"])
     rig.sim.set_pose(np.array(start["pose"]))
@@ -444,7 +444,7 @@ def test_replays_without_a_disturbance_repeat_the_run_exactly(small, cache_dir):
     cfg, rig, data = small
     cache = Cache(cache_dir)
     paths = teach_paths(rig, rig.sim.reference_grid(), cache)
-    starts = draw_starts(rig, paths, training_plan(cfg), cache, 1)
+    starts = draw_starts(rig, paths, training_design(cfg), cache, 1)
     every = Dataset.concat([data.train, data.validation, data.test])
     settings = CeilingSettings(probes=1, translation=0.0, rotation_deg=0.0, runs=2)
     transition = Training(cfg, rig, cache).transition()
@@ -457,7 +457,7 @@ def test_a_disturbance_moves_the_camera_at_its_step_and_not_before(small, cache_
     cfg, rig, data = small
     cache = Cache(cache_dir)
     paths = teach_paths(rig, rig.sim.reference_grid(), cache)
-    starts = draw_starts(rig, paths, training_plan(cfg), cache, 1)
+    starts = draw_starts(rig, paths, training_design(cfg), cache, 1)
     transition = Training(cfg, rig, cache).transition()
     run = next(r for r in data.train.runs if r["status"] == "converged" and r["iterations"] > 2)
     start = next(s for s in starts if s["run"] == run["run"])
