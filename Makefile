@@ -30,8 +30,12 @@ test: lint
 test-fast: lint
 	$(PY) -m pytest -q -m "not slow"
 
+# speed and scale, each printing its ratios measured within one run (tens of minutes)
 bench: setup
 	$(PY) benchmarks/loop_timing.py
+	$(PY) benchmarks/recording_overhead.py
+	$(PY) benchmarks/tracking.py
+	$(PY) benchmarks/view_graph_scaling.py
 	$(PY) benchmarks/sweep_parallel.py
 
 clean:
