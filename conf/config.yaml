@@ -65,8 +65,8 @@ criteria:
 # >= min_shared matches and an estimated success >= navigation.min_success.
 graph:
   min_shared: 5
-  index: flann       # flann: verify only the pairs the descriptor index votes for; all_pairs
-  neighbours: 32     # nearest descriptors asked of the index per descriptor
+  index: all_pairs   # or flann: match only the pairs a descriptor index votes for
+  neighbours: 32     # flann: nearest descriptors asked of the index per descriptor
 
 # The navigation's rules beyond the paper, for every strategy (framework/recovery.py).
 # The paper: navigation.recovery.enabled=false navigation.learn_costs=false

@@ -4,8 +4,10 @@ An edge joins two views sharing at least ``min_shared`` (five) features. Which p
 matched is ``graph.index``: ``all_pairs`` matches every pair (O(n^2) matchings); ``flann``
 matches only the pairs the descriptor index over all views votes for
 (:mod:`framework.view_index`), those with at least ``min_shared`` votes: a pair sharing
-``min_shared`` features has about twice as many votes, so the index leaves out the pairs
-that share (almost) nothing and keeps the edges. Each direction of an edge carries the
+``min_shared`` features has about twice as many votes, so the index leaves out pairs that
+share (almost) nothing and keeps the edges, as far as its limits allow (chance votes, crowding
+on dense grids: :mod:`framework.view_index`). A pair's two directions come from one distance
+matrix (:meth:`framework.matching.Matcher.match_both`). Each direction of an edge carries the
 estimated time to converge from one view to the other, from the matched set between them
 (eq. 1-9 through the configured estimator); a direction the estimator says does not converge
 (infinite expected cost, see :mod:`framework.estimator`) has no edge. Dijkstra (networkx)
@@ -35,7 +37,7 @@ from framework.view_index import votes
 
 FORMAT = 1
 #: how the pairs to match are chosen (``graph.index``)
-METHODS = ("flann", "all_pairs")
+METHODS = ("all_pairs", "flann")
 
 
 @dataclass
@@ -96,8 +98,8 @@ def overlaps(
     criteria: CriteriaSettings,
     min_shared: int,
     max_points: int,
-    method: str = "flann",
-    neighbours: int = 32,
+    method: str,
+    neighbours: int,
 ) -> Overlaps:
     """Match the candidate pairs of views (:func:`candidate_pairs`): each pair once for the
     count, both directions for the edges' f(I) and c(I)."""
@@ -135,8 +137,8 @@ def cached_overlaps(
     max_points: int,
     cache: Cache,
     views_key: Any,
-    method: str = "flann",
-    neighbours: int = 32,
+    method: str,
+    neighbours: int,
 ) -> Overlaps:
     """:func:`overlaps`, from the cache when the views and settings are the same (the
     method too: another method may miss an edge this one finds)."""

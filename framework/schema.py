@@ -77,11 +77,13 @@ class GraphConfig:
 
     #: an edge joins two views sharing at least this many features
     min_shared: int = 5
-    #: which pairs of views are matched: flann, those the descriptor index votes for
-    #: (framework/view_index.py); all_pairs, every pair (O(n^2) matchings)
-    index: str = "flann"
-    #: nearest descriptors each descriptor asks the index for (more: fewer edges missed on
-    #: dense grids of views, where one feature is seen by many views, but a slower index)
+    #: which pairs of views are matched: all_pairs, every pair (O(n^2) matchings); flann,
+    #: those the descriptor index votes for (framework/view_index.py), which on the globe
+    #: leaves out too few pairs to pay for itself (benchmarks/view_graph_scaling.py)
+    index: str = "all_pairs"
+    #: flann: nearest descriptors each descriptor asks the index for (more: fewer edges missed
+    #: on dense grids of views, where one feature is seen by many views, but fewer pairs left
+    #: out and a slower index)
     neighbours: int = 32
 
 
