@@ -45,6 +45,9 @@ def votes(features: Sequence[Features], norm: int, neighbours: int) -> np.ndarra
         return np.zeros((n, n), dtype=int)
     descriptors = np.concatenate([f.descriptors for f in features])
     k = min(neighbours + 1, len(owner))  # the descriptor itself is its own nearest
+    # FLANN's trees and hashes are random (OpenCV's global generator): seeded, the same views
+    # give the same votes in every process
+    cv2.setRNGSeed(0)
     if norm == cv2.NORM_L2:
         index = cv2.flann_Index(descriptors.astype(np.float32), KDTREE)
         checks = max(32, CHECKS_PER_NEIGHBOUR * k)

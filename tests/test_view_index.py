@@ -94,7 +94,7 @@ def test_the_indexed_graph_has_the_edges_of_all_pairs(small_globe):
     # 60 features a view, one neighbour per descriptor: the index leaves out most pairs (those
     # on opposite sides of the globe), yet no edge
     settings = (rig.matcher, rig.sim.intrinsics, cfg.criteria, cfg.graph.min_shared, 200)
-    every = overlaps(views, *settings, method="all_pairs")
+    every = overlaps(views, *settings, method="all_pairs", neighbours=1)
     indexed = overlaps(views, *settings, method="flann", neighbours=1)
     n = len(views)
     assert len(candidate_pairs(views, cv2.NORM_L2, "flann", 5, 1)) < n * (n - 1) // 2 // 2
