@@ -8,12 +8,12 @@ edge) with both methods, and prints per grid the views, the pairs matched, the d
 the seconds, and whether both methods found the same edges; then the growth exponent b of each
 method's seconds (seconds ~ views^b, least squares on log-log), all measured in one run of this
 script. On a grid of more than ``--full-max`` views all pairs are timed on ``--sample`` random
-pairs (each matched as the graph does: both directions where it is an edge) and extrapolated;
-the flann edges are then compared with those of the sampled pairs. This is the matching alone:
-a run's ``setup_s.graph`` (result.json) adds costing the edges with the estimator and Dijkstra,
-and is this only on a cold graph cache.
+pairs (each matched as the graph does, both directions where it is an edge, but without f and
+c) and extrapolated; the flann edges are then compared with those of the sampled pairs. This
+is the matching alone: a run's ``setup_s.graph`` (result.json) adds costing the edges with the
+estimator and Dijkstra, and is this only on a cold graph cache.
 
-    .venv/bin/python benchmarks/view_graph_scaling.py [--steps 30,15,10] [--full-max 300]
+    .venv/bin/python benchmarks/view_graph_scaling.py [--steps 30,15,10] [--full-max 1000]
         [--sample 3000] [--cache-dir runs/cache]
 
 Writes ``runs/benchmarks/view_graph_scaling.json``.
@@ -87,10 +87,11 @@ def measure(step: float, args) -> dict:
     found = {(int(a), int(b)) for a, b in indexed.edges}
     if n <= args.full_max:
         t = time.perf_counter()
-        every = overlaps(views, *settings, method="all_pairs")
+        every = overlaps(views, *settings, method="all_pairs", neighbours=g.neighbours)
         row["all_pairs_s"] = time.perf_counter() - t
         row["all_pairs_edges"] = len(every.edges)
         row["same_edges"] = bool(np.array_equal(indexed.edges, every.edges))
+        row["flann_missed_edges"] = len({(int(a), int(b)) for a, b in every.edges} - found)
     else:
         seconds, pairs, edge = sampled_all_pairs(views, rig, g.min_shared, args.sample)
         row["all_pairs_s"], row["all_pairs_sampled"] = seconds, len(pairs)
@@ -108,7 +109,7 @@ def exponent(views: list[int], seconds: list[float]) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", default="30,15,10", help="grid steps in degrees")
-    parser.add_argument("--full-max", type=int, default=300, help="all pairs in full up to")
+    parser.add_argument("--full-max", type=int, default=1000, help="all pairs in full up to")
     parser.add_argument("--sample", type=int, default=3000, help="pairs timed beyond that")
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
     args = parser.parse_args()
@@ -116,7 +117,8 @@ def main() -> int:
     print("views   pairs | flann: pairs  index s  total s  edges | all pairs: s  edges | ratio")
     for r in rows:
         if "same_edges" in r:
-            edges, note = f"{r['all_pairs_edges']:>6}", f"same edges: {r['same_edges']}"
+            edges = f"{r['all_pairs_edges']:>6}"
+            note = f"same edges: {r['same_edges']} (flann missed {r['flann_missed_edges']})"
         else:
             edges = "     -"
             note = (
