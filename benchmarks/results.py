@@ -262,7 +262,8 @@ def benchmark(name: str, stem: str) -> list[dict[str, str]]:
         print(f"{name}: exit {proc.returncode} after {time.time() - started:.0f} s")
         if proc.returncode != 0:
             raise SystemExit(f"error: benchmarks/{name}.py failed")
-    shutil.copyfile(out_dir / f"{stem}.png", PAGE.parent / f"{name}.png")
+    if (out_dir / f"{stem}.png").is_file():
+        shutil.copyfile(out_dir / f"{stem}.png", PAGE.parent / f"{name}.png")
     with open(table) as fh:
         return list(csv.DictReader(fh))
 
@@ -384,6 +385,84 @@ def robustness() -> list[str]:
     ]
 
 
+def speed() -> list[str]:
+    """How fast the loop runs and how the setup grows: benchmarks/tracking.py,
+    recording_overhead.py and view_graph_scaling.py (ratios measured within one script run)."""
+    tracking = benchmark("tracking", "tracking")
+    hz = {r["extractor"]: float(r["loop_hz"]) for r in tracking if r["loop_hz"]}
+    out = [
+        "## Speed: the loop, the recording, the view graph",
+        "",
+        "Pole to pole (`+experiment=sphere recording.enabled=false`), `loop_hz` = servo cycles",
+        "per second of the loop's wall clock, median of alternate runs. `extractor=sift_klt`",
+        "detects SIFT every 4th frame and follows the keypoints with Lucas-Kanade in between",
+        "(the estimator is trained on its own transitions, so its routes differ from SIFT's).",
+        "",
+        "| extractor | sphere_local | edge study | pole to pole | loop_hz |",
+        "| --- | --- | --- | --- | ---: |",
+    ]
+    for e in hz:
+        mine = {r["measurement"]: r for r in tracking if r["extractor"] == e}
+        cells = [
+            f"{mine[m]['converged']}/{mine[m]['tasks']} ({float(mine[m]['ci_low']):.2f}-"
+            f"{float(mine[m]['ci_high']):.2f})"
+            for m in ("sphere_local", "edge study")
+        ]
+        pole = mine["pole to pole"]
+        arrived = f"converged in {pole['iterations']}" if pole["converged"] == "1" else "failed"
+        out.append(f"| `{e}` | {' | '.join(cells)} | {arrived} | {hz[e]:.1f} |")
+    recording = benchmark("recording_overhead", "recording")
+    ratios = {r["recording"]: float(r["ratio_vs_off"]) for r in recording}
+    out += [
+        "",
+        f"`sift_klt` / `sift`: {hz['sift_klt'] / hz['sift']:.2f}x the loop rate. The Rerun",
+        f"recording costs {1 - ratios['background']:.1%} of the loop rate when it encodes and",
+        f"logs on its own thread (`recording.background=true`, the default), "
+        f"{1 - ratios['in the loop']:.1%} in the loop.",
+        "",
+        "![success and loop rate, SIFT against sift_klt](tracking.png)",
+        "",
+        "    .venv/bin/python benchmarks/tracking.py              # tracking.csv, tracking.png",
+        "    .venv/bin/python benchmarks/recording_overhead.py    # recording.csv",
+        "",
+    ]
+    return out
+
+
+def graph_scaling() -> list[str]:
+    """The view graph's matching at 62, 266 and 614 views: benchmarks/view_graph_scaling.py."""
+    rows = benchmark("view_graph_scaling", "view_graph_scaling")
+    out = [
+        "## Scale: the view graph on finer grids",
+        "",
+        "The view graph on finer globe grids (`simulator.lat_step_deg=15 lon_step_deg=15`, `10`):",
+        "every pair of views matched (`graph.index=all_pairs`) against only the pairs a FLANN",
+        "index over all views' descriptors votes for (`flann`, the default). Seconds of the",
+        "matching (f(I) and c(I) of every edge included); all pairs beyond 300 views timed on",
+        "3000 sampled pairs and extrapolated.",
+        "",
+        "| views | pairs | `flann`: pairs matched, s, edges | `all_pairs`: s, edges | same edges |",
+        "| ---: | ---: | --- | --- | --- |",
+    ]
+    for r in rows:
+        same = r["same_edges"] or f"{r['sampled_edges_missed']} of {r['sampled_edges']} missed"
+        out.append(
+            f"| {r['views']} | {r['all_pairs']} | {r['flann_pairs']}, "
+            f"{float(r['flann_s']):.1f}, {r['flann_edges']} | {float(r['all_pairs_s']):.1f}, "
+            f"{r['all_pairs_edges'] or '-'} | {same} |"
+        )
+    growth = rows[0]
+    return [
+        *out,
+        "",
+        f"Growth, seconds ~ views^b: `flann` b = {float(growth['growth_flann']):.2f}, all pairs "
+        f"b = {float(growth['growth_all_pairs']):.2f}.",
+        "",
+        "    .venv/bin/python benchmarks/view_graph_scaling.py    # view_graph_scaling.csv",
+        "",
+    ]
+
+
 def study() -> list[str]:
     """The estimation study (section III-B): Table II of each scene."""
     out = [
@@ -440,6 +519,8 @@ SECTIONS = {
     ),
     "scenes": scenes,
     "robustness": robustness,
+    "speed": speed,
+    "graph": graph_scaling,
     "study": study,
 }
 #: --reuse: read the runs already in runs/results/ instead of running them again
