@@ -437,19 +437,21 @@ def graph_scaling() -> list[str]:
         "",
         "The view graph on finer globe grids (`simulator.lat_step_deg=15 lon_step_deg=15`, `10`):",
         "every pair of views matched (`graph.index=all_pairs`) against only the pairs a FLANN",
-        "index over all views' descriptors votes for (`flann`, the default). Seconds of the",
-        "matching (f(I) and c(I) of every edge included); all pairs beyond 300 views timed on",
-        "3000 sampled pairs and extrapolated.",
+        "index over all views' descriptors votes for (`flann`). Seconds of the matching, f(I)",
+        "and c(I) of every edge included. On the globe 27-30% of all pairs are edges at every",
+        "density (the whole globe is in view from 2.75 radii), so any method that keeps every",
+        "edge matches O(n^2) pairs; the index leaves out 0-3% and costs more than it saves, so",
+        "`all_pairs` is the default.",
         "",
-        "| views | pairs | `flann`: pairs matched, s, edges | `all_pairs`: s, edges | same edges |",
+        "| views | pairs | `flann`: pairs matched, s, edges | `all_pairs`: s, edges | missed |",
         "| ---: | ---: | --- | --- | --- |",
     ]
     for r in rows:
-        same = r["same_edges"] or f"{r['sampled_edges_missed']} of {r['sampled_edges']} missed"
+        missed = r.get("flann_missed_edges") or r.get("sampled_edges_missed") or "0"
         out.append(
             f"| {r['views']} | {r['all_pairs']} | {r['flann_pairs']}, "
             f"{float(r['flann_s']):.1f}, {r['flann_edges']} | {float(r['all_pairs_s']):.1f}, "
-            f"{r['all_pairs_edges'] or '-'} | {same} |"
+            f"{r.get('all_pairs_edges') or '-'} | {missed} |"
         )
     growth = rows[0]
     return [

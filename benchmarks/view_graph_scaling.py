@@ -16,7 +16,7 @@ estimator and Dijkstra, and is this only on a cold graph cache.
     .venv/bin/python benchmarks/view_graph_scaling.py [--steps 30,15,10] [--full-max 1000]
         [--sample 3000] [--cache-dir runs/cache]
 
-Writes ``runs/benchmarks/view_graph_scaling.json``.
+Writes ``OUT/view_graph_scaling.csv`` (and ``.json``), OUT ``runs/results/view_graph_scaling``.
 """
 
 from __future__ import annotations
@@ -31,13 +31,15 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 
 ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "runs" / "results" / "view_graph_scaling"
 sys.path.insert(0, str(ROOT))
 
 from framework.app import CONF_DIR  # noqa: E402
-from framework.cache import Cache  # noqa: E402
+from framework.cache import Cache, atomic_write  # noqa: E402
 from framework.graph import candidate_pairs, overlaps  # noqa: E402
 from framework.rig import Rig  # noqa: E402
 from framework.schema import validate  # noqa: E402
+from framework.summary import csv_text  # noqa: E402
 from framework.teach_in import teach  # noqa: E402
 
 
@@ -112,6 +114,9 @@ def main() -> int:
     parser.add_argument("--full-max", type=int, default=1000, help="all pairs in full up to")
     parser.add_argument("--sample", type=int, default=3000, help="pairs timed beyond that")
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
+    parser.add_argument(
+        "--out", type=Path, default=ROOT / "runs" / "results" / "view_graph_scaling"
+    )
     args = parser.parse_args()
     rows = [measure(float(s), args) for s in args.steps.split(",")]
     print("views   pairs | flann: pairs  index s  total s  edges | all pairs: s  edges | ratio")
@@ -136,10 +141,16 @@ def main() -> int:
         f"\ngrowth exponent b (seconds ~ views^b): flann {growth['flann']:.2f}, "
         f"all pairs {growth['all_pairs']:.2f}"
     )
-    out = ROOT / "runs" / "benchmarks" / "view_graph_scaling.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"rows": rows, "growth_exponent": growth}, indent=1))
-    print(f"written: {out}")
+    for r in rows:
+        r.update(
+            growth_flann=round(growth["flann"], 3), growth_all_pairs=round(growth["all_pairs"], 3)
+        )
+    args.out.mkdir(parents=True, exist_ok=True)
+    columns = list(dict.fromkeys(k for r in rows for k in r))
+    table = args.out / "view_graph_scaling.csv"
+    atomic_write(table, lambda tmp: tmp.write_text(csv_text(rows, columns)))
+    (args.out / "view_graph_scaling.json").write_text(json.dumps({"rows": rows}, indent=1))
+    print(f"written: {table}")
     return 0
 
 
