@@ -12,6 +12,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from framework.app import CONF_DIR, execute
+from framework.registry import load_registry
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -54,3 +55,12 @@ def cli(cache_dir, tmp_path):
         )
 
     return _cli
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    """The plugins and the globe's camera at view lat+30_lon+015 (extractor tests)."""
+    registry = load_registry()
+    sim = registry.create("simulator", {"name": "globe"}, cache_dir=tmp_path_factory.mktemp("c"))
+    sim.set_pose(next(v.pose for v in sim.reference_grid() if v.id == "lat+30_lon+015"))
+    return registry, sim

@@ -8,16 +8,7 @@ import pytest
 
 from framework.geometry import apply_twist
 from framework.matching import Matcher, MatcherSettings
-from framework.registry import load_registry
 from framework.types import Frame
-
-
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory):
-    registry = load_registry()
-    sim = registry.create("simulator", {"name": "globe"}, cache_dir=tmp_path_factory.mktemp("c"))
-    sim.set_pose(next(v.pose for v in sim.reference_grid() if v.id == "lat+30_lon+015"))
-    return registry, sim
 
 
 @pytest.mark.parametrize("name", ["sift", "orb"])

@@ -16,14 +16,6 @@ from framework.teach_in import teach_view
 from plugins.extractors.sift_klt import local_similarity
 
 
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory):
-    registry = load_registry()
-    sim = registry.create("simulator", {"name": "globe"}, cache_dir=tmp_path_factory.mktemp("c"))
-    sim.set_pose(next(v.pose for v in sim.reference_grid() if v.id == "lat+30_lon+015"))
-    return registry, sim
-
-
 def _tracker(registry, **settings):
     return registry.create("extractor", {"name": "sift_klt", **settings})
 
