@@ -415,10 +415,10 @@ def speed() -> list[str]:
     ratios = {r["recording"]: float(r["ratio_vs_off"]) for r in recording}
     out += [
         "",
-        f"`sift_klt` / `sift`: {hz['sift_klt'] / hz['sift']:.2f}x the loop rate. The Rerun",
-        f"recording costs {1 - ratios['background']:.1%} of the loop rate when it encodes and",
-        f"logs on its own thread (`recording.background=true`, the default), "
-        f"{1 - ratios['in the loop']:.1%} in the loop.",
+        f"`sift_klt` runs the loop {hz['sift_klt'] / hz['sift']:.2f}x as fast as `sift`.",
+        f"The Rerun recording (every 2nd image) costs {1 - ratios['background']:.1%} of the",
+        "loop rate when it encodes and logs on its own thread (`recording.background=true`,",
+        f"the default) and {1 - ratios['in the loop']:.1%} in the loop.",
         "",
         "![success and loop rate, SIFT against sift_klt](tracking.png)",
         "",

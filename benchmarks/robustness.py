@@ -43,14 +43,17 @@ def perturbation(level: float) -> list[str]:
     ]
 
 
-def run(args: list[str], where: Path, sweep: bool) -> None:
+def run(args: list[str], where: Path, sweep: bool, one_thread: bool = True) -> None:
+    """``python -m framework run`` into ``where``; ``one_thread``: OpenCV on one thread per
+    process (jobs side by side), else as many as it likes (a timed run alone)."""
     key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    env = {**os.environ, "OPENCV_FOR_THREADS_NUM": "1"} if one_thread else None
     cmd = [sys.executable, "-m", "framework", "run", *(["-m"] if sweep else []), *args]
     where.parent.mkdir(parents=True, exist_ok=True)
     with open(where.with_suffix(".log"), "w") as log:
         code = subprocess.run(
             [*cmd, f"{key}={where}"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
-            env={**os.environ, "OPENCV_FOR_THREADS_NUM": "1"}, check=False,
+            env=env, check=False,
         ).returncode  # fmt: skip
     if code not in (0, 1) if sweep else code != 0:  # a sweep's 1: some jobs did not run
         raise SystemExit(f"error: {' '.join(args)} failed (exit {code}); see {where}.log")

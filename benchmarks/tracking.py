@@ -53,7 +53,7 @@ def loop_rates(out: Path, runs: int, extra: list[str]) -> dict[str, list[float]]
         for e in EXTRACTORS:
             where = out / "rate" / f"{e}-{k}"
             run(["+experiment=sphere", f"extractor={e}", "recording.enabled=false", *extra],
-                where, sweep=False)  # fmt: skip
+                where, sweep=False, one_thread=False)  # fmt: skip
             result = json.loads((where / "result.json").read_text())
             if result["status"] != "converged":
                 raise SystemExit(f"error: pole to pole with {e} did not converge: {where}")

@@ -133,7 +133,7 @@ shard:
 recording:
   enabled: true
   jpeg_quality: 80
-  image_every: 1
+  image_every: 2     # every 2nd camera image (and the last); scalars every cycle
   background: true   # encode and log on the recorder's own thread, off the loop's path
 
 hydra:

@@ -206,8 +206,8 @@ class RecordingConfig:
     enabled: bool = True
     #: JPEG quality of the logged camera images.
     jpeg_quality: int = 80
-    #: Log every n-th image (scalars are logged every step).
-    image_every: int = 1
+    #: Log every n-th camera image and the last (scalars are logged every step).
+    image_every: int = 2
     #: Encode and log on a thread of the recorder's own, off the servo loop's path (the
     #: loop hands each cycle over and goes on); false: in the loop, as it happens.
     background: bool = True
