@@ -391,7 +391,7 @@ def speed() -> list[str]:
     tracking = benchmark("tracking", "tracking")
     hz = {r["extractor"]: float(r["loop_hz"]) for r in tracking if r["loop_hz"]}
     out = [
-        "## Speed: the loop, the recording, the view graph",
+        "## Speed: the loop and the recording",
         "",
         "Pole to pole (`+experiment=sphere recording.enabled=false`), `loop_hz` = servo cycles",
         "per second of the loop's wall clock, median of alternate runs. `extractor=sift_klt`",
