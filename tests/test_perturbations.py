@@ -77,7 +77,11 @@ def test_the_loop_uses_the_last_frame_again_when_one_is_dropped():
             self.k += 1
             return None if self.k % 2 == 0 else frame
 
-    loop = Loop(Sim(), None, None, None, perturbation=DropEvenFrames())
+    class Detector:
+        def restart(self):  # a detector keeps no sequence
+            pass
+
+    loop = Loop(Sim(), Detector(), None, None, perturbation=DropEvenFrames())
     loop.begin(0)
     seen = [int(loop.camera().image[0, 0, 0]) for _ in range(5)]
     assert seen == [1, 1, 3, 3, 5]
