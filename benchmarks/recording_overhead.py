@@ -1,8 +1,8 @@
 """What the Rerun recording costs the servo loop: pole to pole with recording off and on.
 
 Runs ``+experiment=sphere`` (warm cache) in turn without recording, with it on the recorder's
-own thread (``recording.background=true``, the default) and with it in the loop
-(``background=false``), ``--runs`` times each, and prints each run's ``loop_hz`` (servo cycles
+own thread (``recording.background=true``) and with it in the loop (``background=false``,
+the default), ``--runs`` times each, and prints each run's ``loop_hz`` (servo cycles
 per second of the loop, result.json) and the ratios of the medians to "off": measured in one
 run of this script, so a noisy machine affects all sides alike.
 
@@ -47,7 +47,7 @@ def loop_hz(mode: str, cache_dir: str, out: Path) -> float:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=2, help="runs with and without recording")
+    parser.add_argument("--runs", type=int, default=5, help="runs of each mode")
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
     parser.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "recording")
     args = parser.parse_args()

@@ -416,9 +416,10 @@ def speed() -> list[str]:
     out += [
         "",
         f"`sift_klt` runs the loop {hz['sift_klt'] / hz['sift']:.2f}x as fast as `sift`.",
-        f"The Rerun recording (every 2nd image) costs {1 - ratios['background']:.1%} of the",
-        "loop rate when it encodes and logs on its own thread (`recording.background=true`,",
-        f"the default) and {1 - ratios['in the loop']:.1%} in the loop.",
+        "The Rerun recording (every 2nd image; poses and scalars sent column-wise) costs",
+        f"{1 - ratios['in the loop']:.1%} of the loop rate in the loop (the default) and",
+        f"{1 - ratios['background']:.1%} on the recorder's own thread (`recording.background`):",
+        "on two cores the loop keeps both busy, and the thread only adds contention.",
         "",
         "![success and loop rate, SIFT against sift_klt](tracking.png)",
         "",

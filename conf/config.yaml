@@ -134,7 +134,7 @@ recording:
   enabled: true
   jpeg_quality: 80
   image_every: 2     # every 2nd camera image (and the last); scalars every cycle
-  background: true   # encode and log on the recorder's own thread, off the loop's path
+  background: false  # true: encode and log on the recorder's own thread (spare cores)
 
 hydra:
   # After every multirun: summary.csv, summary.md and the figures in the sweep directory

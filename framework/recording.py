@@ -24,14 +24,14 @@ Entity path                             Archetype                       When
 ``world/views/<id>``                    Transform3D (T_wc) + Pinhole    static, every view
 ``world/views/<goal>/image``            EncodedImage (JPEG)             static, goal view only
 ``world/goal``                          Transform3D + TransformAxes3D   static
-``world/camera``                        Pinhole (static), Transform3D   every step
+``world/camera``                        Pinhole (static), Transform3D   every step (*)
 ``world/camera/image``                  EncodedImage (JPEG)             every ``image_every``
                                                                         steps (and the last)
 ``world/camera/image/keypoints``        Points2D, pixels                with the image
 ``world/camera/image/matches``          Points2D, pixels                with the image
 ``world/camera/image/flow``             Arrows2D, each match to its     with the image
                                         reference position, pixels
-``world/trajectory``                    LineStrips3D, path so far       every step
+``world/trajectory``                    LineStrips3D, path so far       every step (*)
 ``errors/<name>``                       Scalars, ``moments.NAMES``      every step (*)
 ``matches/count``                       Scalars                         every step
 ``task_error/translation_m``            Scalars                         every step
@@ -50,9 +50,10 @@ Entity path                             Archetype                       When
 ``result``                              TextDocument (JSON)             static, at run end
 ======================================  ==============================  =======================
 
-(*) All ``Scalars`` entities are buffered and sent column-wise every :data:`SCALAR_BATCH` steps
-and at the end, which keeps the per-step cost near 1 ms; the Pinhole of ``world/camera`` and the
-colours and radii of the 2D overlays and the trajectory are static, only positions go per step.
+(*) All ``Scalars`` entities, the camera's transform and the trajectory are buffered and sent
+column-wise every :data:`SCALAR_BATCH` steps and at the end, which keeps the per-step cost
+below 1 ms; the Pinhole of ``world/camera`` and the colours and radii of the 2D overlays and
+the trajectory are static, only positions go per step.
 
 View ids are escaped with :func:`rerun.escape_entity_path_part` (``lat+30_lon+015`` becomes
 ``world/views/lat\\+30_lon\\+015``).
@@ -282,6 +283,7 @@ class RerunRecorder:
         self._intrinsics: Intrinsics | None = None
         self._view_index: dict[str, int] = {}
         self._trajectory: list[np.ndarray] = []
+        self._poses: list[tuple[int, np.ndarray]] = []  # not yet sent (:meth:`_send_path`)
         self._steps = 0
         self._last_view: str | None = None
         self._last_phase = ""
@@ -395,11 +397,8 @@ class RerunRecorder:
         rec.set_time(TIMELINE, sequence=int(step.iteration))
 
         pose = np.asarray(step.pose, dtype=float)
-        rec.log("world/camera", transform(pose))
+        self._poses.append((int(step.iteration), pose))  # sent column-wise, with the scalars
         log_moving_parts(rec, scene_state)
-        self._trajectory.append(pose[:3, 3].astype(np.float32))
-        if len(self._trajectory) >= 2:
-            rec.log("world/trajectory", rr.LineStrips3D([np.asarray(self._trajectory)]))
 
         if self._steps % self._every == 0:
             self._log_image(rec, K, step)
@@ -537,8 +536,30 @@ class RerunRecorder:
         its.append(iteration)
         values.append(float(value))
 
+    def _send_path(self, rec: rr.RecordingStream) -> None:
+        """Send the buffered camera poses column-wise: the camera's transform and the
+        trajectory so far, one row per step (two calls, not two per step)."""
+        if not self._poses:
+            return
+        its = [it for it, _ in self._poses]
+        poses = np.array([pose for _, pose in self._poses])
+        index = [rr.TimeColumn(TIMELINE, sequence=its)]
+        rec.send_columns(
+            "world/camera",
+            indexes=index,
+            columns=rr.Transform3D.columns(translation=poses[:, :3, 3], mat3x3=poses[:, :3, :3]),
+        )
+        before = len(self._trajectory)
+        self._trajectory.extend(poses[:, :3, 3].astype(np.float32))
+        strips = [np.asarray(self._trajectory[: before + k + 1]) for k in range(len(its))]
+        rec.send_columns(
+            "world/trajectory", indexes=index, columns=rr.LineStrips3D.columns(strips=strips)
+        )
+        self._poses = []
+
     def _send_scalars(self, rec: rr.RecordingStream) -> None:
         """Send the buffered scalars column-wise (one call per entity, not one per value)."""
+        self._send_path(rec)
         for entity, (its, values) in self._scalars.items():
             if its:
                 rec.send_columns(

@@ -208,9 +208,10 @@ class RecordingConfig:
     jpeg_quality: int = 80
     #: Log every n-th camera image and the last (scalars are logged every step).
     image_every: int = 2
-    #: Encode and log on a thread of the recorder's own, off the servo loop's path (the
-    #: loop hands each cycle over and goes on); false: in the loop, as it happens.
-    background: bool = True
+    #: Encode and log on a thread of the recorder's own (the loop hands each cycle over and
+    #: goes on): for machines with a core to spare; on two cores the loop keeps both busy
+    #: and the thread's contention costs more than it saves (benchmarks/recording_overhead.py)
+    background: bool = False
 
 
 @dataclass
