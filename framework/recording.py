@@ -384,9 +384,11 @@ class RerunRecorder:
     def on_step(self, run: RunInfo, step: StepRecord) -> None:
         if self._stream is None:
             return
-        # what the loop changes after this call is taken now: the scene's moving parts, the
-        # strategy's diagnostics (one dict it refills), the timings
-        step = replace(step, timings_ms=dict(step.timings_ms), diagnostics=dict(step.diagnostics))
+        if self._worker is not None:  # logged later: take now what the loop changes after
+            # this call (the strategy's diagnostics are one dict it refills; the timings)
+            step = replace(
+                step, timings_ms=dict(step.timings_ms), diagnostics=dict(step.diagnostics)
+            )
         self._submit(self._log_step, run, step, run.simulator.scene_state())
 
     def _log_step(self, run: RunInfo, step: StepRecord, scene_state: dict) -> None:

@@ -82,16 +82,20 @@ class OpenCVExtractor(Extractor):
         return Features(kp[:, :2], angles, kp[:, 3], descriptors)
 
 
-def create_sift(cfg: SiftConfig, **_: object) -> OpenCVExtractor:
-    """SIFT (Lowe 2004): scale and orientation invariant keypoints, float descriptors."""
-    sift = cv2.SIFT_create(
+def sift_detector(cfg: SiftConfig) -> cv2.SIFT:
+    """OpenCV's SIFT with the settings of ``cfg``."""
+    return cv2.SIFT_create(
         nfeatures=cfg.n_features,
         nOctaveLayers=cfg.n_octave_layers,
         contrastThreshold=cfg.contrast_threshold,
         edgeThreshold=cfg.edge_threshold,
         sigma=cfg.sigma,
     )
-    return OpenCVExtractor(sift, cv2.NORM_L2, cfg.mask_margin_px)
+
+
+def create_sift(cfg: SiftConfig, **_: object) -> OpenCVExtractor:
+    """SIFT (Lowe 2004): scale and orientation invariant keypoints, float descriptors."""
+    return OpenCVExtractor(sift_detector(cfg), cv2.NORM_L2, cfg.mask_margin_px)
 
 
 def create_orb(cfg: OrbConfig, **_: object) -> OpenCVExtractor:

@@ -24,7 +24,7 @@ with OpenCV's pyramidal Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``) for a few fr
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -33,7 +33,7 @@ from scipy.spatial import cKDTree
 from framework import hookimpl
 from framework.errors import check_range
 from framework.types import Features, Frame, Tracks
-from plugins.extractors.opencv_features import OpenCVExtractor, SiftConfig, create_sift
+from plugins.extractors.opencv_features import OpenCVExtractor, SiftConfig, sift_detector
 
 #: detection numbers, unique in the process (a matcher's kept matches are keyed by them)
 _GENERATIONS = itertools.count(1)
@@ -91,8 +91,7 @@ class SiftKltExtractor(OpenCVExtractor):
     """SIFT detections followed by Lucas-Kanade between them (module docstring)."""
 
     def __init__(self, cfg: SiftKltConfig):
-        sift = create_sift(cfg)
-        super().__init__(sift._detector, sift.norm, cfg.mask_margin_px)
+        super().__init__(sift_detector(cfg), cv2.NORM_L2, cfg.mask_margin_px)
         self._cfg = cfg
         self._lk = {
             "winSize": (cfg.window_px, cfg.window_px),
@@ -114,13 +113,8 @@ class SiftKltExtractor(OpenCVExtractor):
             followed = self._track(grey, frame.mask)
         if followed is None:
             detected = self.detect(frame)
-            ids = np.arange(len(detected))
-            followed = Features(
-                detected.positions,
-                detected.angles,
-                detected.scales,
-                detected.descriptors,
-                Tracks(next(_GENERATIONS), ids),
+            followed = replace(
+                detected, tracks=Tracks(next(_GENERATIONS), np.arange(len(detected)))
             )
             self._detected, self._since = len(detected), 0
         else:
