@@ -10,6 +10,7 @@ measured in image widths and heights from the principal point, so every criterio
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -55,9 +56,20 @@ def entropy(values: np.ndarray, low: float, high: float, bins: int = 10) -> floa
     n = len(values)
     if n == 0:
         return 0.0
-    counts, _ = np.histogram(np.clip(values, low, high), bins=bins, range=(low, high))
+    # np.histogram's bins (edges from linspace, the last closed), without its generality:
+    # this runs for every edge of the view graph
+    edges = _edges(float(low), float(high), int(bins))
+    column = np.searchsorted(edges, np.clip(values, low, high), side="right") - 1
+    counts = np.bincount(np.minimum(column, bins - 1), minlength=bins)
     h = counts[counts > 0] / n
     return float(-(h * np.log(h)).sum() / np.log(bins))
+
+
+@lru_cache(maxsize=64)
+def _edges(low: float, high: float, bins: int) -> np.ndarray:
+    edges = np.linspace(low, high, bins + 1)
+    edges.setflags(write=False)
+    return edges
 
 
 def centroid_offset(values: np.ndarray) -> float:

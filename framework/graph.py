@@ -6,8 +6,11 @@ matches only the pairs the descriptor index over all views votes for
 (:mod:`framework.view_index`), those with at least ``min_shared`` votes: a pair sharing
 ``min_shared`` features has about twice as many votes, so the index leaves out pairs that
 share (almost) nothing and keeps the edges, as far as its limits allow (chance votes, crowding
-on dense grids: :mod:`framework.view_index`). A pair's two directions come from one distance
-matrix (:meth:`framework.matching.Matcher.match_both`). Each direction of an edge carries the
+on dense grids: :mod:`framework.view_index`). Each view is matched against all its candidate
+views at once, both directions of a pair from one distance matrix
+(:meth:`framework.matching.Matcher.match_many`: the results of
+:meth:`~framework.matching.Matcher.match_both`, pair by pair), the rows of views spread over
+the run's worker processes when there are many pairs. Each direction of an edge carries the
 estimated time to converge from one view to the other, from the matched set between them
 (eq. 1-9 through the configured estimator); a direction the estimator says does not converge
 (infinite expected cost, see :mod:`framework.estimator`) has no edge. Dijkstra (networkx)
@@ -19,7 +22,8 @@ the estimator at hand.
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +34,7 @@ import numpy as np
 from framework.cache import Cache, digest
 from framework.criteria import CriteriaSettings, control_criteria
 from framework.estimator import Estimate, Estimator, Start
-from framework.matching import Matcher
+from framework.matching import FeatureBank, Matcher
 from framework.moments import feature_error
 from framework.types import Intrinsics, ReferenceView
 from framework.view_index import votes
@@ -91,6 +95,13 @@ def candidate_pairs(
     return list(zip(i.tolist(), j.tolist(), strict=True))
 
 
+#: run ``fn(rig, item)`` for every item (in worker processes): :func:`framework.workers.
+#: parallel_map` with the run's config
+Spread = Callable[[Callable[[Any, Any], Any], Sequence[Any]], list[Any]]
+#: below this many pairs the matching stays in this process (a few seconds)
+SPREAD_PAIRS = 20000
+
+
 def overlaps(
     views: Mapping[str, ReferenceView],
     matcher: Matcher,
@@ -100,32 +111,98 @@ def overlaps(
     max_points: int,
     method: str,
     neighbours: int,
+    spread: Spread | None = None,
 ) -> Overlaps:
     """Match the candidate pairs of views (:func:`candidate_pairs`): each pair once for the
-    count, both directions for the edges' f(I) and c(I)."""
+    count, both directions for the edges' f(I) and c(I); each view against all its candidates
+    at once (:meth:`framework.matching.Matcher.match_many`), over worker processes
+    (``spread``) when there are many pairs."""
     ids = list(views)
     n = len(ids)
-    shared = np.zeros((n, n), dtype=int)
-    sets: dict[tuple[int, int], Any] = {}
+    targets: dict[int, list[int]] = {}
     for i, j in candidate_pairs(views, matcher.norm, method, min_shared, neighbours):
-        m, back = matcher.match_both(views[ids[j]].features, views[ids[i]].features, min_shared)
-        shared[i, j] = shared[j, i] = len(m)
-        if back is not None:
-            sets[i, j], sets[j, i] = m, back
-    edges, fs, cs = [], [], []
-    for (i, j), m in sorted(sets.items()):
-        if len(m) < 3 or not np.all(np.isfinite(views[ids[j]].interaction)):
-            continue
-        edges.append((i, j))
-        fs.append(feature_error(m, max_points))
-        cs.append(control_criteria(m, intrinsics, criteria))
+        targets.setdefault(i, []).append(j)
+    rows = sorted(targets.items())
+    bank = FeatureBank.of([views[v].features for v in ids])
+    settings = (criteria, min_shared, max_points)
+    if spread is None or sum(len(t) for _, t in rows) < SPREAD_PAIRS:
+        found = _match_rows(matcher, intrinsics, bank, rows, *settings)
+    else:
+        with tempfile.TemporaryDirectory(prefix="view-bank-") as folder:
+            bank.save(Path(folder))
+            jobs = [(folder, part, *settings) for part in _balanced(rows, 64)]
+            found = [row for part in spread(_match_rows_job, jobs) for row in part]
+    shared = np.zeros((n, n), dtype=int)
+    directed: list[tuple[int, int, np.ndarray, np.ndarray]] = []
+    for i, js, counts, edges in found:
+        shared[i, js] = shared[js, i] = counts
+        directed += edges
+    directed = sorted(
+        (e for e in directed if np.all(np.isfinite(views[ids[e[1]]].interaction))),
+        key=lambda e: (e[0], e[1]),
+    )
     return Overlaps(
         ids,
         shared,
-        np.array(edges, dtype=int).reshape(-1, 2),
-        np.array(fs).reshape(-1, 6),
-        np.array(cs).reshape(-1, 7),
+        np.array([(i, j) for i, j, _, _ in directed], dtype=int).reshape(-1, 2),
+        np.array([f for _, _, f, _ in directed]).reshape(-1, 6),
+        np.array([c for _, _, _, c in directed]).reshape(-1, 7),
     )
+
+
+def _balanced(rows: list, parts: int) -> list[list]:
+    """``rows`` (i, targets) in up to ``parts`` lists of about as many targets each."""
+    parts = max(1, min(parts, len(rows)))
+    load, out = [0] * parts, [[] for _ in range(parts)]
+    for row in sorted(rows, key=lambda r: -len(r[1])):
+        k = int(np.argmin(load))
+        out[k].append(row)
+        load[k] += len(row[1])
+    return [p for p in out if p]
+
+
+def _match_rows(
+    matcher: Matcher,
+    intrinsics: Intrinsics,
+    bank: FeatureBank,
+    rows: Sequence[tuple[int, list[int]]],
+    criteria: CriteriaSettings,
+    min_shared: int,
+    max_points: int,
+) -> list[tuple[int, list[int], list[int], list]]:
+    """For each row (view i, its candidate views): the shared counts, and the directed edges
+    i -> j and j -> i (with at least three matches) with their f(I) and c(I)."""
+    out = []
+    for i, js in rows:
+        counts, edges = [], []
+        for j, (count, forward, back) in zip(
+            js, matcher.match_many(bank.features(i), bank, js, min_shared), strict=True
+        ):
+            counts.append(count)
+            for a, b, m in ((i, j, forward), (j, i, back)):
+                if m is not None and len(m) >= 3:
+                    edges.append(
+                        (
+                            a,
+                            b,
+                            feature_error(m, max_points),
+                            control_criteria(m, intrinsics, criteria),
+                        )
+                    )
+        out.append((i, list(js), counts, edges))
+    return out
+
+
+_BANK: dict[str, FeatureBank] = {}
+
+
+def _match_rows_job(rig: Any, job: tuple) -> list:
+    """In a worker: :func:`_match_rows` on the bank the parent saved (mapped, not copied)."""
+    folder, rows, *settings = job
+    if folder not in _BANK:
+        _BANK.clear()
+        _BANK[folder] = FeatureBank.load(Path(folder))
+    return _match_rows(rig.matcher, rig.sim.intrinsics, _BANK[folder], rows, *settings)
 
 
 def cached_overlaps(
@@ -139,6 +216,7 @@ def cached_overlaps(
     views_key: Any,
     method: str,
     neighbours: int,
+    spread: Spread | None = None,
 ) -> Overlaps:
     """:func:`overlaps`, from the cache when the views and settings are the same (the
     method too: another method may miss an edge this one finds)."""
@@ -147,7 +225,7 @@ def cached_overlaps(
 
     def build(tmp: Path) -> None:
         overlaps(
-            views, matcher, intrinsics, criteria, min_shared, max_points, method, neighbours
+            views, matcher, intrinsics, criteria, min_shared, max_points, method, neighbours, spread
         ).save(tmp)
 
     return cache.get_or_build("graphs", key, ".npz", build, Overlaps.load)

@@ -9,7 +9,9 @@ detection and reference view, the geometric ones on every frame.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -78,6 +80,218 @@ def l2_distances(current: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(squared, 0.0), dtype=np.float32)
 
 
+def products(a: np.ndarray, b: np.ndarray, small_integers: bool = False) -> np.ndarray:
+    """``a @ b.T`` in float32. With ``small_integers`` (every entry an integer of at most 255
+    in magnitude, every row's absolute sum of products below 2^24) on bfloat16 inputs with
+    float32 sums (torch's oneDNN; AMX or AVX-512 where the CPU has them): exact, since such
+    integers are bfloat16 numbers, and about three times faster than float32 on the view
+    graph's products; else OpenCV's float32 product. oneDNN builds a kernel per shape: keep
+    the shapes few."""
+    if not small_integers:
+        return cv2.gemm(a, b, 1.0, None, 0.0, flags=cv2.GEMM_2_T)
+    import torch
+
+    backend = torch.backends.mkldnn.matmul
+    saved = backend.fp32_precision
+    backend.fp32_precision = "bf16"
+    try:
+        return (torch.from_numpy(a) @ torch.from_numpy(b).T).numpy()
+    finally:
+        backend.fp32_precision = saved
+
+
+def _digits(values: np.ndarray) -> np.ndarray:
+    """Integers below 2^24 as three base-256 digits (..., 3), most significant first."""
+    v = np.asarray(values).astype(np.int64)
+    return np.stack((v >> 16, (v >> 8) & 255, v & 255), axis=-1).astype(np.float32)
+
+
+#: the digits' place values
+_PLACES = np.array([65536.0, 256.0, 1.0], np.float32)
+
+
+@dataclass
+class FeatureBank:
+    """The keypoints of many views in arrays padded to the longest (``n, width, ...``), for
+    matching one view against many with one matrix product (:meth:`Matcher.match_many`)."""
+
+    counts: np.ndarray  # (n,)
+    positions: np.ndarray  # (n, width, 2)
+    angles: np.ndarray  # (n, width)
+    scales: np.ndarray  # (n, width)
+    descriptors: np.ndarray  # (n, width, d), 0 at padding
+    #: (n, width, d + 6) float32, the product's right-hand factor (:func:`_block_distances`):
+    #: [-2 b, place values, the digits of |b|^2] for each descriptor b
+    right: np.ndarray
+    #: (n, width) float32: the descriptors' squared norms, 1e30 at padding
+    squared: np.ndarray
+    #: (n,) each view's :attr:`framework.types.Features.small_integer_descriptors`
+    small: np.ndarray
+
+    FIELDS = ("counts", "positions", "angles", "scales", "descriptors", "right", "squared", "small")
+
+    @classmethod
+    def of(cls, features: Sequence[Features]) -> FeatureBank:
+        n, width = len(features), max([len(f) for f in features] + [1])
+        size = features[0].descriptors.shape[1] if features else 0
+        dtype = features[0].descriptors.dtype if features else np.float32
+        bank = cls(
+            np.array([len(f) for f in features], int),
+            np.zeros((n, width, 2)),
+            np.zeros((n, width)),
+            np.ones((n, width)),
+            np.zeros((n, width, size), dtype),
+            np.zeros((n, width, size + 6), np.float32),
+            np.full((n, width), _PADDING, np.float32),
+            np.array([f.small_integer_descriptors for f in features], bool),
+        )
+        bank.right[:, :, size : size + 3] = _PLACES
+        bank.right[:, :, size + 3] = 2.0**30  # padding: 2^46 from the digits, far from all
+        for k, f in enumerate(features):
+            m = len(f)
+            bank.positions[k, :m], bank.angles[k, :m], bank.scales[k, :m] = (
+                f.positions,
+                f.angles,
+                f.scales,
+            )
+            bank.descriptors[k, :m] = f.descriptors
+            d = f.descriptors.astype(np.float32)
+            bank.squared[k, :m] = (d * d).sum(axis=1)
+            bank.right[k, :m, :size] = -2.0 * d
+            bank.right[k, :m, size + 3 :] = _digits(bank.squared[k, :m]) if bank.small[k] else 0.0
+        return bank
+
+    def __len__(self) -> int:
+        return len(self.counts)
+
+    def features(self, k: int) -> Features:
+        m = int(self.counts[k])
+        return Features(
+            np.array(self.positions[k, :m]),
+            np.array(self.angles[k, :m]),
+            np.array(self.scales[k, :m]),
+            np.array(self.descriptors[k, :m]),
+        )
+
+    def save(self, folder: Path) -> None:
+        """One ``.npy`` per array, so that worker processes can map them instead of copying."""
+        for name in self.FIELDS:
+            np.save(folder / f"{name}.npy", getattr(self, name))
+
+    @classmethod
+    def load(cls, folder: Path) -> FeatureBank:
+        """Mapped copy-on-write: the product reads them as writable arrays, none is written."""
+        return cls(*(np.load(folder / f"{name}.npy", mmap_mode="c") for name in cls.FIELDS))
+
+
+def _left(current: Features) -> np.ndarray:
+    """The product's left-hand factor for the current descriptors a: [a, the digits of
+    |a|^2, place values] (rows padded to a multiple of 64, so that the product's shapes are few),
+    whose product with the bank's right-hand factor is the squared distances
+    -2 a.b + |a|^2 + |b|^2, exactly for small integers (:func:`products`)."""
+    a = np.asarray(current.descriptors, np.float32)
+    left = np.zeros((-(-len(a) // 64) * 64, a.shape[1] + 6), np.float32)
+    left[: len(a), : a.shape[1]] = a
+    if current.small_integer_descriptors:
+        left[: len(a), a.shape[1] : a.shape[1] + 3] = _digits((a * a).sum(axis=1))
+    left[:, a.shape[1] + 3 :] = _PLACES
+    return left
+
+
+def _block_distances(
+    current: Features, left: np.ndarray, bank: FeatureBank, rows: slice | np.ndarray, block: int
+) -> np.ndarray:
+    """Squared Euclidean distances ``(n_current, k, width)`` of the current descriptors to
+    those of the bank's views ``rows`` (huge at padding): for small integers (SIFT's) one
+    exact product (:func:`_left`), else a float32 product and the norms, as
+    :func:`l2_distances`."""
+    n = len(current)
+    right = np.asarray(bank.right[rows])
+    k, width, size = right.shape
+    if current.small_integer_descriptors and np.all(bank.small[rows]):
+        if k < block:  # a short block as a whole one: one shape, one kernel
+            right = np.concatenate((right, np.zeros((block - k, width, size), np.float32)))
+        squared = products(left, right.reshape(-1, size), True)[:n, : k * width]
+    else:
+        squared = products(left[:n, : size - 6], right[..., : size - 6].reshape(-1, size - 6))
+        a = left[:n, : size - 6]
+        squared += (a * a).sum(axis=1)[:, None] + np.asarray(bank.squared[rows]).reshape(1, -1)
+        np.maximum(squared, 0.0, out=squared)  # rounding, never below 0
+    return squared.reshape(n, k, width)
+
+
+#: pairs with at most this many descriptor matches are voted on together (:meth:`Matcher.
+#: match_many`); views that share nothing have fewer chance matches
+_VOTE_WIDTH = 40
+#: the squared norm given to padding: no distance comes near it (finite, so that no
+#: arithmetic on it makes a NaN)
+_PADDING = np.float32(1e30)
+
+
+@dataclass
+class _RowNeighbours:
+    nearest: np.ndarray  # (n, k) the nearest reference keypoint of each current keypoint
+    first: np.ndarray  # (n, k) its squared distance
+    second: np.ndarray  # (n, k) the second nearest's
+
+
+def _row_neighbours(squared: np.ndarray) -> _RowNeighbours:
+    """Each current keypoint's nearest and second nearest in each reference (ties to the
+    lower index, as :meth:`Neighbours.of`); ``squared`` is left as it was."""
+    nearest = squared.argmin(axis=2)
+    at = nearest[:, :, None]
+    first = np.take_along_axis(squared, at, 2)[:, :, 0]
+    np.put_along_axis(squared, at, np.inf, 2)
+    second = squared.min(axis=2)
+    np.put_along_axis(squared, at, first[:, :, None], 2)
+    return _RowNeighbours(nearest, first, second)
+
+
+def _column_neighbours(
+    squared: np.ndarray, q: int, near: _RowNeighbours, reference: Features
+) -> Neighbours:
+    """The neighbour table of the other direction of pair ``q`` (the reference's keypoints
+    against the current ones): :meth:`Neighbours.of` on the transposed distances, whose
+    ``back`` is the rows' nearest already found."""
+    columns = np.ascontiguousarray(squared[:, q, : len(reference)].T)
+    rows = np.arange(columns.shape[0])
+    nearest = columns.argmin(axis=1)
+    first = columns[rows, nearest]
+    columns[rows, nearest] = np.inf
+    return Neighbours(nearest, np.sqrt(first), np.sqrt(columns.min(axis=1)), near.nearest[:, q])
+
+
+def _mutual(
+    squared: np.ndarray, nearest: np.ndarray, first: np.ndarray, among: np.ndarray
+) -> np.ndarray:
+    """(n, k): whether each current keypoint ``among`` those asked is its nearest reference
+    keypoint's nearest (the lowest index among equally near ones, as an argmin): by value,
+    and by index where that minimum is shared."""
+    column_min = squared.min(axis=0)  # (k, width)
+    q = np.arange(squared.shape[1])[None, :]
+    mutual = among & (first == column_min[q, nearest])
+    rows, pairs = np.nonzero(mutual)
+    columns = nearest[rows, pairs]
+    tied = (squared[:, pairs, columns] == first[rows, pairs][None, :]).sum(axis=0) > 1
+    for r, p, c in zip(rows[tied], pairs[tied], columns[tied], strict=True):
+        mutual[r, p] = int(squared[:, p, c].argmin()) == r
+    return mutual
+
+
+def _group_sizes(
+    d_angle: np.ndarray, log_scale: np.ndarray, valid: np.ndarray, tol_rad: float, tol_log: float
+) -> np.ndarray:
+    """:func:`consistent`'s group size for each row of padded (pairs, width) matches."""
+    da = (d_angle[:, :, None] - d_angle[:, None, :] + np.pi) % (2 * np.pi) - np.pi
+    agree = (
+        valid[:, :, None]
+        & valid[:, None, :]
+        & (np.abs(da) <= tol_rad)
+        & (np.abs(log_scale[:, :, None] - log_scale[:, None, :]) <= tol_log)
+    )
+    return agree.sum(axis=2).max(axis=1, initial=0)
+
+
 class Matcher:
     """Matches current features against a reference view's features."""
 
@@ -131,6 +345,90 @@ class Matcher:
         if len(forward) < min_matches:
             return forward, None
         return forward, self._select(b, a, Neighbours.of(distances.T))
+
+    def match_many(
+        self,
+        current: Features,
+        bank: FeatureBank,
+        targets: Sequence[int],
+        min_matches: int,
+        block: int = 16,
+    ) -> list[tuple[int, MatchedSet | None, MatchedSet | None]]:
+        """For each of the bank's views ``targets``: how many matches :meth:`match_both`
+        ``(view, current, min_matches)`` makes, and, when at least ``min_matches``, its two
+        matched sets (else None, None). The same results (tested) from one matrix product per
+        ``block`` views for float descriptors, with the descriptor stages and the orientation
+        and scale vote of all of them at once: the view graph matches hundreds of thousands of
+        pairs, most of which share only chance matches. Binary descriptors, and matching
+        without the mutual check, go pair by pair."""
+        targets = np.asarray(targets, int)
+        if self.norm != cv2.NORM_L2 or len(current) < 2 or not self._settings.mutual:
+            out = []
+            for k in targets:
+                forward, back = self.match_both(bank.features(int(k)), current, min_matches)
+                out.append((len(forward), forward if back is not None else None, back))
+            return out
+        out, left = [], _left(current)
+        for s in range(0, len(targets), block):
+            chunk = targets[s : s + block]
+            contiguous = chunk[-1] - chunk[0] == len(chunk) - 1 and np.all(np.diff(chunk) == 1)
+            rows = slice(int(chunk[0]), int(chunk[-1]) + 1) if contiguous else chunk
+            out += self._match_block(current, left, bank, rows, chunk, min_matches, block)
+        return out
+
+    def _match_block(
+        self,
+        current: Features,
+        left: np.ndarray,
+        bank: FeatureBank,
+        rows: slice | np.ndarray,
+        views: np.ndarray,
+        min_matches: int,
+        block: int,
+    ) -> list[tuple[int, MatchedSet | None, MatchedSet | None]]:
+        s = self._settings
+        squared = _block_distances(current, left, bank, rows, block)
+        near = _row_neighbours(squared)
+        counts = np.asarray(bank.counts[rows])
+        # the ratio test in double precision on float32 distances, as in _descriptors
+        keep = np.sqrt(near.first).astype(float) < s.ratio * np.sqrt(near.second).astype(float)
+        if s.mutual:
+            keep = _mutual(squared, near.nearest, near.first, keep)
+        keep &= (counts >= 2)[None, :]  # a view with fewer keypoints matches nothing
+        sizes = keep.sum(axis=0)
+        angles, scales = np.asarray(bank.angles[rows]), np.asarray(bank.scales[rows])
+        # the vote's group for all pairs of few matches at once (padded to the most of them);
+        # a pair of more goes through the per-pair stages below
+        few = np.flatnonzero(sizes <= _VOTE_WIDTH)
+        if s.consistency_deg > 0 and sizes[few].max(initial=0) >= 2:
+            kept = keep[:, few]
+            order = np.argsort(~kept, axis=0, kind="stable")[: sizes[few].max()]  # kept first
+            ref = np.take_along_axis(near.nearest[:, few], order, 0).T
+            q = few[:, None]
+            sizes[few] = _group_sizes(
+                current.angles[order.T] - angles[q, ref],
+                np.log(current.scales[order.T] / scales[q, ref]),
+                np.take_along_axis(kept, order, 0).T,
+                np.radians(s.consistency_deg),
+                np.log(s.consistency_scale),
+            )
+        out: list[tuple[int, MatchedSet | None, MatchedSet | None]] = []
+        for q, k in enumerate(views.tolist()):
+            # the vote alone decides a pair too small for RANSAC (and below min_matches)
+            if sizes[q] < min(min_matches, s.ransac_min):
+                out.append((int(sizes[q]), None, None))
+                continue
+            reference = bank.features(k)
+            cur_idx = np.flatnonzero(keep[:, q])
+            ref_idx = near.nearest[cur_idx, q]
+            order = np.argsort(ref_idx, kind="stable")  # _descriptors' order: by reference
+            forward = self._geometric(reference, current, cur_idx[order], ref_idx[order])
+            if len(forward) < min_matches:
+                out.append((len(forward), None, None))
+                continue
+            back = self._select(current, reference, _column_neighbours(squared, q, near, reference))
+            out.append((len(forward), forward, back))
+        return out
 
     def _neighbours(self, reference: Features, current: Features) -> Neighbours:
         """The neighbour table: float descriptors from their distance matrix (one matrix

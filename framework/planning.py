@@ -23,6 +23,7 @@ from framework.schema import Config
 from framework.shards import stored_edge_shards
 from framework.training import Training
 from framework.types import Features, ReferenceView
+from framework.workers import parallel_map
 
 
 def build_estimator(
@@ -59,6 +60,7 @@ def scene_overlaps(
         rig.view_key(),
         cfg.graph.index,
         cfg.graph.neighbours,
+        lambda fn, items: parallel_map(cfg, fn, items, cfg.workers, "view graph", rig=rig),
     )
 
 

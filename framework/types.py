@@ -16,6 +16,7 @@ Conventions used everywhere in the framework:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -86,11 +87,29 @@ class Features:
     def __len__(self) -> int:
         return int(self.positions.shape[0])
 
+    @cached_property
+    def small_integer_descriptors(self) -> bool:
+        """Whether the descriptors are integers of at most 255 with squared norms below 2^21
+        (SIFT's: 0-255, norms about 512): exact in bfloat16, their distances exact in float32
+        (:mod:`framework.matching`)."""
+        return small_integers(self.descriptors)
+
     @classmethod
     def empty(cls, descriptor_size: int = 128, dtype: type = np.float32) -> Features:
         return cls(
             np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, descriptor_size), dtype)
         )
+
+
+def small_integers(descriptors: np.ndarray) -> bool:
+    """See :attr:`Features.small_integer_descriptors` (rows of ``descriptors``, any leading
+    axes)."""
+    d = np.asarray(descriptors, np.float32)
+    return bool(
+        np.all(d == np.round(d))
+        and np.abs(d).max(initial=0) <= 255
+        and (d * d).sum(axis=-1).max(initial=0) < 2.0**21
+    )
 
 
 @dataclass

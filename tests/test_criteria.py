@@ -88,3 +88,17 @@ def test_criteria_do_not_depend_on_image_resolution():
     np.testing.assert_allclose(
         control_criteria(matched_at(px), K, s), control_criteria(m_big, big, s), atol=0.02
     )
+
+
+def test_entropy_bins_are_numpys_histogram_bins_edges_included():
+    rng = np.random.default_rng(0)
+    for bins in (2, 3, 10, 17):
+        low, high = -0.5, 0.5 + 1e-3
+        edges = np.linspace(low, high, bins + 1)
+        for values in (
+            rng.uniform(low - 0.2, high + 0.2, 40),  # clipped at both ends
+            edges[rng.integers(0, bins + 1, 40)],  # on the edges, the last one closed
+        ):
+            counts, _ = np.histogram(np.clip(values, low, high), bins=bins, range=(low, high))
+            h = counts[counts > 0] / len(values)
+            assert entropy(values, low, high, bins) == -(h * np.log(h)).sum() / np.log(bins)

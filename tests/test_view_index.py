@@ -8,9 +8,19 @@ import numpy as np
 import pytest
 from conftest import compose_config
 
+from framework import graph as graph_module
 from framework.cache import Cache
 from framework.graph import candidate_pairs, overlaps
-from framework.matching import Matcher, MatcherSettings, Neighbours, l2_distances
+from framework.matching import (
+    FeatureBank,
+    Matcher,
+    MatcherSettings,
+    Neighbours,
+    _block_distances,
+    _left,
+    l2_distances,
+    products,
+)
 from framework.rig import Rig
 from framework.schema import validate
 from framework.teach_in import teach
@@ -103,3 +113,93 @@ def test_the_indexed_graph_has_the_edges_of_all_pairs(small_globe):
     assert np.array_equal(indexed.f, every.f) and np.array_equal(indexed.c, every.c)
     i, j = every.edges.T
     assert np.array_equal(indexed.shared[i, j], every.shared[i, j])
+
+
+def _match_both_rows(matcher, feats, i, targets, min_matches):
+    out = []
+    for j in targets:
+        forward, back = matcher.match_both(feats[j], feats[i], min_matches)
+        out.append((len(forward), None if back is None else (forward, back)))
+    return out
+
+
+def _same_sets(a, b) -> bool:
+    return all(
+        np.array_equal(getattr(a, k), getattr(b, k))
+        for k in ("positions", "angles", "scales", "ref_positions", "ref_index")
+    )
+
+
+@pytest.mark.parametrize("case", ["sift", "halved", "min_shared_20", "no_vote", "not_mutual"])
+def test_a_view_against_many_at_once_matches_as_pair_by_pair(small_globe, case):
+    cfg, rig, views = small_globe
+    feats = [v.features for v in views.values()]
+    settings = MatcherSettings()
+    min_matches = 20 if case == "min_shared_20" else 5
+    if case == "halved":  # not integers: the float32 product, not the exact one
+        feats = [Features(f.positions, f.angles, f.scales, f.descriptors * 0.5) for f in feats]
+    if case == "no_vote":
+        settings = MatcherSettings(consistency_deg=0.0)
+    if case == "not_mutual":
+        settings = MatcherSettings(mutual=False)
+    # a view with one keypoint and one with none match nothing
+    feats += [
+        Features(
+            *(
+                x[:1]
+                for x in (
+                    feats[0].positions,
+                    feats[0].angles,
+                    feats[0].scales,
+                    feats[0].descriptors,
+                )
+            )
+        ),
+        Features.empty(),
+    ]
+    matcher = Matcher(cv2.NORM_L2, rig.sim.intrinsics, settings)
+    bank = FeatureBank.of(feats)
+    n = len(feats)
+    edges = 0
+    rows = [(i, range(i + 1, n)) for i in range(n - 1)] + [(5, [0, 2, 7, 9, n - 1])]
+    for i, targets in rows:
+        expected = _match_both_rows(matcher, feats, i, targets, min_matches)
+        got = matcher.match_many(feats[i], bank, targets, min_matches, block=4)
+        assert [c for c, *_ in got] == [c for c, _ in expected]
+        for (_, forward, back), (_, sets) in zip(got, expected, strict=True):
+            assert (forward is None) == (sets is None)
+            if sets is not None:
+                edges += 1
+                assert _same_sets(forward, sets[0]) and _same_sets(back, sets[1])
+    # the comparison covered edges, not only pairs that share nothing
+    assert edges >= (1 if case == "min_shared_20" else 10)
+
+
+def test_sift_distances_from_the_bfloat16_product_are_exact():
+    rng = np.random.default_rng(3)
+    a = rng.integers(0, 256, (70, 128)).astype(np.float32)
+    b = rng.integers(0, 256, (90, 128)).astype(np.float32)
+    assert np.array_equal(products(a, b, small_integers=True), products(a, b))
+    feats = [features(a), features(b)]
+    bank = FeatureBank.of(feats)
+    squared = l2_distances(a, b).astype(np.float64) ** 2
+    blocked = _block_distances(feats[0], _left(feats[0]), bank, slice(1, 2), 4)[:, 0, :90]
+    assert np.allclose(blocked, squared, rtol=1e-6)
+    assert np.array_equal(np.sqrt(blocked), l2_distances(a, b))
+
+
+def test_the_graph_matched_in_workers_is_the_graph_matched_here(small_globe, monkeypatch):
+    cfg, rig, views = small_globe
+    settings = (rig.matcher, rig.sim.intrinsics, cfg.criteria, cfg.graph.min_shared, 200)
+    here = overlaps(views, *settings, method="all_pairs", neighbours=1)
+    monkeypatch.setattr(graph_module, "SPREAD_PAIRS", 0)
+    jobs = []
+
+    def spread(fn, items):  # what parallel_map does with each item, in this process
+        jobs.extend(items)
+        return [fn(rig, item) for item in items]
+
+    spread_out = overlaps(views, *settings, method="all_pairs", neighbours=1, spread=spread)
+    assert len(jobs) > 1
+    for name in ("shared", "edges", "f", "c"):
+        assert np.array_equal(getattr(here, name), getattr(spread_out, name))
