@@ -433,33 +433,45 @@ def speed() -> list[str]:
 def graph_scaling() -> list[str]:
     """The view graph's matching at 62, 266 and 614 views: benchmarks/view_graph_scaling.py."""
     rows = benchmark("view_graph_scaling", "view_graph_scaling")
+    last = rows[-1]
+    workers = last["workers"]
     out = [
         "## Scale: the view graph on finer grids",
         "",
-        "The view graph on finer globe grids (`simulator.lat_step_deg=15 lon_step_deg=15`, `10`):",
-        "every pair of views matched (`graph.index=all_pairs`) against only the pairs a FLANN",
-        "index over all views' descriptors votes for (`flann`). Seconds of the matching, f(I)",
-        "and c(I) of every edge included. On the globe 27-30% of all pairs are edges at every",
-        "density (the whole globe is in view from 2.75 radii), so any method that keeps every",
-        "edge matches O(n^2) pairs; the index leaves out 0-3% and costs more than it saves, so",
-        "`all_pairs` is the default.",
+        "The view graph on finer globe grids (`simulator.lat_step_deg=15 lon_step_deg=15`, `10`),",
+        "seconds of its matching (f(I) and c(I) of every edge included) for each way of matching",
+        "the pairs: one by one; every view against all others at once (one exact matrix",
+        "product per block of views, the descriptor stages of all pairs together), in one",
+        f"process and in the run's {workers} worker processes (the default); and only the pairs",
+        "a FLANN index over all views' descriptors votes for (`graph.index=flann`). All give the",
+        "same graph, except the edges FLANN misses. On the globe 27-30% of all pairs are edges",
+        "at every density (the whole globe is in view from 2.75 radii), so any method that keeps",
+        "every edge matches O(n^2) pairs: the growth stays quadratic, only the cost per pair",
+        "comes down.",
         "",
-        "| views | pairs | `flann`: pairs matched, s, edges | `all_pairs`: s, edges | missed |",
-        "| ---: | ---: | --- | --- | --- |",
+        f"| views | pairs | edges | one by one | all at once | in {workers} workers "
+        "| `flann`: pairs, s, missed edges |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for r in rows:
-        missed = r.get("flann_missed_edges") or r.get("sampled_edges_missed") or "0"
         out.append(
-            f"| {r['views']} | {r['all_pairs']} | {r['flann_pairs']}, "
-            f"{float(r['flann_s']):.1f}, {r['flann_edges']} | {float(r['all_pairs_s']):.1f}, "
-            f"{r.get('all_pairs_edges') or '-'} | {missed} |"
+            f"| {r['views']} | {r['all_pairs']} | {r['all_pairs_edges']} | "
+            f"{float(r['pair_by_pair_s']):.1f} | {float(r['all_pairs_s']):.1f} | "
+            f"{float(r['all_pairs_workers_s']):.1f} | {r['flann_pairs']}, "
+            f"{float(r['flann_s']):.1f}, {r['flann_missed_edges']} |"
         )
-    growth = rows[0]
+    b = {m: float(last[f"growth_{m}"]) for m in ("pair_by_pair", "all_pairs", "all_pairs_workers")}
+    once = float(last["pair_by_pair_s"]) / float(last["all_pairs_s"])
+    spread = float(last["all_pairs_s"]) / float(last["all_pairs_workers_s"])
     return [
         *out,
         "",
-        f"Growth, seconds ~ views^b: `flann` b = {float(growth['growth_flann']):.2f}, all pairs "
-        f"b = {float(growth['growth_all_pairs']):.2f}.",
+        f"At {last['views']} views matching all at once is {once:.2f}x as fast as one by one,",
+        f"and {spread:.2f}x as fast again in {workers} workers. Growth, seconds ~ views^b: one by",
+        f"one b = {b['pair_by_pair']:.2f}, all at once b = {b['all_pairs']:.2f}, in workers",
+        f"b = {b['all_pairs_workers']:.2f}. A run on the {last['views']}-view grid with a cold",
+        f"graph cache spends `setup_s.graph` = {float(last['run_setup_graph_s']):.1f} s on the",
+        "graph (the matching, the edges' costs and Dijkstra).",
         "",
         "    .venv/bin/python benchmarks/view_graph_scaling.py    # view_graph_scaling.csv",
         "",
