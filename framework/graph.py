@@ -98,7 +98,8 @@ def candidate_pairs(
 #: run ``fn(rig, item)`` for every item (in worker processes): :func:`framework.workers.
 #: parallel_map` with the run's config
 Spread = Callable[[Callable[[Any, Any], Any], Sequence[Any]], list[Any]]
-#: below this many pairs the matching stays in this process (a few seconds)
+#: below this many pairs the matching stays in this process (a few seconds), on float32
+#: products (torch's import and kernel builds would cost more than bfloat16 saves)
 SPREAD_PAIRS = 20000
 
 
@@ -124,8 +125,9 @@ def overlaps(
         targets.setdefault(i, []).append(j)
     rows = sorted(targets.items())
     bank = FeatureBank.of([views[v].features for v in ids])
-    settings = (criteria, min_shared, max_points)
-    if spread is None or sum(len(t) for _, t in rows) < SPREAD_PAIRS:
+    many = sum(len(t) for _, t in rows) >= SPREAD_PAIRS
+    settings = (criteria, min_shared, max_points, many)
+    if spread is None or not many:
         found = _match_rows(matcher, intrinsics, bank, rows, *settings)
     else:
         with tempfile.TemporaryDirectory(prefix="view-bank-") as folder:
@@ -169,6 +171,7 @@ def _match_rows(
     criteria: CriteriaSettings,
     min_shared: int,
     max_points: int,
+    bfloat16: bool,
 ) -> list[tuple[int, list[int], list[int], list]]:
     """For each row (view i, its candidate views): the shared counts, and the directed edges
     i -> j and j -> i (with at least three matches) with their f(I) and c(I)."""
@@ -176,7 +179,9 @@ def _match_rows(
     for i, js in rows:
         counts, edges = [], []
         for j, (count, forward, back) in zip(
-            js, matcher.match_many(bank.features(i), bank, js, min_shared), strict=True
+            js,
+            matcher.match_many(bank.features(i), bank, js, min_shared, bfloat16=bfloat16),
+            strict=True,
         ):
             counts.append(count)
             for a, b, m in ((i, j, forward), (j, i, back)):

@@ -80,14 +80,14 @@ def l2_distances(current: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.sqrt(np.maximum(squared, 0.0), dtype=np.float32)
 
 
-def products(a: np.ndarray, b: np.ndarray, small_integers: bool = False) -> np.ndarray:
-    """``a @ b.T`` in float32. With ``small_integers`` (every entry an integer of at most 255
-    in magnitude, every row's absolute sum of products below 2^24) on bfloat16 inputs with
-    float32 sums (torch's oneDNN; AMX or AVX-512 where the CPU has them): exact, since such
-    integers are bfloat16 numbers, and about three times faster than float32 on the view
-    graph's products; else OpenCV's float32 product. oneDNN builds a kernel per shape: keep
-    the shapes few."""
-    if not small_integers:
+def products(a: np.ndarray, b: np.ndarray, bfloat16: bool = False) -> np.ndarray:
+    """``a @ b.T`` in float32: OpenCV's product, or with ``bfloat16`` torch's on bfloat16
+    inputs with float32 sums (oneDNN; AMX or AVX-512 where the CPU has them), about three
+    times faster on the view graph's large products. That one is exact when every entry is an
+    integer of at most 255 in magnitude (a bfloat16 number) and every row's absolute sum of
+    products stays below 2^24 (the float32 sums are then exact). oneDNN builds a kernel per
+    shape: keep the shapes few."""
+    if not bfloat16:
         return cv2.gemm(a, b, 1.0, None, 0.0, flags=cv2.GEMM_2_T)
     import torch
 
@@ -199,22 +199,27 @@ def _left(current: Features) -> np.ndarray:
 
 
 def _block_distances(
-    current: Features, left: np.ndarray, bank: FeatureBank, rows: slice | np.ndarray, block: int
+    current: Features,
+    left: np.ndarray,
+    bank: FeatureBank,
+    rows: slice | np.ndarray,
+    block: int,
+    bfloat16: bool,
 ) -> np.ndarray:
     """Squared Euclidean distances ``(n_current, k, width)`` of the current descriptors to
     those of the bank's views ``rows`` (huge at padding): for small integers (SIFT's) one
-    exact product (:func:`_left`), else a float32 product and the norms, as
-    :func:`l2_distances`."""
+    exact product (:func:`_left`, in bfloat16 if asked), else a float32 product and the
+    norms, as :func:`l2_distances`."""
     n = len(current)
     right = np.asarray(bank.right[rows])
     k, width, size = right.shape
     if current.small_integer_descriptors and np.all(bank.small[rows]):
-        if k < block:  # a short block as a whole one: one shape, one kernel
+        if bfloat16 and k < block:  # a short block as a whole one: one shape, one kernel
             right = np.concatenate((right, np.zeros((block - k, width, size), np.float32)))
-        squared = products(left, right.reshape(-1, size), True)[:n, : k * width]
+        squared = products(left, right.reshape(-1, size), bfloat16)[:n, : k * width]
     else:
-        squared = products(left[:n, : size - 6], right[..., : size - 6].reshape(-1, size - 6))
         a = left[:n, : size - 6]
+        squared = products(a, right[..., : size - 6].reshape(-1, size - 6))
         squared += (a * a).sum(axis=1)[:, None] + np.asarray(bank.squared[rows]).reshape(1, -1)
         np.maximum(squared, 0.0, out=squared)  # rounding, never below 0
     return squared.reshape(n, k, width)
@@ -353,14 +358,17 @@ class Matcher:
         targets: Sequence[int],
         min_matches: int,
         block: int = 16,
+        bfloat16: bool = False,
     ) -> list[tuple[int, MatchedSet | None, MatchedSet | None]]:
         """For each of the bank's views ``targets``: how many matches :meth:`match_both`
         ``(view, current, min_matches)`` makes, and, when at least ``min_matches``, its two
         matched sets (else None, None). The same results (tested) from one matrix product per
         ``block`` views for float descriptors, with the descriptor stages and the orientation
         and scale vote of all of them at once: the view graph matches hundreds of thousands of
-        pairs, most of which share only chance matches. Binary descriptors, and matching
-        without the mutual check, go pair by pair."""
+        pairs, most of which share only chance matches. ``bfloat16``: SIFT's products on
+        bfloat16 (:func:`products`, as exact; worth it for many views, after torch's import
+        and its kernels' first builds). Binary descriptors, and matching without the mutual
+        check, go pair by pair."""
         targets = np.asarray(targets, int)
         if self.norm != cv2.NORM_L2 or len(current) < 2 or not self._settings.mutual:
             out = []
@@ -373,7 +381,7 @@ class Matcher:
             chunk = targets[s : s + block]
             contiguous = chunk[-1] - chunk[0] == len(chunk) - 1 and np.all(np.diff(chunk) == 1)
             rows = slice(int(chunk[0]), int(chunk[-1]) + 1) if contiguous else chunk
-            out += self._match_block(current, left, bank, rows, chunk, min_matches, block)
+            out += self._match_block(current, left, bank, rows, chunk, min_matches, block, bfloat16)
         return out
 
     def _match_block(
@@ -385,9 +393,10 @@ class Matcher:
         views: np.ndarray,
         min_matches: int,
         block: int,
+        bfloat16: bool,
     ) -> list[tuple[int, MatchedSet | None, MatchedSet | None]]:
         s = self._settings
-        squared = _block_distances(current, left, bank, rows, block)
+        squared = _block_distances(current, left, bank, rows, block, bfloat16)
         near = _row_neighbours(squared)
         counts = np.asarray(bank.counts[rows])
         # the ratio test in double precision on float32 distances, as in _descriptors

@@ -130,7 +130,9 @@ def _same_sets(a, b) -> bool:
     )
 
 
-@pytest.mark.parametrize("case", ["sift", "halved", "min_shared_20", "no_vote", "not_mutual"])
+@pytest.mark.parametrize(
+    "case", ["sift", "sift_bfloat16", "halved", "min_shared_20", "no_vote", "not_mutual"]
+)
 def test_a_view_against_many_at_once_matches_as_pair_by_pair(small_globe, case):
     cfg, rig, views = small_globe
     feats = [v.features for v in views.values()]
@@ -164,7 +166,9 @@ def test_a_view_against_many_at_once_matches_as_pair_by_pair(small_globe, case):
     rows = [(i, range(i + 1, n)) for i in range(n - 1)] + [(5, [0, 2, 7, 9, n - 1])]
     for i, targets in rows:
         expected = _match_both_rows(matcher, feats, i, targets, min_matches)
-        got = matcher.match_many(feats[i], bank, targets, min_matches, block=4)
+        got = matcher.match_many(
+            feats[i], bank, targets, min_matches, block=4, bfloat16=case == "sift_bfloat16"
+        )
         assert [c for c, *_ in got] == [c for c, _ in expected]
         for (_, forward, back), (_, sets) in zip(got, expected, strict=True):
             assert (forward is None) == (sets is None)
@@ -179,13 +183,15 @@ def test_sift_distances_from_the_bfloat16_product_are_exact():
     rng = np.random.default_rng(3)
     a = rng.integers(0, 256, (70, 128)).astype(np.float32)
     b = rng.integers(0, 256, (90, 128)).astype(np.float32)
-    assert np.array_equal(products(a, b, small_integers=True), products(a, b))
+    assert np.array_equal(products(a, b, bfloat16=True), products(a, b))
     feats = [features(a), features(b)]
     bank = FeatureBank.of(feats)
     squared = l2_distances(a, b).astype(np.float64) ** 2
-    blocked = _block_distances(feats[0], _left(feats[0]), bank, slice(1, 2), 4)[:, 0, :90]
-    assert np.allclose(blocked, squared, rtol=1e-6)
-    assert np.array_equal(np.sqrt(blocked), l2_distances(a, b))
+    for bfloat16 in (False, True):
+        left = _left(feats[0])
+        blocked = _block_distances(feats[0], left, bank, slice(1, 2), 4, bfloat16)[:, 0, :90]
+        assert np.allclose(blocked, squared, rtol=1e-6)
+        assert np.array_equal(np.sqrt(blocked), l2_distances(a, b))
 
 
 def test_the_graph_matched_in_workers_is_the_graph_matched_here(small_globe, monkeypatch):
