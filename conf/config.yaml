@@ -81,6 +81,10 @@ navigation:
     stall: 200         # stalled: cycles without a new view, the goal included (0: never)
   learn_costs: true    # an arrived transition's iterations become its edge's cost
   min_success: 0.5     # a candidate's estimated probability of converging, at least
+  # views matched around the current one in a cycle, at most: those sharing the most features
+  # with it (no view of the experiments' grids has more than 26 neighbours; a 10-degree
+  # globe grid about 180); 0: every neighbour
+  candidates: 32
 
 # Training runs for the estimators (section III-B); cached under runs/cache/datasets/
 training:

@@ -105,6 +105,7 @@ def run_navigation(
             sim.save_state,
             rig.max_points,
             min_success=cfg.navigation.min_success,
+            most=cfg.navigation.candidates,
         )
         result, tracer = _servo(cfg, registry, servo, info, nav, header)
     result["switches"] = tracer.switches

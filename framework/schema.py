@@ -100,9 +100,16 @@ class NavigationConfig:
     #: this probability of converging (the view graph's edges keep every transition the
     #: estimator does not rule out, at its expected cost); 0: the paper (matches only)
     min_success: float = 0.5
+    #: a strategy matches at most this many views around the current one in a cycle: those
+    #: sharing the most features with it (0: every view around it)
+    candidates: int = 32
 
     def check(self) -> None:
         self.recovery.check()
+        if self.candidates < 0:
+            raise ConfigError(
+                f"navigation.candidates: {self.candidates}; allowed: 0 (no limit) or more"
+            )
         if not (math.isfinite(self.min_success) and 0.0 <= self.min_success <= 1.0):
             raise ConfigError(
                 f"navigation.min_success: {self.min_success:g}; allowed: between 0 and 1"

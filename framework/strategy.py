@@ -71,6 +71,8 @@ class Navigation:
     #: a candidate needs at least this estimated probability of converging (with an
     #: estimator; ``navigation.min_success``)
     min_success: float = 0.0
+    #: :meth:`around` keeps at most this many views (``navigation.candidates``; 0: all)
+    most: int = 0
 
     def locate(self, features: Features) -> str:
         """The reference view sharing the most features with ``features``: where the camera
@@ -78,10 +80,20 @@ class Navigation:
         return max(self.views, key=lambda vid: len(self.match(features, vid)))
 
     def around(self, view: str, radius: int) -> list[str]:
-        """Views within ``radius`` graph edges of ``view`` (all views without a graph)."""
+        """Views within ``radius`` graph edges of ``view`` (all views without a graph), at
+        most ``most`` of them: ``view`` and those sharing the most features with it (the view
+        graph's counts), so that the views a strategy matches in a cycle do not grow with
+        the number of views (on a 10-degree globe grid a view has about 180 neighbours)."""
         if self.graph is None:
             return list(self.views)
-        return self.graph.neighbourhood(view, radius)
+        near = self.graph.neighbourhood(view, radius)
+        if self.most <= 0 or len(near) <= self.most:
+            return near
+        shared = self.graph.shared[self.graph.ids.index(view)]
+        index = {v: k for k, v in enumerate(self.graph.ids)}
+        ranked = sorted(near, key=lambda v: (v != view, -int(shared[index[v]]), index[v]))
+        keep = set(ranked[: self.most])
+        return [v for v in near if v in keep]
 
     def least_matches(self, min_matches: int = 0) -> int:
         """The matches a candidate needs: ``min_matches``, and never fewer than n_min (nor 3,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from strategy_fixtures import Scene, chain_graph
+from strategy_fixtures import Scene, chain_graph, matched
 
 from framework.errors import ConfigError
 from plugins.strategies.cost_optimal import CostOptimalConfig, CostOptimalStrategy, score
@@ -292,3 +292,26 @@ def test_a_start_below_the_candidate_threshold_says_the_threshold(strategy):
     scene.counts.update(s=19, a=12, b=15, g=0)
     with pytest.raises(RuntimeError, match="shares 20 features with the start image"):
         strategy.start(scene.nav)
+
+
+def test_a_cycle_matches_a_bounded_number_of_views_those_sharing_most():
+    # a hub with 40 neighbours (a dense grid): only the 8 sharing the most features with it
+    # are matched, whatever the density, and the hub itself
+    ids = ["hub"] + [f"v{k:02d}" for k in range(40)]
+    graph = chain_graph(ids, {("hub", v): 10.0 for v in ids[1:]}, "v00")
+    for k in range(40):
+        graph.shared[0, k + 1] = graph.shared[k + 1, 0] = 5 + (k * 7) % 40  # all different
+    scene = Scene(ids, [(k, 0, 0) for k in range(len(ids))], graph, "v00")
+    matched_views: list[str] = []
+    scene.nav.match = lambda features, vid: matched_views.append(vid) or matched(20)
+    scene.estimator.costs = {v: 5.0 for v in ids}
+    assert len(scene.nav.around("hub", 1)) == 41  # no bound
+    scene.nav.most = 9
+    around = scene.nav.around("hub", 1)
+    best = sorted(ids[1:], key=lambda v: -graph.shared[0, ids.index(v)])[:8]
+    assert set(around) == {"hub", *best}
+    strategy = CostOptimalStrategy(CostOptimalConfig(progress=False))
+    strategy.start(scene.nav)
+    matched_views.clear()
+    strategy.select(scene.observe(5, "hub"))
+    assert 0 < len(matched_views) <= 9 and set(matched_views) <= set(around)
