@@ -463,15 +463,23 @@ def graph_scaling() -> list[str]:
     b = {m: float(last[f"growth_{m}"]) for m in ("pair_by_pair", "all_pairs", "all_pairs_workers")}
     once = float(last["pair_by_pair_s"]) / float(last["all_pairs_s"])
     spread = float(last["all_pairs_s"]) / float(last["all_pairs_workers_s"])
+    a, z = rows[-2], rows[-1]
+    tail = np.log(float(z["all_pairs_workers_s"]) / float(a["all_pairs_workers_s"])) / np.log(
+        int(z["views"]) / int(a["views"])
+    )
     return [
         *out,
         "",
         f"At {last['views']} views matching all at once is {once:.2f}x as fast as one by one,",
-        f"and {spread:.2f}x as fast again in {workers} workers. Growth, seconds ~ views^b: one by",
-        f"one b = {b['pair_by_pair']:.2f}, all at once b = {b['all_pairs']:.2f}, in workers",
-        f"b = {b['all_pairs_workers']:.2f}. A run on the {last['views']}-view grid with a cold",
-        f"graph cache spends `setup_s.graph` = {float(last['run_setup_graph_s']):.1f} s on the",
-        "graph (the matching, the edges' costs and Dijkstra).",
+        f"and {spread:.2f}x as fast again in {workers} workers. Growth, seconds ~ views^b over",
+        f"the three grids: one by one b = {b['pair_by_pair']:.2f}, all at once",
+        f"b = {b['all_pairs']:.2f}, in workers b = {b['all_pairs_workers']:.2f}. The last is",
+        "below 2 only by the workers' fixed start (torch's import, the first kernels), which a",
+        "run on 62 views does not pay (a small graph is matched in one process): from",
+        f"{a['views']} to {z['views']} views it is b = {tail:.2f}. A run on the",
+        f"{z['views']}-view grid with a cold graph cache spends `setup_s.graph` =",
+        f"{float(z['run_setup_graph_s']):.1f} s on the graph",
+        "(the matching in the workers, the edges' costs and Dijkstra).",
         "",
         "    .venv/bin/python benchmarks/view_graph_scaling.py    # view_graph_scaling.csv",
         "",
