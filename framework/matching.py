@@ -5,6 +5,12 @@ with a RANSAC fundamental matrix (OpenCV).
 Keypoints an extractor follows from frame to frame (:class:`framework.types.Tracks`) keep the
 descriptor match their detection made with a reference view: the descriptor stages run once per
 detection and reference view, the geometric ones on every frame.
+
+The view graph matches every view against all the others (:meth:`Matcher.match_many`, on a
+:class:`FeatureBank`): one matrix product per block of views gives all their squared distances
+exactly, and the ratio test, the mutual check and the orientation and scale vote run on the
+whole block; only pairs left with enough matches go on, one by one, to RANSAC. The results are
+those of :meth:`Matcher.match_both`, pair by pair.
 """
 
 from __future__ import annotations
