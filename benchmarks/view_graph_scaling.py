@@ -12,8 +12,8 @@ edge) and prints per grid the views, the pairs, the directed edges, the seconds 
 whether the workers' graph is the one-process graph and how many edges flann misses; then the
 growth exponent b of each way's seconds (seconds ~ views^b, least squares on log-log), all
 measured in one run of this script. That is the matching alone; at the end a run of the
-finest grid with a cold graph cache gives ``setup_s.graph`` (result.json), which adds costing
-the edges with the estimator and Dijkstra.
+finest grid with a cold graph cache, pole to pole, gives ``setup_s.graph`` (result.json),
+which adds costing the edges with the estimator and Dijkstra, and how the navigation ends.
 
     .venv/bin/python benchmarks/view_graph_scaling.py [--steps 30,15,10] [--sample 3000]
         [--cache-dir runs/cache]
@@ -112,8 +112,8 @@ def measure(step: float, args) -> dict:
 
 
 def cold_graph_run(step: float, cache_dir: str) -> dict:
-    """``setup_s`` of a run of ``+experiment=sphere`` on a ``step``-degree grid whose view
-    graph is not in the cache (its other artefacts are: a cache that links to them)."""
+    """The result of ``+experiment=sphere`` (pole to pole) on a ``step``-degree grid whose
+    view graph is not in the cache (its other artefacts are: a cache that links to them)."""
     with tempfile.TemporaryDirectory(prefix="cold-graph-") as tmp:
         cache = Path(tmp) / "cache"
         cache.mkdir()
@@ -123,11 +123,11 @@ def cold_graph_run(step: float, cache_dir: str) -> dict:
         command = [
             sys.executable, "-m", "framework", "run", "+experiment=sphere",
             f"simulator.lat_step_deg={step:g}", f"simulator.lon_step_deg={step:g}",
-            "recording.enabled=false", "stop.max_iterations=1", f"cache_dir={cache}",
+            "recording.enabled=false", f"cache_dir={cache}",
             f"hydra.run.dir={tmp}/run",
         ]  # fmt: skip
         subprocess.run(command, cwd=ROOT, check=True, capture_output=True)
-        return json.loads((Path(tmp) / "run" / "result.json").read_text())["setup_s"]
+        return json.loads((Path(tmp) / "run" / "result.json").read_text())
 
 
 def exponent(views: list[int], seconds: list[float]) -> float:
@@ -173,11 +173,17 @@ def main() -> int:
         f"at {last['views']} views all at once is {once:.2f}x faster than pair by pair, "
         f"and {spread:.2f}x faster again in {last['workers']} workers"
     )
-    setup = cold_graph_run(float(args.steps.split(",")[-1]), args.cache_dir)
-    print(f"a run on that grid with a cold graph cache: setup_s.graph {setup['graph']:.1f}")
+    run = cold_graph_run(float(args.steps.split(",")[-1]), args.cache_dir)
+    print(
+        f"pole to pole on that grid with a cold graph cache: setup_s.graph "
+        f"{run['setup_s']['graph']:.1f}, {run['status']} in {run['iterations']} iterations "
+        f"({len(run['recoveries'])} recoveries), loop_hz {run['loop_hz']:.1f}"
+    )
     for r in rows:
         r.update({f"growth_{m}": round(b, 3) for m, b in growth.items()})
-    last["run_setup_graph_s"] = round(setup["graph"], 2)
+    last["run_setup_graph_s"] = round(run["setup_s"]["graph"], 2)
+    last["run_status"], last["run_iterations"] = run["status"], run["iterations"]
+    last["run_recoveries"], last["run_loop_hz"] = len(run["recoveries"]), round(run["loop_hz"], 1)
     args.out.mkdir(parents=True, exist_ok=True)
     columns = list(dict.fromkeys(k for r in rows for k in r))
     table = args.out / "view_graph_scaling.csv"
