@@ -21,6 +21,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 
@@ -467,22 +468,25 @@ def graph_scaling() -> list[str]:
     tail = np.log(float(z["all_pairs_workers_s"]) / float(a["all_pairs_workers_s"])) / np.log(
         int(z["views"]) / int(a["views"])
     )
+    text = (
+        f"At {last['views']} views matching all at once is {once:.2f}x as fast as one by one, "
+        f"and {spread:.2f}x as fast again in {workers} workers. Growth, seconds ~ views^b over "
+        f"the three grids: one by one b = {b['pair_by_pair']:.2f}, all at once "
+        f"b = {b['all_pairs']:.2f}, in workers b = {b['all_pairs_workers']:.2f}. The last is "
+        "below 2 only by the workers' fixed start (torch's import, the first kernels), which a "
+        "run on 62 views does not pay (a small graph is matched in one process): from "
+        f"{a['views']} to {z['views']} views it is b = {tail:.2f}. A run on the "
+        f"{z['views']}-view grid with a cold graph cache spends `setup_s.graph` = "
+        f"{float(z['run_setup_graph_s']):.1f} s on the graph (the matching in the workers, the "
+        f"edges' costs and Dijkstra), and pole to pole it ends {z['run_status']} after "
+        f"{z['run_iterations']} iterations ({z['run_recoveries']} recoveries; `loop_hz` "
+        f"{float(z['run_loop_hz']):.1f}: a cycle matches up to `navigation.candidates` = 32 "
+        "views)."
+    )
     return [
         *out,
         "",
-        f"At {last['views']} views matching all at once is {once:.2f}x as fast as one by one,",
-        f"and {spread:.2f}x as fast again in {workers} workers. Growth, seconds ~ views^b over",
-        f"the three grids: one by one b = {b['pair_by_pair']:.2f}, all at once",
-        f"b = {b['all_pairs']:.2f}, in workers b = {b['all_pairs_workers']:.2f}. The last is",
-        "below 2 only by the workers' fixed start (torch's import, the first kernels), which a",
-        "run on 62 views does not pay (a small graph is matched in one process): from",
-        f"{a['views']} to {z['views']} views it is b = {tail:.2f}. A run on the",
-        f"{z['views']}-view grid with a cold graph cache spends `setup_s.graph` =",
-        f"{float(z['run_setup_graph_s']):.1f} s on the graph (the matching in the workers, the",
-        f"edges' costs and Dijkstra), and pole to pole it ends {z['run_status']} after",
-        f"{z['run_iterations']} iterations ({z['run_recoveries']} recoveries; `loop_hz`",
-        f"{float(z['run_loop_hz']):.1f}: a cycle matches up to `navigation.candidates` = 32",
-        "views).",
+        *textwrap.wrap(text, 90, break_on_hyphens=False),
         "",
         "    .venv/bin/python benchmarks/view_graph_scaling.py    # view_graph_scaling.csv",
         "",
