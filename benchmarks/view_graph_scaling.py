@@ -2,8 +2,10 @@
 matching the pairs: one by one (:meth:`framework.matching.Matcher.match_both`, timed on
 ``--sample`` random pairs and extrapolated), every view against all others at once in this
 process and in the run's worker processes (:meth:`~framework.matching.Matcher.match_many`,
-``graph.index=all_pairs``), and only the pairs the descriptor index votes for
-(``graph.index=flann``).
+``graph.index=all_pairs``), only the pairs the descriptor index votes for
+(``graph.index=flann``), all three verifying every pair with enough votes, and the default:
+every pair voted on in the workers, RANSAC, f and c only for each view's ``graph.strongest``
+partners of most votes.
 
 For the globe of ``+experiment=sphere`` on grids of 30, 15 and 10 degrees (62, 266 and 614
 views; taught first, from the cache, not timed) it builds the overlaps of the view graph
@@ -99,6 +101,10 @@ def measure(step: float, args) -> dict:
     row["workers_same"] = all(
         np.array_equal(getattr(every, k), getattr(spread_out, k)) for k in ("shared", "edges", "f")
     )
+    t = time.perf_counter()  # the default: each view's strongest partners verified, in workers
+    strong = overlaps(views, *settings, "all_pairs", g.neighbours, spread, g.strongest)
+    row["strongest_s"], row["strongest_edges"] = time.perf_counter() - t, len(strong.edges)
+    row["strongest"] = g.strongest
     t = time.perf_counter()
     pairs = candidate_pairs(views, rig.matcher.norm, "flann", g.min_shared, g.neighbours)
     row["index_s"], row["flann_pairs"] = time.perf_counter() - t, len(pairs)
@@ -147,7 +153,7 @@ def main() -> int:
     rows = [measure(float(s), args) for s in args.steps.split(",")]
     print(
         "views   pairs  edges | pair by pair s | all at once s | in workers s (n) | "
-        "flann: pairs  s  missed edges"
+        "flann: pairs  s  missed edges | strongest: edges  s"
     )
     for r in rows:
         print(
@@ -155,10 +161,11 @@ def main() -> int:
             f"{r['pair_by_pair_s']:>14.1f} | {r['all_pairs_s']:>13.1f} | "
             f"{r['all_pairs_workers_s']:>8.1f} ({r['workers']})"
             f"{'' if r['workers_same'] else ' DIFFERENT'} | {r['flann_pairs']:>12} "
-            f"{r['flann_s']:.1f} {r['flann_missed_edges']:>4}"
+            f"{r['flann_s']:.1f} {r['flann_missed_edges']:>4} | "
+            f"{r['strongest_edges']:>15} {r['strongest_s']:.1f}"
         )
     views = [r["views"] for r in rows]
-    methods = ("pair_by_pair", "all_pairs", "all_pairs_workers", "flann")
+    methods = ("pair_by_pair", "all_pairs", "all_pairs_workers", "flann", "strongest")
     growth = {m: exponent(views, [r[f"{m}_s"] for r in rows]) for m in methods}
     print(
         "\ngrowth exponent b (seconds ~ views^b): "

@@ -67,6 +67,7 @@ graph:
   min_shared: 5
   index: all_pairs   # or flann: match only the pairs a descriptor index votes for
   neighbours: 32     # flann: nearest descriptors asked of the index per descriptor
+  strongest: 32      # RANSAC, f and c for each view's 32 partners of most votes (0: all)
 
 # The navigation's rules beyond the paper, for every strategy (framework/recovery.py).
 # The paper: navigation.recovery.enabled=false navigation.learn_costs=false

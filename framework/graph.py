@@ -10,7 +10,9 @@ on dense grids: :mod:`framework.view_index`). Each view is matched against all i
 views at once, both directions of a pair from one distance matrix
 (:meth:`framework.matching.Matcher.match_many`: the results of
 :meth:`~framework.matching.Matcher.match_both`, pair by pair), the rows of views spread over
-the run's worker processes when there are many pairs. Each direction of an edge carries the
+the run's worker processes when there are many pairs. On dense grids of views only each
+view's ``graph.strongest`` partners of most votes go on to RANSAC (:func:`overlaps`), so the
+verification grows with the views, not the pairs. Each direction of an edge carries the
 estimated time to converge from one view to the other, from the matched set between them
 (eq. 1-9 through the configured estimator); a direction the estimator says does not converge
 (infinite expected cost, see :mod:`framework.estimator`) has no edge. Dijkstra (networkx)
@@ -113,11 +115,22 @@ def overlaps(
     method: str,
     neighbours: int,
     spread: Spread | None = None,
+    strongest: int = 0,
 ) -> Overlaps:
     """Match the candidate pairs of views (:func:`candidate_pairs`): each pair once for the
     count, both directions for the edges' f(I) and c(I); each view against all its candidates
     at once (:meth:`framework.matching.Matcher.match_many`), over worker processes
-    (``spread``) when there are many pairs."""
+    (``spread``) when there are many pairs.
+
+    ``strongest`` > 0: first the cheap stages of every candidate pair
+    (:meth:`~framework.matching.Matcher.vote_many`: descriptors and the orientation and scale
+    vote, no RANSAC), then RANSAC, f and c only for each view's ``strongest`` partners by
+    votes (a pair stays when it is among the strongest of either view), as retrieval-based
+    structure from motion verifies only an image's best-ranked matches. A view with at most
+    that many partners keeps them all, so the graph is the one of every pair until the grid
+    is dense enough (on the globe: finer than 30 degrees); the pairs left out share 0 in
+    ``shared`` and have no edge. That makes the verification grow with the number of views,
+    not with the pairs, whose vote is about half of the matching's cost."""
     ids = list(views)
     n = len(ids)
     targets: dict[int, list[int]] = {}
@@ -126,15 +139,24 @@ def overlaps(
     rows = sorted(targets.items())
     bank = FeatureBank.of([views[v].features for v in ids])
     many = sum(len(t) for _, t in rows) >= SPREAD_PAIRS
-    settings = (criteria, min_shared, max_points, many)
-    if spread is None or not many:
-        found = _match_rows(matcher, intrinsics, bank, rows, *settings)
-    else:
-        with tempfile.TemporaryDirectory(prefix="view-bank-") as folder:
-            bank.save(Path(folder))
-            jobs = [(folder, part, *settings) for part in _balanced(rows, 64)]
-            found = [row for part in spread(_match_rows_job, jobs) for row in part]
     shared = np.zeros((n, n), dtype=int)
+    with tempfile.TemporaryDirectory(prefix="view-bank-") as folder:
+
+        def run(fn: Callable, rows: list, *settings: Any) -> list:
+            if spread is None or not many:
+                return fn(matcher, intrinsics, bank, rows, *settings)
+            if not any(Path(folder).iterdir()):
+                bank.save(Path(folder))
+            jobs = [(fn, folder, part, *settings) for part in _balanced(rows, 64)]
+            return [row for part in spread(_rows_job, jobs) for row in part]
+
+        if strongest > 0 and any(len(t) > strongest for _, t in rows):
+            voted = run(_vote_rows, rows, many)
+            floor = min(min_shared, matcher.settings.ransac_min)
+            for i, js, sizes in voted:  # below the floor the vote is match_many's count
+                shared[i, js] = shared[js, i] = np.where(sizes < floor, sizes, 0)
+            rows = _strongest(voted, n, strongest, floor)
+        found = run(_match_rows, rows, criteria, min_shared, max_points, many)
     directed: list[tuple[int, int, np.ndarray, np.ndarray]] = []
     for i, js, counts, edges in found:
         shared[i, js] = shared[js, i] = counts
@@ -150,6 +172,27 @@ def overlaps(
         np.array([f for _, _, f, _ in directed]).reshape(-1, 6),
         np.array([c for _, _, _, c in directed]).reshape(-1, 7),
     )
+
+
+def _strongest(
+    voted: Sequence[tuple[int, list[int], np.ndarray]], n: int, k: int, floor: int
+) -> list[tuple[int, list[int]]]:
+    """The rows (i, partners j > i) to verify: pairs with at least ``floor`` votes that are
+    among the ``k`` of most votes of i or of j (ties to the lower index)."""
+    votes = np.zeros((n, n), dtype=int)
+    for i, js, sizes in voted:
+        votes[i, js] = votes[js, i] = sizes
+    votes[votes < floor] = 0
+    order = np.lexsort((np.broadcast_to(np.arange(n), (n, n)), -votes), axis=1)
+    rank = np.empty_like(order)
+    np.put_along_axis(rank, order, np.arange(n)[None, :].repeat(n, 0), 1)
+    chosen = (votes > 0) & ((rank < k) | (rank < k).T)
+    rows = []
+    for i in range(n):
+        js = np.flatnonzero(chosen[i, i + 1 :]) + i + 1
+        if len(js):
+            rows.append((i, js.tolist()))
+    return rows
 
 
 def _balanced(rows: list, parts: int) -> list[list]:
@@ -198,16 +241,32 @@ def _match_rows(
     return out
 
 
+def _vote_rows(
+    matcher: Matcher,
+    intrinsics: Intrinsics,
+    bank: FeatureBank,
+    rows: Sequence[tuple[int, list[int]]],
+    bfloat16: bool,
+) -> list[tuple[int, list[int], np.ndarray]]:
+    """For each row (view i, its candidate views): the votes of each pair
+    (:meth:`framework.matching.Matcher.vote_many`)."""
+    return [
+        (i, list(js), matcher.vote_many(bank.features(i), bank, js, bfloat16=bfloat16))
+        for i, js in rows
+    ]
+
+
 _BANK: dict[str, FeatureBank] = {}
 
 
-def _match_rows_job(rig: Any, job: tuple) -> list:
-    """In a worker: :func:`_match_rows` on the bank the parent saved (mapped, not copied)."""
-    folder, rows, *settings = job
+def _rows_job(rig: Any, job: tuple) -> list:
+    """In a worker: ``fn`` (:func:`_match_rows`, :func:`_vote_rows`) on the bank the parent
+    saved (mapped, not copied)."""
+    fn, folder, rows, *settings = job
     if folder not in _BANK:
         _BANK.clear()
         _BANK[folder] = FeatureBank.load(Path(folder))
-    return _match_rows(rig.matcher, rig.sim.intrinsics, _BANK[folder], rows, *settings)
+    return fn(rig.matcher, rig.sim.intrinsics, _BANK[folder], rows, *settings)
 
 
 def cached_overlaps(
@@ -222,15 +281,27 @@ def cached_overlaps(
     method: str,
     neighbours: int,
     spread: Spread | None = None,
+    strongest: int = 0,
 ) -> Overlaps:
     """:func:`overlaps`, from the cache when the views and settings are the same (the
     method too: another method may miss an edge this one finds)."""
     index = [method] if method == "all_pairs" else [method, neighbours]
+    if strongest > 0:
+        index.append(["strongest", strongest])
     key = digest(FORMAT, views_key, sorted(views), criteria, min_shared, max_points, index)
 
     def build(tmp: Path) -> None:
         overlaps(
-            views, matcher, intrinsics, criteria, min_shared, max_points, method, neighbours, spread
+            views,
+            matcher,
+            intrinsics,
+            criteria,
+            min_shared,
+            max_points,
+            method,
+            neighbours,
+            spread,
+            strongest,
         ).save(tmp)
 
     return cache.get_or_build("graphs", key, ".npz", build, Overlaps.load)

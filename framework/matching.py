@@ -303,6 +303,15 @@ def _group_sizes(
     return agree.sum(axis=2).max(axis=1, initial=0)
 
 
+def _blocks(targets: np.ndarray, block: int):
+    """``targets`` in chunks of ``block``, each with the bank rows to read: a slice when the
+    chunk's views are consecutive (a view of the bank, not a copy)."""
+    for s in range(0, len(targets), block):
+        chunk = targets[s : s + block]
+        contiguous = chunk[-1] - chunk[0] == len(chunk) - 1 and np.all(np.diff(chunk) == 1)
+        yield chunk, slice(int(chunk[0]), int(chunk[-1]) + 1) if contiguous else chunk
+
+
 class Matcher:
     """Matches current features against a reference view's features."""
 
@@ -316,6 +325,10 @@ class Matcher:
         #: keypoint each of the detection's keypoints matched (-1: none)
         self._kept: dict[int, tuple[Features, np.ndarray]] = {}
         self._generation: int | None = None
+
+    @property
+    def settings(self) -> MatcherSettings:
+        return self._settings
 
     def match(self, reference: Features, current: Features) -> MatchedSet:
         if len(reference) < 2 or len(current) < 2:
@@ -383,24 +396,43 @@ class Matcher:
                 out.append((len(forward), forward if back is not None else None, back))
             return out
         out, left = [], _left(current)
-        for s in range(0, len(targets), block):
-            chunk = targets[s : s + block]
-            contiguous = chunk[-1] - chunk[0] == len(chunk) - 1 and np.all(np.diff(chunk) == 1)
-            rows = slice(int(chunk[0]), int(chunk[-1]) + 1) if contiguous else chunk
+        for chunk, rows in _blocks(targets, block):
             out += self._match_block(current, left, bank, rows, chunk, min_matches, block, bfloat16)
         return out
 
-    def _match_block(
+    def vote_many(
+        self,
+        current: Features,
+        bank: FeatureBank,
+        targets: Sequence[int],
+        block: int = 16,
+        bfloat16: bool = False,
+    ) -> np.ndarray:
+        """For each of the bank's views ``targets``: the matches of ``current`` against it
+        that pass the descriptor stages and the orientation and scale vote, before RANSAC
+        (:meth:`match_many`'s first stages, as cheap): at least as many as :meth:`match_many`
+        keeps, and a view sharing nothing has few. Binary descriptors, and matching without
+        the mutual check, give :meth:`match_many`'s counts."""
+        targets = np.asarray(targets, int)
+        if self.norm != cv2.NORM_L2 or len(current) < 2 or not self._settings.mutual:
+            return np.array([c for c, _, _ in self.match_many(current, bank, targets, 0)], int)
+        left, sizes = _left(current), []
+        for _, rows in _blocks(targets, block):
+            sizes.append(self._block_votes(current, left, bank, rows, block, bfloat16)[3])
+        return np.concatenate(sizes).astype(int) if sizes else np.zeros(0, int)
+
+    def _block_votes(
         self,
         current: Features,
         left: np.ndarray,
         bank: FeatureBank,
         rows: slice | np.ndarray,
-        views: np.ndarray,
-        min_matches: int,
         block: int,
         bfloat16: bool,
-    ) -> list[tuple[int, MatchedSet | None, MatchedSet | None]]:
+    ) -> tuple[np.ndarray, _RowNeighbours, np.ndarray, np.ndarray]:
+        """The block's squared distances, row neighbours, the matches kept by the ratio test
+        and the mutual check, and each pair's vote size (the kept count for pairs of more
+        than ``_VOTE_WIDTH``, which the per-pair stages vote on)."""
         s = self._settings
         squared = _block_distances(current, left, bank, rows, block, bfloat16)
         near = _row_neighbours(squared)
@@ -413,7 +445,7 @@ class Matcher:
         sizes = keep.sum(axis=0)
         angles, scales = np.asarray(bank.angles[rows]), np.asarray(bank.scales[rows])
         # the vote's group for all pairs of few matches at once (padded to the most of them);
-        # a pair of more goes through the per-pair stages below
+        # a pair of more goes through the per-pair stages
         few = np.flatnonzero(sizes <= _VOTE_WIDTH)
         if s.consistency_deg > 0 and sizes[few].max(initial=0) >= 2:
             kept = keep[:, few]
@@ -427,6 +459,21 @@ class Matcher:
                 np.radians(s.consistency_deg),
                 np.log(s.consistency_scale),
             )
+        return squared, near, keep, sizes
+
+    def _match_block(
+        self,
+        current: Features,
+        left: np.ndarray,
+        bank: FeatureBank,
+        rows: slice | np.ndarray,
+        views: np.ndarray,
+        min_matches: int,
+        block: int,
+        bfloat16: bool,
+    ) -> list[tuple[int, MatchedSet | None, MatchedSet | None]]:
+        s = self._settings
+        squared, near, keep, sizes = self._block_votes(current, left, bank, rows, block, bfloat16)
         out: list[tuple[int, MatchedSet | None, MatchedSet | None]] = []
         for q, k in enumerate(views.tolist()):
             # the vote alone decides a pair too small for RANSAC (and below min_matches)

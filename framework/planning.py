@@ -48,7 +48,8 @@ def scene_overlaps(
     cfg: Config, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
 ) -> Overlaps:
     """The views' pairwise shared features and the graph's edges (``graph.min_shared``,
-    the pairs matched as ``graph.index`` says), cached."""
+    the pairs matched as ``graph.index`` says, each view's ``graph.strongest`` verified),
+    cached."""
     return cached_overlaps(
         views,
         rig.matcher,
@@ -61,6 +62,7 @@ def scene_overlaps(
         cfg.graph.index,
         cfg.graph.neighbours,
         lambda fn, items: parallel_map(cfg, fn, items, cfg.workers, "view graph", rig=rig),
+        cfg.graph.strongest,
     )
 
 

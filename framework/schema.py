@@ -85,6 +85,10 @@ class GraphConfig:
     #: on dense grids of views, where one feature is seen by many views, but fewer pairs left
     #: out and a slower index)
     neighbours: int = 32
+    #: RANSAC, f and c only for each view's this many partners of most votes (matches past
+    #: the descriptor stages and the orientation and scale vote; framework/graph.py), so that
+    #: the verification grows with the views, not the pairs; 0: every pair with enough votes
+    strongest: int = 32
 
 
 @dataclass
@@ -299,6 +303,7 @@ RANGES = (
     ("criteria.bins", 1, None),
     ("graph.min_shared", 3, None),
     ("graph.neighbours", 1, None),
+    ("graph.strongest", 0, None),
     ("training.runs", 1, None),
     ("training.seed", 0, None),
     ("training.candidates", 0, None),

@@ -50,6 +50,7 @@ def check(overrides: list[str]) -> None:
         ("graph.min_shared=0", "graph.min_shared: 0; allowed: an integer >= 3"),
         ("graph.index=kdtree", "graph.index: 'kdtree'; allowed: all_pairs, flann"),
         ("graph.neighbours=0", "graph.neighbours: 0; allowed: an integer >= 1"),
+        ("graph.strongest=-1", "graph.strongest: -1; allowed: an integer >= 0"),
         ("training.convergence_ratio=1", "training.convergence_ratio: 1; allowed"),
         ("training.starts=everywhere", "training.starts: 'everywhere'; allowed: views, scene"),
         ("task=random_pairs task.pairs=-3", "task.pairs: -3; allowed: an integer >= 0"),

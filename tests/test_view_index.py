@@ -209,3 +209,58 @@ def test_the_graph_matched_in_workers_is_the_graph_matched_here(small_globe, mon
     assert len(jobs) > 1
     for name in ("shared", "edges", "f", "c"):
         assert np.array_equal(getattr(here, name), getattr(spread_out, name))
+    # the vote, then the strongest partners' verification, in workers too
+    strong = overlaps(views, *settings, "all_pairs", 1, strongest=3)
+    strong_out = overlaps(views, *settings, "all_pairs", 1, spread=spread, strongest=3)
+    assert {job[0].__name__ for job in jobs} == {"_match_rows", "_vote_rows"}
+    for name in ("shared", "edges", "f", "c"):
+        assert np.array_equal(getattr(strong, name), getattr(strong_out, name))
+
+
+def test_the_vote_counts_at_least_the_matches_and_decides_the_pairs_below_the_floor(small_globe):
+    _, rig, views = small_globe
+    bank = FeatureBank.of([v.features for v in views.values()])
+    floor = min(5, rig.matcher.settings.ransac_min)
+    for i in range(0, len(views), 5):
+        targets = [j for j in range(len(views)) if j != i]
+        voted = rig.matcher.vote_many(bank.features(i), bank, targets)
+        counts = [c for c, _, _ in rig.matcher.match_many(bank.features(i), bank, targets, 5)]
+        assert np.all(voted >= counts)
+        below = voted < floor
+        assert np.array_equal(voted[below], np.asarray(counts)[below])
+
+
+def test_the_graph_verifies_only_each_views_strongest_partners(small_globe):
+    cfg, rig, views = small_globe
+    settings = (rig.matcher, rig.sim.intrinsics, cfg.criteria, cfg.graph.min_shared, 200)
+    every = overlaps(views, *settings, method="all_pairs", neighbours=1)
+    n = len(views)
+    # a bound no view reaches: the graph of every pair
+    loose = overlaps(views, *settings, "all_pairs", 1, strongest=n)
+    for name in ("shared", "edges", "f", "c"):
+        assert np.array_equal(getattr(every, name), getattr(loose, name))
+    k = 1
+    strong = overlaps(views, *settings, "all_pairs", 1, strongest=k)
+    assert 0 < len(strong.edges) < len(every.edges)
+    # its edges are edges of every pair's graph, with their f and c
+    index = {tuple(e): m for m, e in enumerate(every.edges.tolist())}
+    for m, e in enumerate(strong.edges.tolist()):
+        assert tuple(e) in index
+        assert np.array_equal(strong.f[m], every.f[index[tuple(e)]])
+        assert np.array_equal(strong.c[m], every.c[index[tuple(e)]])
+    bank = FeatureBank.of([v.features for v in views.values()])
+    voted = np.zeros((n, n), int)
+    for i in range(n - 1):  # a pair's votes, counted from its lower view
+        voted[i, i + 1 :] = rig.matcher.vote_many(bank.features(i), bank, range(i + 1, n))
+    voted += voted.T
+    for i in range(n):  # each view keeps the edges to its k partners of most votes
+        top = sorted(range(n), key=lambda j: (-voted[i, j], j))[:k]
+        for j in top:
+            if every.shared[i, j] >= cfg.graph.min_shared:
+                assert strong.shared[i, j] == every.shared[i, j]
+    for i, j in strong.edges.tolist():  # ... and no others
+        rank = [
+            sorted(range(n), key=lambda q, a=a: (-voted[a, q], q)).index(b)
+            for a, b in ((i, j), (j, i))
+        ]
+        assert min(rank) < k
