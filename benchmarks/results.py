@@ -435,47 +435,53 @@ def graph_scaling() -> list[str]:
     """The view graph's matching at 62, 266 and 614 views: benchmarks/view_graph_scaling.py."""
     rows = benchmark("view_graph_scaling", "view_graph_scaling")
     last = rows[-1]
-    workers = last["workers"]
+    workers, k = last["workers"], last["strongest"]
     out = [
         "## Scale: the view graph on finer grids",
         "",
         "The view graph on finer globe grids (`simulator.lat_step_deg=15 lon_step_deg=15`, `10`),",
         "seconds of its matching (f(I) and c(I) of every edge included) for each way of matching",
-        "the pairs: one by one; every view against all others at once (one exact matrix",
-        "product per block of views, the descriptor stages of all pairs together), in one",
-        f"process and in the run's {workers} worker processes (the default); and only the pairs",
-        "a FLANN index over all views' descriptors votes for (`graph.index=flann`). All give the",
-        "same graph, except the edges FLANN misses. On the globe 27-30% of all pairs are edges",
-        "at every density (the whole globe is in view from 2.75 radii), so any method that keeps",
-        "every edge matches O(n^2) pairs: the growth stays quadratic, only the cost per pair",
-        "comes down.",
+        "the pairs. Verifying every pair with enough votes: one by one; every view against all",
+        "others at once (one exact matrix product per block of views, the descriptor stages of",
+        f"all pairs together), in one process and in the run's {workers} worker processes; and",
+        "only the pairs a FLANN index over all views' descriptors votes for (`graph.index=flann`).",
+        "These give the same graph, except the edges FLANN misses. On the globe 27-30% of all",
+        "pairs are edges at every density (the whole globe is in view from 2.75 radii), so they",
+        "grow quadratically. The default (*strongest*) votes on every pair in the workers and",
+        f"verifies (RANSAC, f, c) only each view's `graph.strongest` = {k} partners of most votes,",
+        "as retrieval-based structure from motion does: the experiments' grids (at most 26",
+        "partners a view) keep every edge; the finer grids keep the strongest.",
         "",
         f"| views | pairs | edges | one by one | all at once | in {workers} workers "
-        "| `flann`: pairs, s, missed edges |",
-        "| ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| `flann`: pairs, s, missed edges | strongest: edges, s |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | --- | --- |",
     ]
     for r in rows:
         out.append(
             f"| {r['views']} | {r['all_pairs']} | {r['all_pairs_edges']} | "
             f"{float(r['pair_by_pair_s']):.1f} | {float(r['all_pairs_s']):.1f} | "
             f"{float(r['all_pairs_workers_s']):.1f} | {r['flann_pairs']}, "
-            f"{float(r['flann_s']):.1f}, {r['flann_missed_edges']} |"
+            f"{float(r['flann_s']):.1f}, {r['flann_missed_edges']} | "
+            f"{r['strongest_edges']}, {float(r['strongest_s']):.1f} |"
         )
-    b = {m: float(last[f"growth_{m}"]) for m in ("pair_by_pair", "all_pairs", "all_pairs_workers")}
-    once = float(last["pair_by_pair_s"]) / float(last["all_pairs_s"])
-    spread = float(last["all_pairs_s"]) / float(last["all_pairs_workers_s"])
+    methods = ("pair_by_pair", "all_pairs", "all_pairs_workers", "strongest")
+    b = {m: float(last[f"growth_{m}"]) for m in methods}
     a, z = rows[-2], rows[-1]
-    tail = np.log(float(z["all_pairs_workers_s"]) / float(a["all_pairs_workers_s"])) / np.log(
-        int(z["views"]) / int(a["views"])
-    )
+
+    def tail(m: str) -> float:
+        return float(
+            np.log(float(z[f"{m}_s"]) / float(a[f"{m}_s"]))
+            / np.log(int(z["views"]) / int(a["views"]))
+        )
+
     text = (
-        f"At {last['views']} views matching all at once is {once:.2f}x as fast as one by one, "
-        f"and {spread:.2f}x as fast again in {workers} workers. Growth, seconds ~ views^b over "
-        f"the three grids: one by one b = {b['pair_by_pair']:.2f}, all at once "
-        f"b = {b['all_pairs']:.2f}, in workers b = {b['all_pairs_workers']:.2f}. The last is "
-        "below 2 only by the workers' fixed start (torch's import, the first kernels), which a "
-        "run on 62 views does not pay (a small graph is matched in one process): from "
-        f"{a['views']} to {z['views']} views it is b = {tail:.2f}. A run on the "
+        f"Growth, seconds ~ views^b over the three grids: one by one b = {b['pair_by_pair']:.2f}, "
+        f"all at once b = {b['all_pairs']:.2f}, in workers b = {b['all_pairs_workers']:.2f} "
+        f"({tail('all_pairs_workers'):.2f} from {a['views']} to {z['views']} views: the fit "
+        "over three grids is lower only by the workers' fixed start, which a run on 62 views "
+        f"does not pay), strongest b = {b['strongest']:.2f} ({tail('strongest'):.2f} from "
+        f"{a['views']} to {z['views']}): the verification grows with the views, the vote, "
+        "still over every pair, with their square. A run on the "
         f"{z['views']}-view grid with a cold graph cache spends `setup_s.graph` = "
         f"{float(z['run_setup_graph_s']):.1f} s on the graph (the matching in the workers, the "
         f"edges' costs and Dijkstra), and pole to pole it ends {z['run_status']} after "
