@@ -42,21 +42,22 @@ class GlobeSimulator(GlobeCamera):
         hit = disc >= 0.0
         t = -b - np.sqrt(np.where(hit, disc, 0.0))
         hit &= t > 0.0
-        p = o + t[:, None] * d
-        lon = np.arctan2(p[:, 1], p[:, 0])
-        lat = np.arcsin(np.clip(p[:, 2] / R, -1.0, 1.0))
+        # the hit point coordinate by coordinate (no (n, 3) temporaries; the same numbers as
+        # o + t d), the background blacked out by a product (boolean indexing costs a remap)
+        lon = np.arctan2(o[1] + t * d[:, 1], o[0] + t * d[:, 0])
+        lat = np.arcsin(np.clip((o[2] + t * d[:, 2]) / R, -1.0, 1.0))
+        shape = (K.height, K.width)
         map_x = (lon + np.pi) / (2.0 * np.pi) * self._tex_w - 0.5 + _PAD
         map_y = (0.5 * np.pi - lat) / np.pi * self._tex_h - 0.5
-        shape = (K.height, K.width)
         image = cv2.remap(
             self._texture,
-            map_x.reshape(shape).astype(np.float32),
-            map_y.reshape(shape).astype(np.float32),
+            map_x.astype(np.float32).reshape(shape),
+            map_y.astype(np.float32).reshape(shape),
             cv2.INTER_LINEAR,
             borderMode=cv2.BORDER_REPLICATE,
         )
         mask = hit.reshape(shape)
-        image[~mask] = 0
+        image *= mask[:, :, None]
         return Frame(image, mask)
 
 
