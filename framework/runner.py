@@ -279,9 +279,7 @@ class Servo:
             return True
         event = Event(run.iteration, run.current, run.origin, cause, len(cycle.matched), *back)
         run.recovery.events.append(event)
-        nav.failed.add((run.origin, run.current))
-        if nav.graph is not None and run.origin:
-            nav.graph.forbid(run.origin, run.current)
+        nav.fail(run.origin, run.current)
         self.strategy.recovered(event.to)
         self._emit("on_recovery", run=info, iteration=run.iteration, event=event.as_dict())
         run.go(event.to, origin="", progress=True)  # this cycle's twist led away: not applied

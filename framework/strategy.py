@@ -95,6 +95,13 @@ class Navigation:
         keep = set(ranked[: self.most])
         return [v for v in near if v in keep]
 
+    def fail(self, a: str, b: str) -> None:
+        """The transition from ``a`` to ``b`` failed, or cannot start: never a candidate from
+        ``a`` again in this run, and the view graph re-plans without that edge."""
+        self.failed.add((a, b))
+        if self.graph is not None and a:
+            self.graph.forbid(a, b)
+
     def least_matches(self, min_matches: int = 0) -> int:
         """The matches a candidate needs: ``min_matches``, and never fewer than n_min (nor 3,
         the fewest the moments are defined for)."""
