@@ -391,6 +391,7 @@ def speed() -> list[str]:
     recording_overhead.py and view_graph_scaling.py (ratios measured within one script run)."""
     tracking = benchmark("tracking", "tracking")
     hz = {r["extractor"]: float(r["loop_hz"]) for r in tracking if r["loop_hz"]}
+    ceiling = {r["extractor"]: float(r["ceiling_hz"]) for r in tracking if r.get("ceiling_hz")}
     out = [
         "## Speed: the loop and the recording",
         "",
@@ -398,9 +399,13 @@ def speed() -> list[str]:
         "per second of the loop's wall clock, median of alternate runs. `extractor=sift_klt`",
         "detects SIFT every 4th frame and follows the keypoints with Lucas-Kanade in between",
         "(the estimator is trained on its own transitions, so its routes differ from SIFT's).",
+        "*render + extract alone*: the rate those two stages allow (their mean per cycle in the",
+        "same runs), the loop's ceiling on this machine, which moves with the machine's speed;",
+        "*share*: `loop_hz` over it, the part of the loop's time that goes to them.",
         "",
-        "| extractor | sphere_local | edge study | pole to pole | loop_hz |",
-        "| --- | --- | --- | --- | ---: |",
+        "| extractor | sphere_local | edge study | pole to pole | loop_hz "
+        "| render + extract alone (Hz) | share |",
+        "| --- | --- | --- | --- | ---: | ---: | ---: |",
     ]
     for e in hz:
         mine = {r["measurement"]: r for r in tracking if r["extractor"] == e}
@@ -411,7 +416,10 @@ def speed() -> list[str]:
         ]
         pole = mine["pole to pole"]
         arrived = f"converged in {pole['iterations']}" if pole["converged"] == "1" else "failed"
-        out.append(f"| `{e}` | {' | '.join(cells)} | {arrived} | {hz[e]:.1f} |")
+        out.append(
+            f"| `{e}` | {' | '.join(cells)} | {arrived} | {hz[e]:.1f} | {ceiling[e]:.1f} "
+            f"| {hz[e] / ceiling[e]:.2f} |"
+        )
     recording = benchmark("recording_overhead", "recording")
     ratios = {r["recording"]: float(r["ratio_vs_off"]) for r in recording}
     out += [

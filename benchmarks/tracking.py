@@ -4,8 +4,9 @@ For each extractor, the robustness benchmark's measurements on clean images
 (``benchmarks/robustness.py`` at level 0: ``sphere_local`` seeds 0-19, the edge study of
 ``sphere``, pole to pole with ``cost_optimal``), then the loop's rate: pole to pole with
 ``recording.enabled=false``, the two extractors in turn, ``--runs`` times each (warm cache), the
-median ``loop_hz`` of each and their ratio, measured in one run of this script so that a noisy
-machine affects both alike.
+median ``loop_hz`` of each and their ratio, and the rate the render and extract stages alone
+allow in the same runs (the loop's ceiling, which moves with the machine's speed), measured in
+one run of this script so that a noisy machine affects both alike.
 
 ``OUT/tracking.csv`` has one row per extractor and measurement; ``OUT/tracking.png`` draws the
 success rates and the loop rates.
@@ -32,7 +33,7 @@ from framework.summary import csv_text  # noqa: E402
 
 EXTRACTORS = ("sift", "sift_klt")
 COLUMNS = ("extractor", "measurement", "converged", "tasks", "rate", "ci_low", "ci_high",
-           "iterations", "loop_hz", "command")  # fmt: skip
+           "iterations", "loop_hz", "ceiling_hz", "command")  # fmt: skip
 
 
 def rates(extractor: str, out: Path, seeds: int, extra: list[str]) -> list[dict]:
@@ -40,15 +41,20 @@ def rates(extractor: str, out: Path, seeds: int, extra: list[str]) -> list[dict]
     pole = json.loads((out / extractor / "level0" / "pole" / "result.json").read_text())
     for r in rows:
         del r["level"], r["occlusion"], r["noise_sigma"]
-        r.update(extractor=extractor, iterations="", loop_hz="")
+        r.update(extractor=extractor, iterations="", loop_hz="", ceiling_hz="")
         if r["measurement"] == "pole to pole":
             r["iterations"] = pole["iterations"]
     return rows
 
 
-def loop_rates(out: Path, runs: int, extra: list[str]) -> dict[str, list[float]]:
-    """Pole to pole without recording, the extractors in turn: each run's loop_hz."""
+def loop_rates(
+    out: Path, runs: int, extra: list[str]
+) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Pole to pole without recording, the extractors in turn: each run's loop_hz, and the
+    rate its render and extract stages alone allow (their mean per cycle, ``timing_mean_ms``):
+    the loop's ceiling on this machine at that moment."""
     hz: dict[str, list[float]] = {e: [] for e in EXTRACTORS}
+    ceiling: dict[str, list[float]] = {e: [] for e in EXTRACTORS}
     for k in range(runs):
         for e in EXTRACTORS:
             where = out / "rate" / f"{e}-{k}"
@@ -58,8 +64,10 @@ def loop_rates(out: Path, runs: int, extra: list[str]) -> dict[str, list[float]]
             if result["status"] != "converged":
                 raise SystemExit(f"error: pole to pole with {e} did not converge: {where}")
             hz[e].append(float(result["loop_hz"]))
-            print(f"run {k}, {e}: {hz[e][-1]:.1f} Hz", flush=True)
-    return hz
+            mean = result["timing_mean_ms"]
+            ceiling[e].append(1000.0 / (mean["render"] + mean["extract"]))
+            print(f"run {k}, {e}: {hz[e][-1]:.1f} Hz of {ceiling[e][-1]:.1f}", flush=True)
+    return hz, ceiling
 
 
 def figure(rows: list[dict], hz: dict[str, float], path: Path) -> None:
@@ -96,13 +104,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = args.out.resolve()
     rows = [r for e in EXTRACTORS for r in rates(e, out, args.seeds, args.extra)]
-    hz = {e: float(np.median(v)) for e, v in loop_rates(out, args.runs, args.extra).items()}
+    rates_hz, ceilings = loop_rates(out, args.runs, args.extra)
+    hz = {e: float(np.median(v)) for e, v in rates_hz.items()}
+    ceiling = {e: float(np.median(v)) for e, v in ceilings.items()}
     for r in rows:
         if r["measurement"] == "pole to pole":
             r["loop_hz"] = round(hz[r["extractor"]], 1)
+            r["ceiling_hz"] = round(ceiling[r["extractor"]], 1)
     for r in rows:
         print(f"{r['extractor']}: {r['measurement']} {r['converged']}/{r['tasks']}")
     print("loop_hz median: " + ", ".join(f"{e} {v:.1f}" for e, v in hz.items()))
+    print(
+        "render + extract alone allow (median): "
+        + ", ".join(f"{e} {v:.1f} Hz ({hz[e] / v:.2f} of it)" for e, v in ceiling.items())
+    )
     print(f"sift_klt / sift = {hz['sift_klt'] / hz['sift']:.2f}")
     atomic_write(out / "tracking.csv", lambda tmp: tmp.write_text(csv_text(rows, COLUMNS)))
     figure(rows, hz, out / "tracking.png")

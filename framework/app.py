@@ -167,6 +167,7 @@ def _failed(header: dict, status: str, reason: str, started: float) -> dict[str,
         "view_sequence": [],
         "final_error": None,
         "timing_ms": {},
+        "timing_mean_ms": {},
         "matches": {"min": 0, "median": 0.0, "final": 0},
         "wall_time_s": time.time() - started,
     }

@@ -127,6 +127,9 @@ class _Run:
                 "translation_rel": translation / wd,
             },
             "timing_ms": {s: float(np.median(v)) if v else 0.0 for s, v in self.timings.items()},
+            # the mean: a stage that costs more on some cycles (a detection every few frames,
+            # candidates every few cycles) counts in full
+            "timing_mean_ms": {s: float(np.mean(v)) if v else 0.0 for s, v in self.timings.items()},
             "matches": {
                 "min": int(min(counts)) if counts else 0,
                 "median": float(np.median(counts)) if counts else 0.0,

@@ -35,9 +35,11 @@ def test_converges_from_perturbed_starts_on_rendered_images(run_task, seed):
     on_disk = json.loads((out / "result.json").read_text())
     assert on_disk["status"] == "converged" and on_disk["view_sequence"] == ["lat+30_lon+015"]
     assert set(on_disk["timing_ms"]) == {"render", "extract", "match", "control", "plan"}
-    # how fast it ran: cycles per second of the loop, no faster than its stages allow
-    stages_ms = sum(on_disk["timing_ms"].values())
-    assert 0 < on_disk["loop_hz"] <= 1000.0 / stages_ms * 1.5
+    # how fast it ran: cycles per second of the loop, no faster than its stages allow (their
+    # mean per cycle: every cycle's stages run within the loop's clock)
+    assert set(on_disk["timing_mean_ms"]) == set(on_disk["timing_ms"])
+    stages_ms = sum(on_disk["timing_mean_ms"].values())
+    assert 0 < on_disk["loop_hz"] <= 1000.0 / stages_ms
     assert set(on_disk["setup_s"]) == {"teach_in", "training", "graph"}
     assert on_disk["setup_s"]["training"] == on_disk["setup_s"]["graph"] == 0.0  # no graph
     assert 0 <= on_disk["setup_s"]["teach_in"] < on_disk["wall_time_s"]
