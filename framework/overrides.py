@@ -63,15 +63,19 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
 def check_dirs(args: Sequence[str]) -> str | None:
     """The error line for a run or sweep directory (``hydra.run.dir``, ``hydra.sweep.dir``) or
     a ``cache_dir`` that cannot be used: a file where a directory must be (or on its path), or
-    a run or sweep directory that cannot be written (read-only): Hydra writes there before a
-    run starts."""
+    a run or sweep directory that cannot be written (read-only), a path that cannot be created
+    (``/proc/x``), an empty one or a dangling link: Hydra writes there before a run starts."""
     import os
 
     for arg in args:
         key, _, value = arg.lstrip("+").partition("=")
-        if key not in ("hydra.run.dir", "hydra.sweep.dir", "cache_dir") or not value:
+        if key not in ("hydra.run.dir", "hydra.sweep.dir", "cache_dir"):
             continue
+        if not value.strip():
+            return f"{key}: empty; allowed: a directory (created if missing)"
         path = Path(value).expanduser()
+        if path.is_symlink() and not path.exists():
+            return f"{key}: '{path}' is a link to '{os.readlink(path)}', which does not exist"
         existing = path
         while not existing.exists() and existing != existing.parent:
             existing = existing.parent
@@ -81,6 +85,12 @@ def check_dirs(args: Sequence[str]) -> str | None:
         # one line when it cannot be written, framework.cache)
         if key != "cache_dir" and not os.access(existing, os.W_OK | os.X_OK):
             return f"{key}: cannot write in '{existing}' (read-only or not allowed)"
+        literal = "${" not in value and "," not in value  # no interpolation, no sweep
+        if literal and not path.exists():  # created now, as the run would: a path none can
+            try:
+                path.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                return f"{key}: cannot create '{path}' ({exc.strerror or exc})"
     return None
 
 

@@ -224,7 +224,8 @@ def plugin_manager(
         if ep.dist is not None:
             _DISTS[id(plugin)] = f"{ep.dist.name} {ep.dist.version}"
     for plugin in extra or []:
-        pm.register(plugin)
+        if not pm.is_registered(plugin):  # a module listed twice, or a built-in listed again
+            pm.register(plugin)
     pm.check_pending()  # a misspelt hook (e.g. register_strategy) is an error, not ignored
     return pm
 

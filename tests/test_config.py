@@ -218,6 +218,24 @@ def test_a_read_only_directory_is_one_line_before_hydra_writes(tmp_path, monkeyp
     assert check_dirs([f"cache_dir={tmp_path / 'cache'}"]) is None
 
 
+@pytest.mark.parametrize("key", ["hydra.run.dir", "hydra.sweep.dir", "cache_dir"])
+def test_a_directory_that_cannot_be_created_empty_or_a_dangling_link_is_one_line(tmp_path, key):
+    """/proc admits no new directory, even to root (whom os.access says yes to)."""
+    from framework.overrides import check_dirs
+
+    assert check_dirs([f"{key}=/proc/no_such_dir"]) == (
+        f"{key}: cannot create '/proc/no_such_dir' (No such file or directory)"
+    )
+    assert check_dirs([f"{key}="]) == f"{key}: empty; allowed: a directory (created if missing)"
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "gone")
+    assert check_dirs([f"{key}={link}"]) == (
+        f"{key}: '{link}' is a link to '{tmp_path / 'gone'}', which does not exist"
+    )
+    assert check_dirs([f"{key}={tmp_path / 'new' / 'dir'}"]) is None
+    assert (tmp_path / "new" / "dir").is_dir()  # created, as the run would
+
+
 def test_a_directory_below_a_file_is_said_to_be_below_a_file(tmp_path):
     from framework.overrides import check_dirs
 

@@ -73,6 +73,14 @@ def test_a_name_registered_twice_is_refused():
         Registry(plugin_manager([Clash()]))
 
 
+def test_a_module_listed_twice_or_a_built_in_listed_is_loaded_once():
+    registry = load_registry(
+        ["plugin_for_tests", "plugin_for_tests", "plugins.strategies.distance"]
+    )
+    assert registry.get("strategy", "patient").source == "registered at run time (plugin_for_tests)"
+    assert registry.get("strategy", "distance").name == "distance"
+
+
 def test_unknown_names_list_what_is_available():
     registry = load_registry()
     for kind in PLURAL:

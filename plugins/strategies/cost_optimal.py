@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from framework import hookimpl
-from framework.errors import ConfigError
+from framework.errors import ConfigError, check_range
 from framework.strategy import Candidate, Navigation, Observation, Strategy
 
 log = logging.getLogger(__name__)
@@ -70,6 +70,16 @@ class CostOptimalConfig:
     min_matches: int = 0
     #: a switch must lower the cost-to-go (false: the paper's hop weighting alone)
     progress: bool = True
+
+    def check(self) -> None:
+        check_range("strategy.every", self.every, 1)
+        check_range("strategy.confirmations", self.confirmations, 0)
+        check_range("strategy.neighbourhood", self.neighbourhood, 0)
+        check_range("strategy.min_matches", self.min_matches, 0)
+        if self.weighting not in WEIGHTINGS:
+            raise ConfigError(
+                f"strategy.weighting: '{self.weighting}'; allowed: {', '.join(WEIGHTINGS)}"
+            )
 
 
 WEIGHTINGS = ("relative", "hops", "none")
@@ -91,10 +101,7 @@ class CostOptimalStrategy(Strategy):
     """Switch to the view with the lowest estimated total cost, confirmed twice."""
 
     def __init__(self, cfg: CostOptimalConfig):
-        if cfg.weighting not in WEIGHTINGS:
-            raise ConfigError(
-                f"strategy.weighting: '{cfg.weighting}'; allowed: {', '.join(WEIGHTINGS)}"
-            )
+        cfg.check()
         self.cfg = cfg
         self.diagnostics: dict[str, float] = {}
 

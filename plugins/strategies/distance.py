@@ -29,7 +29,7 @@ import networkx as nx
 import numpy as np
 
 from framework import hookimpl
-from framework.errors import ConfigError
+from framework.errors import ConfigError, check_range
 from framework.strategy import Navigation, Observation, Strategy
 
 METRICS = ("path", "straight")
@@ -45,6 +45,11 @@ class DistanceConfig:
     min_matches: int = 0
     #: distance to the goal: ``path`` through the view graph, or the ``straight`` line
     metric: str = "path"
+
+    def check(self) -> None:
+        check_range("strategy.every", self.every, 1)
+        check_range("strategy.neighbourhood", self.neighbourhood, 0)
+        check_range("strategy.min_matches", self.min_matches, 0)
 
 
 class DistanceStrategy(Strategy):
