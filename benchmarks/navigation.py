@@ -91,6 +91,7 @@ def sweep(scene: str, out: Path, strategies: list[str], extra: list[str], task: 
         "recording.enabled=false",
         "workers=1",
         f"hydra.sweep.dir={out}",
+        "overwrite=true",  # a rerun replaces the last one
         "hydra.callbacks.sweep_report.plots=false",
         *extra,
         log=out.parent / f"{out.name}.log",
@@ -211,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         # what every job shares, built once (in parallel workers) before the sweeps
         code = framework(
             "run", f"+experiment={scene}", "job=scene", f"hydra.run.dir={base / 'scene'}",
-            *args.extra, log=base / "scene.log",
+            "overwrite=true", *args.extra, log=base / "scene.log",
         )  # fmt: skip
         if code != 0:
             print(f"error: job=scene of {scene} failed; see {base / 'scene.log'}", file=sys.stderr)

@@ -47,7 +47,7 @@ def framework(args: list[str], name: str, sweep: bool, env: dict | None = None) 
     started = time.time()
     with open(OUT / f"{name}.log", "w") as log:
         proc = subprocess.run(
-            [*command, f"{key}={where}"],
+            [*command, f"{key}={where}", "overwrite=true"],  # a rerun replaces the last
             cwd=ROOT,
             stdout=log,
             stderr=subprocess.STDOUT,

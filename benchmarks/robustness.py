@@ -52,8 +52,8 @@ def run(args: list[str], where: Path, sweep: bool, one_thread: bool = True) -> N
     where.parent.mkdir(parents=True, exist_ok=True)
     with open(where.with_suffix(".log"), "w") as log:
         code = subprocess.run(
-            [*cmd, f"{key}={where}"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
-            env=env, check=False,
+            [*cmd, f"{key}={where}", "overwrite=true"], cwd=ROOT, stdout=log,
+            stderr=subprocess.STDOUT, env=env, check=False,
         ).returncode  # fmt: skip
     if code not in (0, 1) if sweep else code != 0:  # a sweep's 1: some jobs did not run
         raise SystemExit(f"error: {' '.join(args)} failed (exit {code}); see {where}.log")

@@ -46,6 +46,7 @@ def sweep(out: Path, args: argparse.Namespace, *extra: str, env: dict | None = N
         f"seed={seeds}",
         f"cache_dir={args.cache_dir}",
         f"hydra.sweep.dir={out}",
+        "overwrite=true",
         "hydra.callbacks.sweep_report.plots=false",
         *extra,
     ]

@@ -21,6 +21,9 @@ cache_dir: runs/cache
 plugins: []
 # Worker processes for teach-in and training runs (0: one per core).
 workers: 0
+# A hydra.run.dir (hydra.sweep.dir) that holds an earlier run (sweep) is refused, so that
+# nothing written is lost; overwrite=true replaces the earlier one.
+overwrite: false
 
 # When a servo run ends (framework/stop.py). Arrival: the controller's estimate of the camera
 # offset from the view within these tolerances (x working distance, degrees) for settle_steps

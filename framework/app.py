@@ -98,7 +98,7 @@ def _mark_running(output_dir: Path, header: dict, started: float) -> None:
         output_dir.mkdir(parents=True, exist_ok=True)
         marker = _failed(header, "running", "running", started)
         atomic_write_json(output_dir / "result.json", marker)
-        for stale in ("trace.json", "views.json", "views.png", "run.rrd"):
+        for stale in ("trace.json", "views.json", "views.png", "run.rrd", "edge_report.json"):
             (output_dir / stale).unlink(missing_ok=True)
     except OSError as exc:
         raise UserError(
@@ -196,13 +196,25 @@ def _log_to_file(message: str) -> None:
 
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
-    from framework.overrides import check_dirs, check_groups, check_keys
+    from framework.overrides import (
+        check_dirs,
+        check_earlier,
+        check_groups,
+        check_keys,
+        clear_earlier,
+    )
 
     args = sys.argv[1:]
-    problem = check_groups(CONF_DIR, args) or check_dirs(args) or check_keys(CONF_DIR, args)
+    problem = (
+        check_groups(CONF_DIR, args)
+        or check_dirs(args)
+        or check_earlier(args)
+        or check_keys(CONF_DIR, args)
+    )
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)
+    clear_earlier(args)
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode

@@ -115,6 +115,11 @@ class Cache:
         cannot be loaded (truncated, garbled, of another format: one warning naming the file,
         then it is rebuilt). Temporary files a killed writer left beside it are removed."""
         path = self.path(kind, key, suffix)
+        if path.exists() and not path.is_file():  # not this cache's to remove
+            raise UserError(
+                f"cache_dir: {path} is a directory where the cache keeps a file; allowed: a "
+                "file, or nothing there (remove it and the cache rebuilds the file)"
+            )
         if path.is_file():
             loaded = _try_load(path, load)
             if loaded is not _FAILED:

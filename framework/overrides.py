@@ -86,12 +86,102 @@ def check_dirs(args: Sequence[str]) -> str | None:
         if key != "cache_dir" and not os.access(existing, os.W_OK | os.X_OK):
             return f"{key}: cannot write in '{existing}' (read-only or not allowed)"
         literal = "${" not in value and "," not in value  # no interpolation, no sweep
-        if literal and not path.exists():  # created now, as the run would: a path none can
-            try:
-                path.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                return f"{key}: cannot create '{path}' ({exc.strerror or exc})"
+        if literal and not path.exists():
+            problem = _creatable(key, path)
+            if problem:
+                return problem
     return None
+
+
+def _creatable(key: str, path: Path) -> str | None:
+    """The error line when directory ``path`` (missing) cannot be created (``/proc/x``, even
+    for root, whom ``os.access`` says yes to); it is created to see and removed again, so
+    that a refused command leaves nothing behind."""
+    made = []
+    for part in reversed([path, *path.parents]):
+        if part.exists():
+            continue
+        try:
+            part.mkdir()
+        except OSError as exc:
+            for d in reversed(made):
+                d.rmdir()
+            return f"{key}: cannot create '{path}' ({exc.strerror or exc})"
+        made.append(part)
+    for d in reversed(made):
+        d.rmdir()
+    return None
+
+
+#: what a sweep's report writes at its top, beside its job directories (framework/report.py)
+EARLIER_SWEEP = ("summary.csv", "summary.md", "statistics.csv", "statistics.png", "routes.png",
+                 "error.png", "matches.png")  # fmt: skip
+
+
+def _given(args: Sequence[str], key: str) -> str | None:
+    """The literal value of ``key=...`` on the command line (None: not given, swept or
+    interpolated)."""
+    for arg in args:
+        k, _, value = arg.lstrip("+").partition("=")
+        if k == key and value and "${" not in value and "," not in value:
+            return value
+    return None
+
+
+def _sweep_jobs(sweep: Path) -> list[Path]:
+    """The job directories (Hydra's ``.hydra`` inside) directly in a sweep directory."""
+    return sorted(d for d in sweep.iterdir() if d.is_dir() and (d / ".hydra").is_dir())
+
+
+def check_earlier(args: Sequence[str]) -> str | None:
+    """The error line for a run (sweep) directory on the command line that holds an earlier
+    run's ``result.json`` (an earlier sweep's jobs or summary), unless ``overwrite=true``:
+    the new run would write over it, and a sweep's summary would mix both sweeps' jobs."""
+    if any(a.lstrip("+") in ("overwrite=true", "overwrite=True") for a in args):
+        return None
+    sweep = "-m" in args or "--multirun" in args
+    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    value = _given(args, key)
+    if value is None:
+        return None
+    where = Path(value).expanduser()
+    if not where.is_dir():
+        return None
+    if sweep:
+        jobs = _sweep_jobs(where)
+        if jobs or any((where / name).exists() for name in EARLIER_SWEEP):
+            return (
+                f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs); allowed: "
+                "another directory, or overwrite=true to replace that sweep"
+            )
+    elif (where / "result.json").exists():
+        return (
+            f"{key}: '{where}' holds an earlier run (result.json); allowed: another "
+            "directory, or overwrite=true to replace that run"
+        )
+    return None
+
+
+def clear_earlier(args: Sequence[str]) -> None:
+    """With ``overwrite=true`` and a sweep: remove the earlier sweep's job directories and
+    report (:data:`EARLIER_SWEEP`) in the sweep directory given on the command line, so that
+    none of its jobs is counted as the new sweep's; nothing else there is touched. A run's
+    directory needs nothing: the run replaces its earlier result, trace, views and recording
+    as it starts (framework/app.py)."""
+    import shutil
+
+    if not any(a.lstrip("+") in ("overwrite=true", "overwrite=True") for a in args):
+        return
+    if "-m" not in args and "--multirun" not in args:
+        return
+    value = _given(args, "hydra.sweep.dir")
+    if value is None or not Path(value).expanduser().is_dir():
+        return
+    where = Path(value).expanduser()
+    for job in _sweep_jobs(where):
+        shutil.rmtree(job)
+    for name in EARLIER_SWEEP:
+        (where / name).unlink(missing_ok=True)
 
 
 def _choices(value: str) -> list[str]:

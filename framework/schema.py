@@ -255,6 +255,9 @@ class Config:
     cache_dir: str = "runs/cache"
     #: Worker processes for teach-in and training runs (0: one per core).
     workers: int = 0
+    #: a run (sweep) directory given on the command line that holds an earlier run (sweep)
+    #: is refused; true: the earlier one is replaced (framework/overrides.py)
+    overwrite: bool = False
     #: Extra plugin modules to import and register (no packaging needed).
     plugins: list[str] = field(default_factory=list)
     #: A free-form label carried into result.json (e.g. the experiment's name).

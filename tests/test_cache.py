@@ -226,6 +226,21 @@ def test_an_artefact_without_a_checksum_is_rebuilt(tmp_path, caplog):
     assert stored.read_text().strip() == checksum(path)
 
 
+def test_a_directory_where_an_artefact_belongs_is_one_line_and_kept(tmp_path):
+    from framework.errors import UserError
+
+    cache = Cache(tmp_path)
+    path = cache.path("things", "k", ".npz")
+    (path / "mine").mkdir(parents=True)
+    with pytest.raises(UserError) as err:
+        cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load)
+    assert str(err.value) == (
+        f"cache_dir: {path} is a directory where the cache keeps a file; allowed: a file, or "
+        "nothing there (remove it and the cache rebuilds the file)"
+    )
+    assert (path / "mine").is_dir()
+
+
 def test_a_killed_writers_temporary_files_are_removed_when_the_artefact_is_built(tmp_path):
     cache = Cache(tmp_path)
     leftover = tmp_path / "things" / ".k.npz.abc123.npz"

@@ -233,7 +233,49 @@ def test_a_directory_that_cannot_be_created_empty_or_a_dangling_link_is_one_line
         f"{key}: '{link}' is a link to '{tmp_path / 'gone'}', which does not exist"
     )
     assert check_dirs([f"{key}={tmp_path / 'new' / 'dir'}"]) is None
-    assert (tmp_path / "new" / "dir").is_dir()  # created, as the run would
+    assert not (tmp_path / "new").exists()  # created to see, and removed: the run creates it
+
+
+def test_a_run_directory_holding_an_earlier_run_is_refused_unless_overwrite(cli, tmp_path):
+    """Nothing written is lost: a second run into the same directory is one line, the earlier
+    result untouched; overwrite=true replaces it."""
+    from framework.overrides import check_earlier
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "converged"}')
+    proc = cli("run", "+experiment=sphere_local", f"hydra.run.dir={run}")
+    assert proc.returncode == 2
+    assert [line for line in proc.stderr.splitlines() if line.strip()] == [
+        f"error: hydra.run.dir: '{run}' holds an earlier run (result.json); allowed: another "
+        "directory, or overwrite=true to replace that run"
+    ]
+    assert (run / "result.json").read_text() == '{"status": "converged"}'
+    assert check_earlier([f"hydra.run.dir={run}", "overwrite=true"]) is None
+    assert check_earlier([f"hydra.run.dir={tmp_path / 'fresh'}"]) is None
+
+
+def test_a_sweep_directory_holding_an_earlier_sweep_is_refused_or_replaced(tmp_path):
+    """A sweep into an earlier sweep's directory would count the earlier jobs in its summary:
+    refused, or with overwrite=true the earlier jobs and report removed (nothing else)."""
+    from framework.overrides import check_earlier, clear_earlier
+
+    sweep = tmp_path / "sweep"
+    for job in ("0", "1"):
+        (sweep / job / ".hydra").mkdir(parents=True)
+        (sweep / job / "result.json").write_text("{}")
+    (sweep / "summary.csv").write_text("job\n")
+    (sweep / "notes.txt").write_text("mine")
+    args = ["-m", f"hydra.sweep.dir={sweep}", "seed=0,1"]
+    assert check_earlier(args) == (
+        f"hydra.sweep.dir: '{sweep}' holds an earlier sweep (2 jobs); allowed: another "
+        "directory, or overwrite=true to replace that sweep"
+    )
+    clear_earlier(args)  # without overwrite=true: nothing removed
+    assert (sweep / "0" / "result.json").exists()
+    assert check_earlier([*args, "overwrite=true"]) is None
+    clear_earlier([*args, "overwrite=true"])
+    assert sorted(p.name for p in sweep.iterdir()) == ["notes.txt"]
 
 
 def test_a_directory_below_a_file_is_said_to_be_below_a_file(tmp_path):

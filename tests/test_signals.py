@@ -44,7 +44,7 @@ def test_a_signal_while_servoing_ends_the_run_as_interrupted(cache_dir, tmp_path
     run_dir.mkdir()
     # an earlier run's result in the same directory must not survive as this run's
     (run_dir / "result.json").write_text(json.dumps({"status": "converged", "iterations": 7}))
-    proc = start_run(cache_dir, run_dir)
+    proc = start_run(cache_dir, run_dir, "overwrite=true")
     wait_servoing(proc, run_dir)
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
@@ -80,7 +80,7 @@ def test_a_killed_run_leaves_its_directory_marked_running(cache_dir, tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     (run_dir / "result.json").write_text(json.dumps({"status": "converged", "iterations": 7}))
-    proc = start_run(cache_dir, run_dir, "recording.enabled=true")
+    proc = start_run(cache_dir, run_dir, "recording.enabled=true", "overwrite=true")
     wait_servoing(proc, run_dir)
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=30)
