@@ -201,12 +201,14 @@ def hydra_main() -> None:
         check_earlier,
         check_groups,
         check_keys,
+        check_syntax,
         clear_earlier,
     )
 
     args = sys.argv[1:]
     problem = (
-        check_groups(CONF_DIR, args)
+        check_syntax(CONF_DIR, args)
+        or check_groups(CONF_DIR, args)
         or check_dirs(args)
         or check_earlier(args)
         or check_keys(CONF_DIR, args)

@@ -35,6 +35,58 @@ def options(group: str, dirs: Sequence[Path]) -> list[str]:
     return sorted(found)
 
 
+#: Hydra's flags of a run that change nothing about its overrides
+RUN_FLAGS = ("-m", "--multirun", "--run", "-r")
+#: Hydra's other flags (help, printing the config, another config): their commands are
+#: Hydra's to read, values included
+HYDRA_FLAGS = (
+    "-h", "--help", "--hydra-help", "--version", "--cfg", "-c", "--info", "-i", "--resolve",
+    "--package", "-p", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
+    "--shell-completion", "-sc", "--experimental-rerun",
+)  # fmt: skip
+
+
+def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for an option Hydra does not have, an override Hydra's grammar cannot
+    read (``stop.max_iterations=[1``, a missing ``=``, a trailing comma, ``range(abc)``), or a
+    config group chosen twice (``+experiment=a +experiment=b``): Hydra's own messages are a
+    usage block or several lines with a link."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    if any(a.split("=", 1)[0] in HYDRA_FLAGS for a in args):
+        return None
+    parser, groups = OverridesParser.create(), {}
+    dirs = _search_dirs(conf_dir, args)
+    for arg in args:
+        if arg in RUN_FLAGS:
+            continue
+        if arg.startswith("-"):
+            return (
+                f"run: no option '{arg}'; allowed: -m (--multirun), --cfg, --info, --help, "
+                "and key=value overrides"
+            )
+        try:
+            parser.parse_override(arg)
+        except HydraException as exc:
+            why = (str(exc).splitlines() or [""])[0].split(" expecting {")[0]
+            return (
+                f"'{arg}': not an override ({why}); allowed: key=value, +key=value, "
+                "~key, and in a sweep key=a,b or key=range(n)"
+            )
+        key = arg.split("=", 1)[0]
+        group = key.lstrip("+")
+        if "=" in arg and "." not in group and any((d / group).is_dir() for d in dirs):
+            value = arg.split("=", 1)[1]
+            if group in groups:
+                return (
+                    f"{group}: chosen twice ('{groups[group]}', '{value}'); allowed: one "
+                    f"option, or a sweep over several: -m {key}={groups[group]},{value}"
+                )
+            groups[group] = value
+    return None
+
+
 def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for the first override choosing an option no config group has, or
     ``None`` when every choice exists."""

@@ -154,6 +154,29 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             ["+experiment=sphere", "-m", "strategy=cost_optimal,static", "strategy.every=3"],
             "error: strategy.every: no such setting; allowed in strategy: name",
         ),
+        # what Hydra's grammar cannot read, options it does not have, a group chosen twice
+        (
+            ["+experiment=sphere", "stop.max_iterations=[1"],
+            "error: 'stop.max_iterations=[1': not an override (no viable alternative",
+        ),
+        (
+            ["+experiment=sphere", "stop.max_iterations"],
+            "error: 'stop.max_iterations': not an override (missing EQUAL at '<EOF>')",
+        ),
+        (
+            ["+experiment=sphere", "-m", "strategy=static,"],
+            "error: 'strategy=static,': not an override (mismatched input '<EOF>'); allowed",
+        ),
+        (
+            ["+experiment=sphere", "-m", "task=random_pairs", "task.pair=range(abc)"],
+            "error: 'task.pair=range(abc)': not an override (TypeError",
+        ),
+        (["+experiment=sphere", "--frobnicate"], "error: run: no option '--frobnicate'"),
+        (
+            ["+experiment=sphere", "+experiment=cylinder"],
+            "error: experiment: chosen twice ('sphere', 'cylinder'); allowed: one option, or "
+            "a sweep over several: -m +experiment=sphere,cylinder",
+        ),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
