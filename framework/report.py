@@ -43,9 +43,16 @@ def sweep_baseline(sweep_dir: Path) -> str | None:
     return str(value) if value else None
 
 
-def build_report(sweep_dir: Path | str, plots: bool = True, baseline: str | None = None) -> Report:
+def build_report(
+    sweep_dir: Path | str,
+    plots: bool = True,
+    baseline: str | None = None,
+    strict: bool = False,
+) -> Report:
     """Summarise the jobs under ``sweep_dir``; :class:`UserError` if there are none. Ratios of
-    iterations are against ``baseline`` (by default the one the sweep was run with)."""
+    iterations are against ``baseline`` (by default the one the sweep was run with); one that
+    is no strategy of the jobs is a warning when they ran several, and with ``strict`` (the
+    command line's ``--baseline``) a :class:`UserError` before anything is written."""
     sweep_dir = Path(sweep_dir)
     if sweep_dir.is_file():
         raise UserError(f"report: '{sweep_dir}' is a file; allowed: a run or sweep directory")
@@ -62,7 +69,19 @@ def build_report(sweep_dir: Path | str, plots: bool = True, baseline: str | None
         raise UserError(
             f"report: no result.json under '{sweep_dir}' (is it a run or sweep directory?)"
         )
-    methods = method_statistics(jobs, baseline or sweep_baseline(sweep_dir))
+    chosen = baseline or sweep_baseline(sweep_dir)
+    strategies = sorted({j.strategy for j in jobs})
+    # a baseline asked for that no job ran: an error; the sweep's own, among several
+    # strategies: a warning (with one strategy there is nothing to compare)
+    if chosen and chosen not in strategies and ((strict and baseline) or len(strategies) > 1):
+        problem = (
+            f"baseline '{chosen}' is no strategy of these jobs, so no ratios; allowed: "
+            f"{', '.join(strategies)}"
+        )
+        if strict and baseline:
+            raise UserError(f"report: {problem}")
+        warnings = [*warnings, problem]
+    methods = method_statistics(jobs, chosen)
     label_of = {(m.strategy, m.rest): m.label for m in methods}
     labels = {j.name: label_of.get(j.method, j.strategy) for j in jobs}
     report = Report(sweep_dir, len(jobs), warnings=warnings)
@@ -119,7 +138,7 @@ def report(sweep_dir: str, plots: bool = True, baseline: str | None = None) -> i
     import sys
 
     try:
-        built = build_report(sweep_dir, plots=plots, baseline=baseline)
+        built = build_report(sweep_dir, plots=plots, baseline=baseline, strict=True)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

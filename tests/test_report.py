@@ -319,6 +319,24 @@ def test_the_ratios_are_against_the_sweeps_baseline_or_the_one_asked_for(sweep):
     assert {r["ratio_vs_baseline"] for r in read_csv(sweep / "statistics.csv")} == {""}
 
 
+def test_a_baseline_no_job_ran_is_one_line_or_a_warning(sweep, capsys):
+    """``report --baseline nosuch``: one line, exit 2, nothing written; the sweep's own
+    baseline setting naming no strategy of its jobs: a warning in the report."""
+    from framework.report import report
+
+    before = (sweep / "summary.csv").read_text() if (sweep / "summary.csv").exists() else None
+    assert report(str(sweep), plots=False, baseline="nosuch") == 2
+    err = capsys.readouterr().err
+    assert err.strip().splitlines() == [
+        "error: report: baseline 'nosuch' is no strategy of these jobs, so no ratios; allowed: "
+        "cost_optimal, distance, static"
+    ]
+    after = (sweep / "summary.csv").read_text() if (sweep / "summary.csv").exists() else None
+    assert after == before
+    built = build_report(sweep, plots=False, baseline="nosuch")  # the sweep callback's way
+    assert any("baseline 'nosuch' is no strategy" in w for w in built.warnings)
+
+
 def test_an_unreachable_goal_that_a_chain_joins_counts_as_a_failure(sweep):
     from framework.summary import find_jobs, method_statistics
 
