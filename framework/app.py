@@ -201,6 +201,7 @@ def hydra_main() -> None:
         check_earlier,
         check_groups,
         check_keys,
+        check_shared,
         check_syntax,
         clear_earlier,
     )
@@ -212,6 +213,7 @@ def hydra_main() -> None:
         or check_dirs(args)
         or check_earlier(args)
         or check_keys(CONF_DIR, args)
+        or check_shared(CONF_DIR, args)
     )
     if problem:
         print(f"error: {problem}", file=sys.stderr)

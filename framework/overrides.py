@@ -290,3 +290,44 @@ def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
             if problem:
                 return problem
     return None
+
+
+def check_shared(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """In a sweep (``-m``): the error line for a value every job shares that the checks of a
+    run refuse (``workers=-3`` beside ``strategy=a,b``), said once before the sweep instead
+    of by each job. The config is composed with the first value of every swept override;
+    an error about a swept key, or a setting of a swept group, is left to its jobs."""
+    if "-m" not in args and "--multirun" not in args:
+        return None
+    pairs = [a.split("=", 1) for a in args if "=" in a and not a.startswith(("-", "~"))]
+    swept = {
+        k.lstrip("+")
+        for k, v in pairs
+        if len(_choices(v)) > 1 or v.startswith(("range(", "choice(", "glob("))
+    }
+    if any(v.startswith(("range(", "choice(", "glob(")) for _, v in pairs):
+        firsts = None  # a sweep function's first value is Hydra's to expand
+    else:
+        firsts = [f"{k}={_choices(v)[0]}" for k, v in pairs if not k.startswith("hydra")]
+    if firsts is None:
+        return None
+    from hydra import compose, initialize_config_dir
+
+    from framework.errors import ConfigError
+    from framework.registry import load_registry
+    from framework.schema import validate
+
+    try:
+        with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
+            cfg = validate(compose("config", overrides=firsts))
+        registry = load_registry(cfg.plugins)
+        for kind in ("simulator", "extractor", "controller", "strategy", "estimator"):
+            registry.settings(kind, getattr(cfg, kind))
+    except ConfigError as exc:
+        key = str(exc).split(":", 1)[0]
+        if key in swept or key.split(".", 1)[0] in swept:
+            return None
+        return f"{exc} (shared by every job of the sweep)"
+    except Exception:  # anything else is for the jobs to say, as before
+        return None
+    return None

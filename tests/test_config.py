@@ -301,6 +301,22 @@ def test_a_sweep_directory_holding_an_earlier_sweep_is_refused_or_replaced(tmp_p
     assert sorted(p.name for p in sweep.iterdir()) == ["notes.txt"]
 
 
+def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cli, tmp_path):
+    from framework.overrides import check_shared
+
+    sweep = tmp_path / "sweep"
+    proc = cli("run", "-m", "+experiment=sphere", "strategy=static,distance", "workers=-3",
+               f"hydra.sweep.dir={sweep}")  # fmt: skip
+    assert proc.returncode == 2
+    assert [line for line in proc.stderr.splitlines() if line.strip()] == [
+        "error: workers: -3; allowed: an integer >= 0 (shared by every job of the sweep)"
+    ]
+    assert not sweep.exists()
+    # a bad value of one job only is that job's to say
+    assert check_shared(CONF_DIR, ["-m", "+experiment=sphere", "seed=0,-1"]) is None
+    assert check_shared(CONF_DIR, ["+experiment=sphere", "workers=-3"]) is None  # not a sweep
+
+
 def test_a_directory_below_a_file_is_said_to_be_below_a_file(tmp_path):
     from framework.overrides import check_dirs
 
