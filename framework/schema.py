@@ -268,6 +268,11 @@ def validate(cfg: DictConfig | dict) -> Config:
     """The typed config, or :class:`ConfigError` naming the offending key."""
     raw = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
     raw = {k: v for k, v in raw.items() if k != "hydra"}
+    if "plugins" in raw and not isinstance(raw["plugins"], list | tuple):
+        name = raw["plugins"]
+        raise ConfigError(
+            f"plugins: '{name}' is not a list; allowed: a list of modules, e.g. plugins=[{name}]"
+        )
     try:
         merged = OmegaConf.merge(OmegaConf.structured(Config), raw)
         cfg = OmegaConf.to_object(merged)

@@ -56,6 +56,11 @@ def check(overrides: list[str]) -> None:
         ("task=random_pairs task.pairs=-3", "task.pairs: -3; allowed: an integer >= 0"),
         ("extractor.n_features=-1", "extractor.n_features: -1; allowed: an integer >= 0"),
         ("extractor.sigma=0", "extractor.sigma: 0; allowed"),
+        (
+            "plugins=my_module",
+            "plugins: 'my_module' is not a list; allowed: a list of modules, "
+            "e.g. plugins=[my_module]",
+        ),  # fmt: skip
         ("strategy=cost_optimal strategy.every=0", "strategy.every: 0; allowed: an integer >= 1"),
         ("strategy=cost_optimal strategy.confirmations=-1", "strategy.confirmations: -1;"),
         ("strategy=cost_optimal strategy.neighbourhood=-1", "strategy.neighbourhood: -1;"),
