@@ -232,9 +232,10 @@ def hydra_main() -> None:
             with interrupts_on_termination():
                 result = execute(cfg, out, list(hc.overrides.task))
         except UserError as exc:
-            print(f"error: {exc}", file=sys.stderr)
             if sweep:  # this job's result.json says so; the other jobs go on
+                print(f"error: job {hc.job.num}: {exc}", file=sys.stderr)
                 return
+            print(f"error: {exc}", file=sys.stderr)
             sys.exit(2)
         except Exception as exc:
             # A bug (of the framework or a plugin), not a user mistake: its traceback goes to

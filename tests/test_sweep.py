@@ -45,7 +45,7 @@ def test_multirun_writes_the_report_and_a_failing_job_does_not_stop_the_sweep(
     assert proc.stderr.rstrip().splitlines()[-1] == (
         f"error: 1 of 2 jobs did not run to an end; see {sweep / 'summary.md'}"
     )
-    assert "error: task.goal: 'atlantis' is neither" in proc.stderr
+    assert "error: job 0: task.goal: 'atlantis' is neither" in proc.stderr
     got = rows(sweep)
     assert [r["job"] for r in got] == ["0", "1"]
     assert got[0]["status"] == "error" and "atlantis" in got[0]["reason"]
