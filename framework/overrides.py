@@ -35,6 +35,16 @@ def options(group: str, dirs: Sequence[Path]) -> list[str]:
     return sorted(found)
 
 
+def _hydra_options(group: str) -> list[str]:
+    """The options Hydra and its installed plugins register for one of Hydra's own groups
+    (``hydra/launcher``: basic, joblib, submitit_local, ...)."""
+    from hydra.core.config_store import ConfigStore
+    from hydra.core.plugins import Plugins
+
+    Plugins.instance()  # discovers the installed plugins, which register their configs
+    return [name.removesuffix(".yaml") for name in ConfigStore.instance().list(group)]
+
+
 #: Hydra's flags of a run that change nothing about its overrides
 RUN_FLAGS = ("-m", "--multirun", "--run", "-r")
 #: Hydra's other flags (help, printing the config, another config): their commands are
@@ -96,6 +106,12 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
             continue
         key, value = arg.split("=", 1)
         group = key.lstrip("+")
+        if group in ("hydra/launcher", "hydra/sweeper"):
+            allowed = sorted({*options(group, dirs), *_hydra_options(group)})
+            for choice in _choices(value):
+                if choice not in allowed:
+                    return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
+            continue
         if group.startswith("hydra") or "." in group or not any((d / group).is_dir() for d in dirs):
             continue
         allowed = options(group, dirs)

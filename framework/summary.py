@@ -162,6 +162,13 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
             result = json.loads(path.read_text())
             if not isinstance(result, dict):
                 raise ValueError("not a JSON object")
+            if not isinstance(result.get("status"), str):
+                raise ValueError("no status")
+            its = result.get("iterations")
+            if result["status"] == "converged" and (
+                isinstance(its, bool) or not isinstance(its, int)
+            ):
+                raise ValueError("converged without its iterations")
         except (OSError, ValueError) as exc:
             warnings.append(f"{path}: unreadable ({exc}); listed with status 'unreadable'")
             result = {"status": "unreadable", "reason": str(exc)}

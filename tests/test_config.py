@@ -173,6 +173,10 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
         ),
         (["+experiment=sphere", "--frobnicate"], "error: run: no option '--frobnicate'"),
         (
+            ["+experiment=sphere", "-m", "hydra/launcher=foo", "strategy=static,distance"],
+            "error: hydra/launcher: no option 'foo'; allowed: basic, joblib, slurm,",
+        ),
+        (
             ["+experiment=sphere", "+experiment=cylinder"],
             "error: experiment: chosen twice ('sphere', 'cylinder'); allowed: one option, or "
             "a sweep over several: -m +experiment=sphere,cylinder",

@@ -230,6 +230,17 @@ def test_unreadable_result_is_listed_with_a_warning(sweep):
     assert rows[4]["status"] == "unreadable"
 
 
+@pytest.mark.parametrize(
+    ("content", "why"),
+    [('{"status": "converged"}', "converged without its iterations"), ('{"x": 1}', "no status")],
+)
+def test_a_result_without_what_a_result_has_is_unreadable_not_a_success(sweep, content, why):
+    (sweep / "4" / "result.json").write_text(content)
+    report = build_report(sweep, plots=False)
+    assert len(report.warnings) == 1 and why in report.warnings[0]
+    assert read_csv(sweep / "summary.csv")[4]["status"] == "unreadable"
+
+
 def test_report_of_a_directory_without_results_is_a_user_error(tmp_path):
     with pytest.raises(UserError, match="no result.json under"):
         build_report(tmp_path)
