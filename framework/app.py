@@ -204,16 +204,17 @@ def hydra_main() -> None:
         check_shared,
         check_syntax,
         clear_earlier,
+        prints_only,
     )
 
     args = sys.argv[1:]
+    writes = not prints_only(args)  # --cfg, --info, --help write nothing
     problem = (
         check_syntax(CONF_DIR, args)
         or check_groups(CONF_DIR, args)
-        or check_dirs(args)
-        or check_earlier(args)
+        or (writes and (check_dirs(args) or check_earlier(args)))
         or check_keys(CONF_DIR, args)
-        or check_shared(CONF_DIR, args)
+        or (writes and check_shared(CONF_DIR, args))
     )
     if problem:
         print(f"error: {problem}", file=sys.stderr)

@@ -1,11 +1,21 @@
-"""Command-line overrides checked before Hydra composes them: a config-group option that does
-not exist is one line and exit code 2, as every other bad value (Hydra itself prints several
-lines and exits 1).
+"""The command line checked before Hydra reads it, so that a mistake is one line and exit
+code 2, as every other bad value (Hydra itself prints a usage block or several lines and
+exits 1), and nothing is written:
 
-Only the choice of an option of a config group is checked here (``simulator=nope``,
-``+experiment=nope``, ``controller=full,nope`` in a sweep, ``experiment=sphere`` without the
-``+`` an experiment needs); the values are validated by the schemas once composed
-(:mod:`framework.schema`).
+* :func:`check_syntax`: an option Hydra does not have, an override its grammar cannot read,
+  a group appended twice;
+* :func:`check_groups`: an option no config group has (``simulator=nope``, ``controller=a,nope``
+  in a sweep, ``experiment=sphere`` without its ``+``, ``hydra/launcher=nope``);
+* :func:`check_dirs`, :func:`check_earlier`: a run, sweep or cache directory that cannot be
+  used, or a run (sweep) directory holding an earlier one (``overwrite=true`` replaces it,
+  :func:`clear_earlier`);
+* :func:`check_keys`: a key the composed config does not have;
+* :func:`check_shared`: in a sweep, a bad value every job shares.
+
+Values are read as Hydra reads them (quotes, spaces, sweep functions). Commands that bring a
+config of their own (``--config-dir``, a ``pkg://`` search path) are Hydra's to check, and
+commands that only print (``--cfg``, ``--info``) write nothing to check for. The values
+themselves are validated by the schemas once composed (:mod:`framework.schema`).
 """
 
 from __future__ import annotations
@@ -45,31 +55,116 @@ def _hydra_options(group: str) -> list[str]:
     return [name.removesuffix(".yaml") for name in ConfigStore.instance().list(group)]
 
 
-#: Hydra's flags of a run that change nothing about its overrides
-RUN_FLAGS = ("-m", "--multirun", "--run", "-r")
-#: Hydra's other flags (help, printing the config, another config): their commands are
-#: Hydra's to read, values included
-HYDRA_FLAGS = (
-    "-h", "--help", "--hydra-help", "--version", "--cfg", "-c", "--info", "-i", "--resolve",
-    "--package", "-p", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
-    "--shell-completion", "-sc", "--experimental-rerun",
+#: Hydra's long options, whose unique prefixes its argument parser accepts too (``--multi``)
+LONG_FLAGS = (
+    "--multirun", "--run", "--help", "--hydra-help", "--version", "--cfg", "--resolve",
+    "--package", "--info", "--config-path", "--config-name", "--config-dir",
+    "--shell-completion", "--experimental-rerun",
 )  # fmt: skip
+SHORT_FLAGS = ("-m", "-r", "-h", "-c", "-p", "-i", "-cp", "-cn", "-cd", "-sc")
+#: flags of a run that change nothing about its overrides
+RUN_FLAGS = ("-m", "--multirun", "--run", "-r")
+#: flags that only print (help, the config, completion): nothing runs, nothing is written
+PRINT_FLAGS = ("-h", "--help", "--hydra-help", "--version", "--cfg", "-c", "--info", "-i",
+               "--shell-completion", "-sc")  # fmt: skip
+#: flags that bring another config: its groups and keys are Hydra's to check
+CONFIG_FLAGS = ("--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
+                "--experimental-rerun")  # fmt: skip
+
+
+def _flag(arg: str) -> str | None:
+    """The Hydra flag ``arg`` is (a unique prefix of a long one expanded), or None."""
+    name = arg.split("=", 1)[0]
+    if name in SHORT_FLAGS or name in LONG_FLAGS:
+        return name
+    if name.startswith("--"):
+        found = [f for f in LONG_FLAGS if f.startswith(name)]
+        if len(found) == 1:
+            return found[0]
+    return None
+
+
+def _flags(args: Sequence[str]) -> set[str]:
+    return {f for f in map(_flag, args) if f is not None}
+
+
+def prints_only(args: Sequence[str]) -> bool:
+    """Whether the command only prints (``--cfg``, ``--info``, ``--help``, ...)."""
+    return bool(_flags(args) & set(PRINT_FLAGS))
+
+
+def _own_config(args: Sequence[str]) -> bool:
+    """Whether the command brings config this module does not read (another config
+    directory, path or name; a ``pkg://`` search path)."""
+    return bool(_flags(args) & set(CONFIG_FLAGS)) or any(
+        a.lstrip("+").startswith("hydra.searchpath=") and "pkg://" in a for a in args
+    )
+
+
+def _is_sweep(args: Sequence[str]) -> bool:
+    return bool(_flags(args) & {"-m", "--multirun"}) or any(
+        a.replace(" ", "") in ("hydra.mode=MULTIRUN", "hydra.mode=multirun") for a in args
+    )
+
+
+def _parsed(arg: str):
+    """Hydra's reading of one override (None: not one)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        return OverridesParser.create().parse_override(arg)
+    except HydraException:
+        return None
+
+
+def _values(arg: str) -> list[str] | None:
+    """The values of an override as Hydra reads them (quotes and spaces gone, a sweep's list,
+    ``sort``, ``shuffle`` and ``range`` expanded); None where only Hydra can expand them
+    (``glob``, ``interval``) or for no override."""
+    from hydra.errors import HydraException
+
+    o = _parsed(arg)
+    if o is None:
+        return None
+    if o.is_sweep_override():
+        try:
+            return [str(v) for v in o.sweep_string_iterator()]
+        except HydraException:
+            return None
+    value = o.value()
+    return [value if isinstance(value, str) else "null" if value is None else str(value)]
+
+
+def _overwrite(args: Sequence[str]) -> bool:
+    """Whether ``overwrite`` is set true (as the schema reads a bool: true, yes, on, 1)."""
+    for arg in reversed(args):
+        if arg.lstrip("+").split("=", 1)[0] == "overwrite":
+            values = _values(arg)
+            return bool(values) and values[0].lower() in ("true", "yes", "on", "1")
+    return False
 
 
 def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for an option Hydra does not have, an override Hydra's grammar cannot
     read (``stop.max_iterations=[1``, a missing ``=``, a trailing comma, ``range(abc)``), or a
-    config group chosen twice (``+experiment=a +experiment=b``): Hydra's own messages are a
+    config group appended twice (``+experiment=a +experiment=b``): Hydra's own messages are a
     usage block or several lines with a link."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
-    if any(a.split("=", 1)[0] in HYDRA_FLAGS for a in args):
-        return None
+    if prints_only(args) or _own_config(args):
+        return None  # a flag's value (--cfg job) is no override
     parser, groups = OverridesParser.create(), {}
     dirs = _search_dirs(conf_dir, args)
+    skip = False
     for arg in args:
-        if arg in RUN_FLAGS:
+        if skip:  # the value of the flag before
+            skip = False
+            continue
+        flag = _flag(arg)
+        if flag is not None:
+            skip = flag in ("-p", "--package") and "=" not in arg
             continue
         if arg.startswith("-"):
             return (
@@ -86,7 +181,8 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
             )
         key = arg.split("=", 1)[0]
         group = key.lstrip("+")
-        if "=" in arg and "." not in group and any((d / group).is_dir() for d in dirs):
+        # appending a group twice is Hydra's error; choosing one twice, the last wins
+        if key.startswith("+") and "." not in group and any((d / group).is_dir() for d in dirs):
             value = arg.split("=", 1)[1]
             if group in groups:
                 return (
@@ -99,31 +195,30 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
 
 def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for the first override choosing an option no config group has, or
-    ``None`` when every choice exists."""
+    ``None`` when every choice exists (values as Hydra reads them: quotes, spaces and sweep
+    functions undone)."""
+    if _own_config(args):
+        return None
     dirs = _search_dirs(conf_dir, args)
     for arg in args:
         if "=" not in arg or arg.startswith("-") or arg.startswith("~"):
             continue
         key, value = arg.split("=", 1)
         group = key.lstrip("+")
-        if group in ("hydra/launcher", "hydra/sweeper"):
-            allowed = sorted({*options(group, dirs), *_hydra_options(group)})
-            for choice in _choices(value):
-                if choice not in allowed:
-                    return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
-            continue
-        if group.startswith("hydra") or "." in group or not any((d / group).is_dir() for d in dirs):
+        hydras = group in ("hydra/launcher", "hydra/sweeper")
+        if not hydras and (
+            group.startswith("hydra") or "." in group or not any((d / group).is_dir() for d in dirs)
+        ):
             continue
         allowed = options(group, dirs)
-        if group in APPENDED and not key.startswith("+"):
+        if hydras:
+            allowed = sorted({*allowed, *_hydra_options(group)})
+        elif group in APPENDED and not key.startswith("+"):
             return (
                 f"{group}: '{value}' needs a '+': +{group}={value} (allowed: {', '.join(allowed)})"
             )
-        choices = [v for v in _choices(value) if v]
-        if value.startswith(("range(", "choice(", "glob(")):
-            continue  # a sweep function Hydra expands
-        for choice in choices:
-            if choice not in allowed and choice != "null":
+        for choice in _values(arg) or []:  # None: a sweep only Hydra expands (glob)
+            if choice and choice not in allowed and choice != "null":
                 return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
     return None
 
@@ -189,25 +284,30 @@ EARLIER_SWEEP = ("summary.csv", "summary.md", "statistics.csv", "statistics.png"
 def _given(args: Sequence[str], key: str) -> str | None:
     """The literal value of ``key=...`` on the command line (None: not given, swept or
     interpolated)."""
-    for arg in args:
+    for arg in reversed(args):  # Hydra takes the last
         k, _, value = arg.lstrip("+").partition("=")
-        if k == key and value and "${" not in value and "," not in value:
-            return value
+        if k == key:
+            return value if value and "${" not in value and "," not in value else None
     return None
 
 
 def _sweep_jobs(sweep: Path) -> list[Path]:
-    """The job directories (Hydra's ``.hydra`` inside) directly in a sweep directory."""
-    return sorted(d for d in sweep.iterdir() if d.is_dir() and (d / ".hydra").is_dir())
+    """The job directories directly in a sweep directory (Hydra's ``.hydra`` or a
+    ``result.json`` inside: ``hydra.output_subdir=null`` leaves no ``.hydra``)."""
+    return sorted(
+        d
+        for d in sweep.iterdir()
+        if d.is_dir() and ((d / ".hydra").is_dir() or (d / "result.json").is_file())
+    )
 
 
 def check_earlier(args: Sequence[str]) -> str | None:
     """The error line for a run (sweep) directory on the command line that holds an earlier
     run's ``result.json`` (an earlier sweep's jobs or summary), unless ``overwrite=true``:
     the new run would write over it, and a sweep's summary would mix both sweeps' jobs."""
-    if any(a.lstrip("+") in ("overwrite=true", "overwrite=True") for a in args):
+    if _overwrite(args) or prints_only(args):
         return None
-    sweep = "-m" in args or "--multirun" in args
+    sweep = _is_sweep(args)
     key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
     value = _given(args, key)
     if value is None:
@@ -238,9 +338,7 @@ def clear_earlier(args: Sequence[str]) -> None:
     as it starts (framework/app.py)."""
     import shutil
 
-    if not any(a.lstrip("+") in ("overwrite=true", "overwrite=True") for a in args):
-        return
-    if "-m" not in args and "--multirun" not in args:
+    if not _overwrite(args) or not _is_sweep(args) or prints_only(args):
         return
     value = _given(args, "hydra.sweep.dir")
     if value is None or not Path(value).expanduser().is_dir():
@@ -252,23 +350,24 @@ def clear_earlier(args: Sequence[str]) -> None:
         (where / name).unlink(missing_ok=True)
 
 
-def _choices(value: str) -> list[str]:
-    """The values of a sweep list (``a,b``), or the one value."""
-    return [v for v in re.split(r",(?![^\[(]*[\])])", value) if v] or [value]
-
-
 def _missing(cfg, key: str) -> str | None:
-    """The error line when ``key`` (dotted) is no setting of ``cfg``."""
+    """The error line when ``key`` (dotted; a list's items by index) is no setting of
+    ``cfg``."""
     from omegaconf import OmegaConf
 
     node, path = cfg, []
     for part in key.split("."):
-        if not OmegaConf.is_dict(node) or part not in node:
-            where = ".".join(path)
+        where = ".".join(path)
+        if OmegaConf.is_list(node):
+            if not part.isdigit() or int(part) >= len(node):
+                return f"{key}: no such item; allowed in {where}: 0 to {len(node) - 1}"
+            node = node[int(part)]
+        elif not OmegaConf.is_dict(node) or part not in node:
             allowed = ", ".join(sorted(map(str, node))) if OmegaConf.is_dict(node) else "none"
             return f"{key}: no such setting; allowed{' in ' + where if where else ''}: {allowed}"
+        else:
+            node = node[part]
         path.append(part)
-        node = node[part]
     return None
 
 
@@ -277,12 +376,14 @@ def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
     composed config does not have, e.g. ``controller.gainz=0.3`` (Hydra's own message
     suggests ``+controller.gainz``, which the schema then refuses). Composes the config, with
     each option of a swept group in turn, only when there is a dotted override to check."""
+    if _own_config(args):
+        return None
     pairs = [a.split("=", 1) for a in args if "=" in a and not a.startswith(("-", "~"))]
     plain = {k for k, _ in pairs if "." in k and not k.startswith(("+", "hydra."))}
     if not plain:
         return None
     # the overrides that shape the config (group choices, appended keys), first values only
-    base = [(k, _choices(v)) for k, v in pairs if k not in plain]
+    base = [(k, _values(f"{k}={v}") or [v]) for k, v in pairs if k not in plain]
     variants = [[f"{k}={vs[0]}" for k, vs in base]]
     dirs = _search_dirs(conf_dir, args)
     for j, (key, values) in enumerate(base):
@@ -309,41 +410,47 @@ def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
 
 
 def check_shared(conf_dir: Path, args: Sequence[str]) -> str | None:
-    """In a sweep (``-m``): the error line for a value every job shares that the checks of a
-    run refuse (``workers=-3`` beside ``strategy=a,b``), said once before the sweep instead
-    of by each job. The config is composed with the first value of every swept override;
-    an error about a swept key, or a setting of a swept group, is left to its jobs."""
-    if "-m" not in args and "--multirun" not in args:
+    """In a sweep: the error line for a value every job shares that the checks of a run
+    refuse (``workers=-3`` beside ``strategy=a,b``), said once before the sweep instead of by
+    each job. The config is composed for a few of the sweep's jobs (the first, second and
+    last value of every swept override); an error all of them share, about a key that is not
+    swept nor a setting of a swept group, is the sweep's. Anything else is left to the jobs."""
+    if not _is_sweep(args) or _own_config(args):
         return None
-    pairs = [a.split("=", 1) for a in args if "=" in a and not a.startswith(("-", "~"))]
-    swept = {
-        k.lstrip("+")
-        for k, v in pairs
-        if len(_choices(v)) > 1 or v.startswith(("range(", "choice(", "glob("))
-    }
-    if any(v.startswith(("range(", "choice(", "glob(")) for _, v in pairs):
-        firsts = None  # a sweep function's first value is Hydra's to expand
-    else:
-        firsts = [f"{k}={_choices(v)[0]}" for k, v in pairs if not k.startswith("hydra")]
-    if firsts is None:
-        return None
+    chosen = []
+    for arg in args:
+        if "=" not in arg or arg.startswith(("-", "~")) or arg.lstrip("+").startswith("hydra"):
+            continue
+        values = _values(arg)
+        if not values:
+            return None  # a sweep only Hydra expands (glob, interval)
+        chosen.append((arg.split("=", 1)[0], values))
+    swept = {k.lstrip("+") for k, vs in chosen if len(vs) > 1}
+    widest = max((len(vs) for _, vs in chosen), default=1)
+    picks = sorted({0, min(1, widest - 1), widest - 1})
     from hydra import compose, initialize_config_dir
 
     from framework.errors import ConfigError
     from framework.registry import load_registry
     from framework.schema import validate
 
-    try:
-        with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
-            cfg = validate(compose("config", overrides=firsts))
-        registry = load_registry(cfg.plugins)
-        for kind in ("simulator", "extractor", "controller", "strategy", "estimator"):
-            registry.settings(kind, getattr(cfg, kind))
-    except ConfigError as exc:
-        key = str(exc).split(":", 1)[0]
-        if key in swept or key.split(".", 1)[0] in swept:
+    problems = []
+    for k in picks:
+        overrides = [f"{key}={vs[min(k, len(vs) - 1)]}" for key, vs in chosen]
+        try:
+            with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
+                cfg = validate(compose("config", overrides=overrides))
+            registry = load_registry(cfg.plugins)
+            for kind in ("simulator", "extractor", "controller", "strategy", "estimator"):
+                registry.settings(kind, getattr(cfg, kind))
+        except ConfigError as exc:
+            problems.append(str(exc))
+            continue
+        except Exception:  # anything else is for the jobs to say, as before
             return None
-        return f"{exc} (shared by every job of the sweep)"
-    except Exception:  # anything else is for the jobs to say, as before
+        return None  # one of the jobs passes: what the others lack is theirs to say
+    keys = {m.split(":", 1)[0] for m in problems}
+    key = next(iter(keys))
+    if len(keys) > 1 or key in swept or key.split(".", 1)[0] in swept:
         return None
-    return None
+    return f"{problems[0]} (shared by every job of the sweep)"

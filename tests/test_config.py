@@ -321,6 +321,51 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
     assert check_shared(CONF_DIR, ["+experiment=sphere", "workers=-3"]) is None  # not a sweep
 
 
+@pytest.mark.parametrize(
+    "args",
+    [
+        ['strategy="static"'],  # quotes, as Hydra reads them
+        ["-m", "strategy=static, distance"],  # spaces in a sweep list
+        ["-m", "strategy=sort(static,distance)"],  # Hydra's sweep functions
+        ["-m", "+experiment=shuffle(sphere_local,cylinder_local)"],
+        ["-m", "strategy=glob(st*)"],
+        ["--config-dir", "tests/conf", "controller=flat_ibvs"],  # another config: Hydra's
+        ["hydra.searchpath=[pkg://tests.conf]", "controller=flat_ibvs"],
+        ["+experiment=sphere_local", "strategy=static", "strategy=distance"],  # the last wins
+        ["--multi", "+experiment=sphere_local", "seed=0,1"],  # a prefix of --multirun
+        ["--cfg", "job", "-p", "stop", "+experiment=sphere"],
+        ["+experiment=sphere_local", "job=cost_study", "study.models.1=linear:f"],  # a list item
+        ["-m", "+experiment=sphere_local", "criteria.n_min=10,5", "criteria.n_max=8"],  # job 0's
+    ],
+)
+def test_legitimate_commands_pass_the_checks(args):
+    from framework.overrides import check_groups, check_keys, check_shared, check_syntax
+
+    for check in (check_syntax, check_groups, check_keys, check_shared):
+        assert check(CONF_DIR, args) is None, check.__name__
+
+
+def test_overwrite_reads_as_a_bool_the_last_directory_counts_and_hydra_mode_sweeps(tmp_path):
+    from framework.overrides import check_earlier, check_keys
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text("{}")
+    for value in ("TRUE", "yes", "on", "1"):
+        assert check_earlier([f"hydra.run.dir={run}", f"overwrite={value}"]) is None
+    assert check_earlier([f"hydra.run.dir={run}", "overwrite=false"]) is not None
+    assert check_earlier([f"hydra.run.dir={run}", f"hydra.run.dir={tmp_path / 'new'}"]) is None
+    assert check_earlier([f"hydra.run.dir={tmp_path / 'new'}", f"hydra.run.dir={run}"])
+    assert check_earlier(["--cfg", "job", f"hydra.run.dir={run}"]) is None  # prints only
+    sweep = tmp_path / "sweep"
+    (sweep / "0").mkdir(parents=True)
+    (sweep / "0" / "result.json").write_text("{}")  # hydra.output_subdir=null: no .hydra
+    assert check_earlier(["hydra.mode=MULTIRUN", f"hydra.sweep.dir={sweep}"]) is not None
+    assert check_keys(CONF_DIR, ["+experiment=sphere_local", "study.models.9=x"]) == (
+        "study.models.9: no such item; allowed in study.models: 0 to 3"
+    )
+
+
 def test_a_directory_below_a_file_is_said_to_be_below_a_file(tmp_path):
     from framework.overrides import check_dirs
 
