@@ -201,9 +201,8 @@ def hydra_main() -> None:
         check_earlier,
         check_groups,
         check_keys,
-        check_shared,
         check_syntax,
-        clear_earlier,
+        check_values,
         prints_only,
     )
 
@@ -214,12 +213,11 @@ def hydra_main() -> None:
         or check_groups(CONF_DIR, args)
         or (writes and (check_dirs(args) or check_earlier(args)))
         or check_keys(CONF_DIR, args)
-        or (writes and check_shared(CONF_DIR, args))
+        or (writes and check_values(CONF_DIR, args))
     )
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)
-    clear_earlier(args)
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode

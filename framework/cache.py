@@ -115,11 +115,7 @@ class Cache:
         cannot be loaded (truncated, garbled, of another format: one warning naming the file,
         then it is rebuilt). Temporary files a killed writer left beside it are removed."""
         path = self.path(kind, key, suffix)
-        if path.exists() and not path.is_file():  # not this cache's to remove
-            raise UserError(
-                f"cache_dir: {path} is a directory where the cache keeps a file; allowed: a "
-                "file, or nothing there (remove it and the cache rebuilds the file)"
-            )
+        check_slot(path)
         if path.is_file():
             loaded = _try_load(path, load)
             if loaded is not _FAILED:
@@ -149,6 +145,16 @@ class Cache:
 
 
 _FAILED = object()
+
+
+def check_slot(path: Path) -> None:
+    """:class:`UserError` when a directory (or anything but a file) is where the cache keeps
+    the file ``path``: not the cache's to remove."""
+    if path.exists() and not path.is_file():
+        raise UserError(
+            f"cache_dir: {path} is a directory where the cache keeps a file; allowed: a "
+            "file, or nothing there (remove it and the cache rebuilds the file)"
+        )
 
 
 def load_checked(path: Path, load: Callable[[Path], T]) -> T | None:

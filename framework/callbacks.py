@@ -32,6 +32,14 @@ class SweepReport(Callback):
     def __init__(self, plots: bool = True, baseline: str | None = None) -> None:
         self.plots, self.baseline = plots, baseline
 
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        """With ``overwrite=true``: the earlier sweep in the directory goes, now that Hydra
+        has composed this one (a sweep Hydra refuses leaves the earlier one as it was)."""
+        from framework.overrides import clear_earlier
+
+        if bool(config.get("overwrite", False)):
+            clear_earlier(Path(str(config.hydra.sweep.dir)))
+
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         from framework.report import build_report
 

@@ -10,7 +10,7 @@ exits 1), and nothing is written:
   used, or a run (sweep) directory holding an earlier one (``overwrite=true`` replaces it,
   :func:`clear_earlier`);
 * :func:`check_keys`: a key the composed config does not have;
-* :func:`check_shared`: in a sweep, a bad value every job shares.
+* :func:`check_values`: in a sweep, a bad value every job shares.
 
 Values are read as Hydra reads them (quotes, spaces, sweep functions). Commands that bring a
 config of their own (``--config-dir``, a ``pkg://`` search path) are Hydra's to check, and
@@ -153,6 +153,27 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
+    modes = [
+        m
+        for m, names in (
+            ("--run", ("--run", "-r")),
+            ("--multirun", ("-m", "--multirun")),
+            ("--cfg", ("--cfg", "-c")),
+            ("--info", ("--info", "-i")),
+            ("--shell-completion", ("--shell-completion", "-sc")),
+        )
+        if _flags(args) & set(names)
+    ]
+    if len(modes) > 1:
+        return (
+            f"run: {' and '.join(modes)} together; allowed: one of --run, --multirun (-m), "
+            "--cfg, --info and --shell-completion"
+        )
+    bare = [k for k, a in enumerate(args) if _flag(a) in RUN_FLAGS]
+    overrides = [k for k, a in enumerate(args) if not a.startswith("-")]
+    if any(overrides[0] < k < overrides[-1] for k in bare) if overrides else False:
+        flag = args[next(k for k in bare if overrides[0] < k < overrides[-1])]
+        return f"run: '{flag}' between the overrides; allowed: before or after them"
     if prints_only(args) or _own_config(args):
         return None  # a flag's value (--cfg job) is no override
     parser, groups = OverridesParser.create(), {}
@@ -330,24 +351,20 @@ def check_earlier(args: Sequence[str]) -> str | None:
     return None
 
 
-def clear_earlier(args: Sequence[str]) -> None:
-    """With ``overwrite=true`` and a sweep: remove the earlier sweep's job directories and
-    report (:data:`EARLIER_SWEEP`) in the sweep directory given on the command line, so that
-    none of its jobs is counted as the new sweep's; nothing else there is touched. A run's
-    directory needs nothing: the run replaces its earlier result, trace, views and recording
-    as it starts (framework/app.py)."""
+def clear_earlier(sweep: Path) -> None:
+    """Remove the earlier sweep's job directories and report (:data:`EARLIER_SWEEP`) in
+    ``sweep`` (``overwrite=true``, when Hydra starts the new sweep:
+    :class:`framework.callbacks.SweepReport`), so that none of its jobs is counted as the new
+    sweep's; nothing else there is touched. A run's directory needs nothing: the run replaces
+    its earlier result, trace, views and recording as it starts (framework/app.py)."""
     import shutil
 
-    if not _overwrite(args) or not _is_sweep(args) or prints_only(args):
+    if not sweep.is_dir():
         return
-    value = _given(args, "hydra.sweep.dir")
-    if value is None or not Path(value).expanduser().is_dir():
-        return
-    where = Path(value).expanduser()
-    for job in _sweep_jobs(where):
+    for job in _sweep_jobs(sweep):
         shutil.rmtree(job)
     for name in EARLIER_SWEEP:
-        (where / name).unlink(missing_ok=True)
+        (sweep / name).unlink(missing_ok=True)
 
 
 def _missing(cfg, key: str) -> str | None:
@@ -409,24 +426,32 @@ def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
     return None
 
 
-def check_shared(conf_dir: Path, args: Sequence[str]) -> str | None:
+def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
     """In a sweep: the error line for a value every job shares that the checks of a run
-    refuse (``workers=-3`` beside ``strategy=a,b``), said once before the sweep instead of by
-    each job. The config is composed for a few of the sweep's jobs (the first, second and
-    last value of every swept override); an error all of them share, about a key that is not
-    swept nor a setting of a swept group, is the sweep's. Anything else is left to the jobs."""
+    refuse (the schema's ranges, the plugins' settings; ``workers=-3`` beside
+    ``strategy=a,b``), said once before the sweep instead of by each job. The config is
+    composed for a few of its jobs (the first, second and last value of every swept
+    override); an error all of them share, about a key that is not swept nor a setting of a
+    swept group, is the sweep's. Anything else is left to the jobs; a single run's bad value
+    is said by the run, whose result.json keeps it."""
     if not _is_sweep(args) or _own_config(args):
-        return None
-    chosen = []
+        return None  # a run's own directory says what was wrong (its result.json)
+    chosen = []  # (key, the sweep's values) or (the override as given, None)
     for arg in args:
-        if "=" not in arg or arg.startswith(("-", "~")) or arg.lstrip("+").startswith("hydra"):
+        if arg.startswith("-") or arg.lstrip("+~").startswith("hydra"):
+            continue
+        o = _parsed(arg)
+        if o is None:
+            return None
+        if not o.is_sweep_override():
+            chosen.append((arg, None))
             continue
         values = _values(arg)
         if not values:
             return None  # a sweep only Hydra expands (glob, interval)
         chosen.append((arg.split("=", 1)[0], values))
-    swept = {k.lstrip("+") for k, vs in chosen if len(vs) > 1}
-    widest = max((len(vs) for _, vs in chosen), default=1)
+    swept = {k.lstrip("+") for k, vs in chosen if vs is not None and len(vs) > 1}
+    widest = max((len(vs) for _, vs in chosen if vs is not None), default=1)
     picks = sorted({0, min(1, widest - 1), widest - 1})
     from hydra import compose, initialize_config_dir
 
@@ -436,7 +461,9 @@ def check_shared(conf_dir: Path, args: Sequence[str]) -> str | None:
 
     problems = []
     for k in picks:
-        overrides = [f"{key}={vs[min(k, len(vs) - 1)]}" for key, vs in chosen]
+        overrides = [
+            key if vs is None else f"{key}={vs[min(k, len(vs) - 1)]}" for key, vs in chosen
+        ]
         try:
             with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
                 cfg = validate(compose("config", overrides=overrides))
@@ -446,7 +473,7 @@ def check_shared(conf_dir: Path, args: Sequence[str]) -> str | None:
         except ConfigError as exc:
             problems.append(str(exc))
             continue
-        except Exception:  # anything else is for the jobs to say, as before
+        except Exception:  # anything else is for the run or its jobs to say, as before
             return None
         return None  # one of the jobs passes: what the others lack is theirs to say
     keys = {m.split(":", 1)[0] for m in problems}

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from framework.cache import Cache, digest, load_checked
+from framework.cache import Cache, check_slot, digest, load_checked
 from framework.depth import Sighting, triangulate
 from framework.extractor import Extractor
 from framework.interaction import estimate_interaction
@@ -127,6 +127,7 @@ def load_view(path: Path) -> ReferenceView:
 def _cached(path: Path) -> ReferenceView | None:
     """The cached view in ``path``, or ``None`` when there is none, it is not the file that was
     built (its checksum) or it does not load: then it is taught again (one warning)."""
+    check_slot(path)
     view = load_checked(path, load_view)
     if view is None:  # taught again below (warned once: the file goes)
         path.unlink(missing_ok=True)

@@ -267,6 +267,26 @@ def test_a_truncated_view_is_taught_again(tmp_path):
     assert len(view.features) > 50 and path.read_bytes() == good  # taught the same again
 
 
+def test_a_directory_where_a_view_belongs_is_one_line_and_kept(tmp_path):
+    from conftest import compose_config
+
+    from framework.errors import UserError
+    from framework.rig import Rig
+    from framework.schema import validate
+    from framework.teach_in import teach, teach_paths
+
+    cfg = validate(compose_config(["+experiment=sphere_local", f"cache_dir={tmp_path}"]))
+    with Rig.build(cfg) as rig:
+        gv = rig.sim.reference_grid()[20]
+        (path,) = teach_paths(rig, [gv], Cache(tmp_path)).values()
+        path.unlink()
+        path.with_name(path.name + ".sha256").unlink()
+        (path / "mine").mkdir(parents=True)
+        with pytest.raises(UserError, match="is a directory where the cache keeps a file"):
+            teach(rig, [gv], Cache(tmp_path))
+    assert (path / "mine").is_dir()
+
+
 def test_another_views_file_over_a_cached_view_is_taught_again(tmp_path):
     """A valid view file, but not this view's (copied over it): its checksum disagrees."""
     from conftest import compose_config

@@ -151,7 +151,7 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             "error: controller.gainz: no such setting; allowed in controller: gain,",
         ),
         (
-            ["+experiment=sphere", "-m", "strategy=cost_optimal,static", "strategy.every=3"],
+            ["-m", "+experiment=sphere", "strategy=cost_optimal,static", "strategy.every=3"],
             "error: strategy.every: no such setting; allowed in strategy: name",
         ),
         # what Hydra's grammar cannot read, options it does not have, a group chosen twice
@@ -164,17 +164,25 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             "error: 'stop.max_iterations': not an override (missing EQUAL at '<EOF>')",
         ),
         (
-            ["+experiment=sphere", "-m", "strategy=static,"],
+            ["-m", "+experiment=sphere", "strategy=static,"],
             "error: 'strategy=static,': not an override (mismatched input '<EOF>'); allowed",
         ),
         (
-            ["+experiment=sphere", "-m", "task=random_pairs", "task.pair=range(abc)"],
+            ["-m", "+experiment=sphere", "task=random_pairs", "task.pair=range(abc)"],
             "error: 'task.pair=range(abc)': not an override (TypeError",
         ),
         (["+experiment=sphere", "--frobnicate"], "error: run: no option '--frobnicate'"),
         (
-            ["+experiment=sphere", "-m", "hydra/launcher=foo", "strategy=static,distance"],
+            ["-m", "+experiment=sphere", "hydra/launcher=foo", "strategy=static,distance"],
             "error: hydra/launcher: no option 'foo'; allowed: basic, joblib, slurm,",
+        ),
+        (
+            ["+experiment=sphere", "-m", "strategy=static,distance"],  # argparse's usage block
+            "error: run: '-m' between the overrides; allowed: before or after them",
+        ),
+        (
+            ["--cfg", "job", "-m", "strategy=static,distance"],  # Hydra's traceback
+            "error: run: --multirun and --cfg together; allowed: one of --run, --multirun",
         ),
         (
             ["+experiment=sphere", "+experiment=cylinder"],
@@ -298,15 +306,13 @@ def test_a_sweep_directory_holding_an_earlier_sweep_is_refused_or_replaced(tmp_p
         f"hydra.sweep.dir: '{sweep}' holds an earlier sweep (2 jobs); allowed: another "
         "directory, or overwrite=true to replace that sweep"
     )
-    clear_earlier(args)  # without overwrite=true: nothing removed
-    assert (sweep / "0" / "result.json").exists()
     assert check_earlier([*args, "overwrite=true"]) is None
-    clear_earlier([*args, "overwrite=true"])
+    clear_earlier(sweep)  # when Hydra starts the sweep (framework/callbacks.py)
     assert sorted(p.name for p in sweep.iterdir()) == ["notes.txt"]
 
 
 def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cli, tmp_path):
-    from framework.overrides import check_shared
+    from framework.overrides import check_values
 
     sweep = tmp_path / "sweep"
     proc = cli("run", "-m", "+experiment=sphere", "strategy=static,distance", "workers=-3",
@@ -317,8 +323,11 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
     ]
     assert not sweep.exists()
     # a bad value of one job only is that job's to say
-    assert check_shared(CONF_DIR, ["-m", "+experiment=sphere", "seed=0,-1"]) is None
-    assert check_shared(CONF_DIR, ["+experiment=sphere", "workers=-3"]) is None  # not a sweep
+    assert check_values(CONF_DIR, ["-m", "+experiment=sphere", "seed=0,-1"]) is None
+    assert check_values(CONF_DIR, ["+experiment=sphere", "workers=-3"]) is None  # the run's
+    assert (
+        check_values(CONF_DIR, ["-m", "+experiment=sphere", "plugins=[plugin_for_tests]"]) is None
+    )
 
 
 @pytest.mark.parametrize(
@@ -339,9 +348,9 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
     ],
 )
 def test_legitimate_commands_pass_the_checks(args):
-    from framework.overrides import check_groups, check_keys, check_shared, check_syntax
+    from framework.overrides import check_groups, check_keys, check_syntax, check_values
 
-    for check in (check_syntax, check_groups, check_keys, check_shared):
+    for check in (check_syntax, check_groups, check_keys, check_values):
         assert check(CONF_DIR, args) is None, check.__name__
 
 
