@@ -7,7 +7,7 @@ per second of the loop, result.json) and the ratios of the medians to "off": mea
 run of this script, so a noisy machine affects all sides alike.
 
     .venv/bin/python benchmarks/recording_overhead.py [--runs 2] [--cache-dir runs/cache]
-        [--out runs/results/recording]      # OUT/recording.csv
+        [--out runs/results/recording_overhead]    # OUT/recording.csv
 """
 
 from __future__ import annotations
@@ -49,7 +49,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="runs of each mode")
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
-    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "recording")
+    parser.add_argument(
+        "--out", type=Path, default=ROOT / "runs" / "results" / "recording_overhead"
+    )
     args = parser.parse_args()
     if args.runs < 1:
         print("error: --runs must be at least 1", file=sys.stderr)
