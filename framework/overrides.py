@@ -297,11 +297,6 @@ def _creatable(key: str, path: Path) -> str | None:
     return None
 
 
-#: what a sweep's report writes at its top, beside its job directories (framework/report.py)
-EARLIER_SWEEP = ("summary.csv", "summary.md", "statistics.csv", "statistics.png", "routes.png",
-                 "error.png", "matches.png")  # fmt: skip
-
-
 def _given(args: Sequence[str], key: str) -> str | None:
     """The literal value of ``key=...`` on the command line (None: not given, swept or
     interpolated)."""
@@ -338,7 +333,9 @@ def check_earlier(args: Sequence[str]) -> str | None:
         return None
     if sweep:
         jobs = _sweep_jobs(where)
-        if jobs or any((where / name).exists() for name in EARLIER_SWEEP):
+        from framework.report import REPORT_FILES
+
+        if jobs or any((where / name).exists() for name in REPORT_FILES):
             return (
                 f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs); allowed: "
                 "another directory, or overwrite=true to replace that sweep"
@@ -352,18 +349,20 @@ def check_earlier(args: Sequence[str]) -> str | None:
 
 
 def clear_earlier(sweep: Path) -> None:
-    """Remove the earlier sweep's job directories and report (:data:`EARLIER_SWEEP`) in
+    """Remove the earlier sweep's job directories and report (``REPORT_FILES``) in
     ``sweep`` (``overwrite=true``, when Hydra starts the new sweep:
     :class:`framework.callbacks.SweepReport`), so that none of its jobs is counted as the new
     sweep's; nothing else there is touched. A run's directory needs nothing: the run replaces
     its earlier result, trace, views and recording as it starts (framework/app.py)."""
     import shutil
 
+    from framework.report import REPORT_FILES
+
     if not sweep.is_dir():
         return
     for job in _sweep_jobs(sweep):
         shutil.rmtree(job)
-    for name in EARLIER_SWEEP:
+    for name in REPORT_FILES:
         (sweep / name).unlink(missing_ok=True)
 
 
@@ -456,7 +455,7 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
     from hydra import compose, initialize_config_dir
 
     from framework.errors import ConfigError
-    from framework.registry import load_registry
+    from framework.registry import KINDS, load_registry
     from framework.schema import validate
 
     problems = []
@@ -468,7 +467,7 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
             with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
                 cfg = validate(compose("config", overrides=overrides))
             registry = load_registry(cfg.plugins)
-            for kind in ("simulator", "extractor", "controller", "strategy", "estimator"):
+            for kind in KINDS:
                 registry.settings(kind, getattr(cfg, kind))
         except ConfigError as exc:
             problems.append(str(exc))

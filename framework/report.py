@@ -24,6 +24,11 @@ class Report:
     statuses: dict[str, int] = field(default_factory=dict)
 
 
+#: every file a report writes at the top of its sweep directory (figures only when drawn)
+REPORT_FILES = ("summary.csv", "summary.md", "statistics.csv", "routes.png", "error.png",
+                "matches.png", "statistics.png")  # fmt: skip
+
+
 def _write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda tmp: tmp.write_text(text))
 
