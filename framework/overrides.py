@@ -320,8 +320,10 @@ def _sweep_jobs(sweep: Path) -> list[Path]:
 def check_earlier(args: Sequence[str]) -> str | None:
     """The error line for a run (sweep) directory on the command line that holds an earlier
     run's ``result.json`` (an earlier sweep's jobs or summary), unless ``overwrite=true``:
-    the new run would write over it, and a sweep's summary would mix both sweeps' jobs."""
-    if _overwrite(args) or prints_only(args):
+    the new run would write over it, and a sweep's summary would mix both sweeps' jobs. A
+    sweep's directory is never a run's, nor the other way round, ``overwrite=true`` or not:
+    the report of the sweep would count the run as one of its jobs."""
+    if prints_only(args):
         return None
     sweep = _is_sweep(args)
     key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
@@ -331,16 +333,28 @@ def check_earlier(args: Sequence[str]) -> str | None:
     where = Path(value).expanduser()
     if not where.is_dir():
         return None
-    if sweep:
-        jobs = _sweep_jobs(where)
-        from framework.report import REPORT_FILES
+    from framework.report import REPORT_FILES
 
-        if jobs or any((where / name).exists() for name in REPORT_FILES):
-            return (
-                f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs); allowed: "
-                "another directory, or overwrite=true to replace that sweep"
-            )
-    elif (where / "result.json").exists():
+    jobs = _sweep_jobs(where)
+    earlier_sweep = bool(jobs) or any((where / name).exists() for name in REPORT_FILES)
+    if sweep and (where / "result.json").exists():
+        return (
+            f"{key}: '{where}' holds an earlier run (result.json), not a sweep; allowed: "
+            "another directory (overwrite=true replaces a sweep with a sweep)"
+        )
+    if not sweep and earlier_sweep:
+        return (
+            f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs), not a run; allowed: "
+            "another directory (overwrite=true replaces a run with a run)"
+        )
+    if _overwrite(args):
+        return None
+    if sweep and earlier_sweep:
+        return (
+            f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs); allowed: "
+            "another directory, or overwrite=true to replace that sweep"
+        )
+    if not sweep and (where / "result.json").exists():
         return (
             f"{key}: '{where}' holds an earlier run (result.json); allowed: another "
             "directory, or overwrite=true to replace that run"

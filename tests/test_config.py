@@ -311,6 +311,31 @@ def test_a_sweep_directory_holding_an_earlier_sweep_is_refused_or_replaced(tmp_p
     assert sorted(p.name for p in sweep.iterdir()) == ["notes.txt"]
 
 
+@pytest.mark.parametrize("overwrite", [[], ["overwrite=true"]])
+def test_a_run_never_goes_into_a_sweep_directory_nor_a_sweep_into_a_run_directory(
+    tmp_path, overwrite
+):
+    """The report counts every result.json under a sweep: a run written into a sweep's
+    directory would be counted as one of its jobs, and a sweep into a run's directory would
+    count the run. Both are refused, overwrite=true or not, and nothing there is touched."""
+    from framework.overrides import check_earlier
+
+    sweep, run = tmp_path / "sweep", tmp_path / "run"
+    (sweep / "0" / ".hydra").mkdir(parents=True)
+    (sweep / "0" / "result.json").write_text("{}")
+    (run / ".hydra").mkdir(parents=True)
+    (run / "result.json").write_text("{}")
+    assert check_earlier([f"hydra.run.dir={sweep}", *overwrite]) == (
+        f"hydra.run.dir: '{sweep}' holds an earlier sweep (1 jobs), not a run; allowed: "
+        "another directory (overwrite=true replaces a run with a run)"
+    )
+    assert check_earlier(["-m", f"hydra.sweep.dir={run}", "seed=0,1", *overwrite]) == (
+        f"hydra.sweep.dir: '{run}' holds an earlier run (result.json), not a sweep; allowed: "
+        "another directory (overwrite=true replaces a sweep with a sweep)"
+    )
+    assert (sweep / "0" / "result.json").exists() and (run / "result.json").exists()
+
+
 def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cli, tmp_path):
     from framework.overrides import check_values
 
