@@ -42,19 +42,58 @@ def load_json(path: Path) -> Any:
 
 
 def job_views(job: Job) -> dict[str, np.ndarray]:
-    data = load_json(job.path / "views.json") or {}
+    """The job's reference view poses by id (``views.json``; entries that are no view with a
+    4x4 pose are left out)."""
+    data = load_json(job.path / "views.json")
+    views = data.get("views") if isinstance(data, dict) else None
     out = {}
-    for v in data.get("views", []):
+    for v in views if isinstance(views, list) else []:
         try:
             out[str(v["id"])] = np.asarray(v["pose"], float).reshape(4, 4)
-        except (KeyError, TypeError, ValueError):
+        except (KeyError, TypeError, ValueError, IndexError):
             continue
     return out
 
 
+def _trace(data: Any) -> tuple[dict[str, list] | None, str]:
+    """A trace.json's content as the figures read it, or None and what is wrong with it."""
+    from framework.trace import TRACE_KEYS
+
+    if not isinstance(data, dict):
+        return None, "not a JSON object"
+    missing = [k for k in TRACE_KEYS if not isinstance(data.get(k), list)]
+    if missing:
+        return None, f"no list '{missing[0]}' (a trace has {', '.join(TRACE_KEYS)})"
+    n = len(data["iteration"])
+    if n == 0:  # a run that ended before its first cycle: nothing to draw, nothing wrong
+        return None, ""
+    if any(len(data[k]) != n for k in TRACE_KEYS):
+        return None, "lists of different lengths"
+    try:
+        for k in ("iteration", "translation_m", "rotation_deg", "matches"):
+            np.asarray(data[k], float)
+        if np.asarray(data["position"], float).shape != (n, 3):
+            raise ValueError("positions are no (x, y, z)")
+    except (TypeError, ValueError) as exc:
+        return None, f"not numbers ({exc})"
+    return data, ""
+
+
+def trace_problem(job: Job) -> str | None:
+    """Why the job's trace.json, when it has one, cannot be drawn (None: it can, or it has
+    none)."""
+    path = job.path / "trace.json"
+    if not path.exists():
+        return None
+    data = load_json(path)
+    if data is None:
+        return f"{path}: unreadable; the job is left out of the figures"
+    problem = _trace(data)[1]
+    return f"{path}: {problem}; the job is left out of the figures" if problem else None
+
+
 def job_trace(job: Job) -> dict[str, list] | None:
-    data = load_json(job.path / "trace.json")
-    return data if isinstance(data, dict) and data.get("iteration") else None
+    return _trace(load_json(job.path / "trace.json"))[0]
 
 
 def scene_centre(poses: Sequence[np.ndarray]) -> np.ndarray:

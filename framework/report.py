@@ -97,6 +97,9 @@ def build_report(
     if plots:
         from framework import plots as p
 
+        warnings += [w for w in map(p.trace_problem, jobs) if w]
+        report.warnings = warnings
+
         palette = p.Palette([m.label for m in methods] + list(labels.values()))
         drawn = [
             ("routes.png", p.plot_routes(jobs, labels, palette, sweep_dir / "routes.png")),

@@ -169,6 +169,7 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
                 isinstance(its, bool) or not isinstance(its, int)
             ):
                 raise ValueError("converged without its iterations")
+            _check_fields(result)
         except (OSError, ValueError) as exc:
             warnings.append(f"{path}: unreadable ({exc}); listed with status 'unreadable'")
             result = {"status": "unreadable", "reason": str(exc)}
@@ -187,6 +188,44 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
         jobs.append(Job(str(rel) if rel.parts else ".", job_dir, result))
     jobs.sort(key=lambda j: _sort_key(j.path.relative_to(sweep_dir)))
     return jobs, warnings
+
+
+_NUMBER = (int, float)
+#: the type of each result.json field a report reads (None is allowed for each), and of the
+#: values of its objects
+_FIELDS: dict[str, tuple[type | tuple[type, ...], type | tuple[type, ...] | None]] = {
+    "overrides": (list, str),
+    "strategy": (str, None),
+    "start": (str, None),
+    "goal": (str, None),
+    "reason": (str, None),
+    "iterations": (_NUMBER, None),
+    "final_error": (dict, _NUMBER),
+    "matches": (dict, _NUMBER),
+    "setup_s": (dict, _NUMBER),
+    "view_sequence": (list, str),
+    "recoveries": (list, dict),
+    "path_length_m": (_NUMBER, None),
+    "wall_time_s": (_NUMBER, None),
+    "loop_hz": (_NUMBER, None),
+}
+_KIND = {list: "a list", dict: "an object", str: "a string", _NUMBER: "a number"}
+
+
+def _check_fields(result: dict) -> None:
+    """ValueError naming the first field a report reads whose value has the wrong type."""
+    for key, (kind, item) in _FIELDS.items():
+        value = result.get(key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, kind):
+            raise ValueError(f"'{key}' is {type(value).__name__}; allowed: {_KIND[kind]}")
+        if item is not None:
+            items = value.values() if isinstance(value, dict) else value
+            if any(
+                v is not None and (isinstance(v, bool) or not isinstance(v, item)) for v in items
+            ):
+                raise ValueError(f"'{key}' holds other than {_KIND[item]}; allowed: those only")
 
 
 def _overrides_of(path: Path) -> list[str]:

@@ -241,6 +241,50 @@ def test_a_result_without_what_a_result_has_is_unreadable_not_a_success(sweep, c
     assert read_csv(sweep / "summary.csv")[4]["status"] == "unreadable"
 
 
+@pytest.mark.parametrize(
+    ("field", "value", "why"),
+    [
+        ("final_error", "x", "'final_error' is str; allowed: an object"),
+        ("matches", [1], "'matches' is list; allowed: an object"),
+        ("overrides", 5, "'overrides' is int; allowed: a list"),
+        ("setup_s", {"graph": "x"}, "'setup_s' holds other than a number"),
+        ("recoveries", 5, "'recoveries' is int; allowed: a list"),
+        ("view_sequence", 5, "'view_sequence' is int; allowed: a list"),
+    ],
+)
+def test_a_result_field_of_the_wrong_type_is_unreadable_not_a_crash(sweep, field, value, why):
+    """A result.json edited by hand or written by another tool: the job is listed as
+    unreadable with the field named, the others are reported (no traceback)."""
+    path = sweep / "4" / "result.json"
+    path.write_text(json.dumps({**json.loads(path.read_text()), field: value}))
+    report = build_report(sweep, plots=False)
+    assert len(report.warnings) == 1 and why in report.warnings[0], report.warnings
+    assert read_csv(sweep / "summary.csv")[4]["status"] == "unreadable"
+
+
+@pytest.mark.parametrize(
+    ("trace", "why"),
+    [
+        (
+            {"iteration": [1, 2, 3]},
+            "no list 'view' (a trace has iteration, view, translation_m, "
+            "rotation_deg, matches, position)",
+        ),
+        ([1, 2], "not a JSON object"),
+        ("{garbage", "unreadable"),
+    ],
+)
+def test_a_trace_the_figures_cannot_draw_leaves_its_job_out_with_a_warning(sweep, trace, why):
+    path = sweep / "4" / "trace.json"
+    path.write_text(trace if isinstance(trace, str) else json.dumps(trace))
+    (sweep / "4" / "views.json").write_text(json.dumps({"views": 5}))  # no views: ignored
+    report = build_report(sweep, plots=True)
+    assert [w for w in report.warnings if "trace.json" in w] == [
+        f"{path}: {why}; the job is left out of the figures"
+    ]
+    assert (sweep / "routes.png").read_bytes().startswith(PNG)
+
+
 def test_report_of_a_directory_without_results_is_a_user_error(tmp_path):
     with pytest.raises(UserError, match="no result.json under"):
         build_report(tmp_path)
