@@ -69,6 +69,21 @@ def _plugins() -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line; Ctrl-C, SIGTERM or SIGHUP before a run has begun (the checks, Hydra
+    composing the config, the imports) or between a sweep's jobs is one line and exit 130 (a
+    run that has begun closes itself: :func:`framework.app.hydra_main`)."""
+    from framework.signals import ignore_further, interrupts_on_termination
+
+    try:
+        with interrupts_on_termination():
+            return _main(argv)
+    except KeyboardInterrupt:
+        ignore_further()
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "run":  # Hydra's own command line, untouched
         from framework.app import hydra_main

@@ -59,6 +59,18 @@ def test_a_signal_while_servoing_ends_the_run_as_interrupted(cache_dir, tmp_path
     assert verify.returncode == 0, verify.stderr
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_before_the_run_begins_is_one_line_and_exit_130(cache_dir, tmp_path, signum):
+    """Ctrl-C or SIGTERM while the command line is checked and Hydra composes the config."""
+    proc = start_run(cache_dir, tmp_path / "run")
+    time.sleep(0.5)
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert err.startswith("interrupted"), err
+
+
 @pytest.mark.parametrize("gap", [0.05, 0.3])
 def test_a_second_interrupt_while_closing_changes_nothing(cache_dir, tmp_path, gap):
     """A double Ctrl-C (the review's case 101): the first ends the run, the second, while the
