@@ -468,7 +468,7 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
     picks = sorted({0, min(1, widest - 1), widest - 1})
     from hydra import compose, initialize_config_dir
 
-    from framework.errors import ConfigError
+    from framework.errors import ConfigError, UserError
     from framework.registry import KINDS, load_registry
     from framework.schema import validate
 
@@ -480,7 +480,10 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
         try:
             with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
                 cfg = validate(compose("config", overrides=overrides))
-            registry = load_registry(cfg.plugins)
+            try:
+                registry = load_registry(cfg.plugins)
+            except UserError as exc:  # the plugins every job loads (unless they are swept)
+                return None if "plugins" in swept else f"{exc} (shared by every job of the sweep)"
             for kind in KINDS:
                 registry.settings(kind, getattr(cfg, kind))
         except ConfigError as exc:

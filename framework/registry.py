@@ -11,7 +11,9 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import importlib.metadata
+import inspect
 import logging
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -106,14 +108,30 @@ class Registry:
             description: str = "",
             requires: tuple[str, ...] = (),
         ) -> None:
+            if not isinstance(name, str) or not name.isidentifier():
+                raise PluginError(
+                    f"plugin {source}: registers the {kind} name {name!r}; allowed: a name "
+                    "of letters, digits and underscores (a string)"
+                )
             if name in self._specs[kind]:
                 other = self._specs[kind][name].source
                 raise PluginNotFound(f"{kind} '{name}' is registered twice ({other}; {source})")
-            if config is not None and not dataclasses.is_dataclass(config):
+            if config is not None and not (
+                isinstance(config, type) and dataclasses.is_dataclass(config)
+            ):
                 raise PluginError(
                     f"plugin {source}: {kind} '{name}' registers a config that is not a "
                     "dataclass type"
                 )
+            if config is not None:
+                try:  # a field type OmegaConf cannot hold is the plugin's, not a user's key
+                    OmegaConf.structured(config)
+                except OmegaConfBaseException as exc:
+                    raise PluginError(
+                        f"plugin {source}: {kind} '{name}' registers a config OmegaConf "
+                        f"cannot hold ({str(exc).splitlines()[0]}); allowed: fields of "
+                        "int, float, bool, str, enums, lists and dicts of them, dataclasses"
+                    ) from None
             doc = description or ((factory.__doc__ or "").strip().splitlines() or [""])[0]
             self._specs[kind][name] = PluginSpec(
                 kind, name, factory, config, source, doc, tuple(requires)
@@ -166,7 +184,12 @@ class Registry:
         # ``check()`` method raises ConfigError for those
         check = getattr(settings, "check", None)
         if callable(check):
-            check()
+            try:
+                check()
+            except UserError:
+                raise
+            except ValueError as exc:  # a plugin's check that says so with a ValueError
+                raise ConfigError(f"{kind} '{name}': {exc}") from None
         return spec, settings
 
     def create(self, kind: str, group: DictConfig | dict, **context: Any) -> Any:
@@ -213,7 +236,7 @@ def plugin_manager(
             continue  # a built-in (an older install of this package still lists its own)
         try:
             plugin = ep.load()
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:  # SystemExit: a module that exits on import
             dist = ep.dist.name if ep.dist else "unknown package"
             why = f"{ep.value}, from {dist}: {type(exc).__name__}: {exc}"
             log.warning("plugin '%s' failed to import and is left out (%s)", ep.name, why)
@@ -248,16 +271,41 @@ def load_registry(modules: list[str] | tuple[str, ...] = ()) -> Registry:
     """The registry of every installed plugin, the in-tree ones, those added with
     :func:`add_plugin`, and the importable modules named in ``modules`` (config ``plugins``)."""
     extra = list(_EXTRA)
+    named = []
     for name in modules:
         try:
-            extra.append(importlib.import_module(name))
+            module = importlib.import_module(name)
+        except SystemExit as exc:  # a module that ends the process as it is imported
+            raise ConfigError(
+                f"plugins: cannot import plugin module '{name}' (it called sys.exit({exc.code}))"
+            ) from None
         except Exception as exc:  # missing, a syntax error, or raising on import
             raise ConfigError(
                 f"plugins: cannot import plugin module '{name}' ({type(exc).__name__}: {exc})"
             ) from None
+        extra.append(module)
+        named.append((name, module))
     broken: dict[str, str] = {}
     try:
         pm = plugin_manager(extra, broken)
     except pluggy.PluginValidationError as exc:
-        raise PluginError(f"plugins: {exc}") from None
+        raise PluginError(f"plugins: {_validation_message(pm_error=exc)}") from None
+    for name, module in named:
+        if not pm.get_hookcallers(module):
+            raise ConfigError(
+                f"plugins: module '{name}' implements no hook of the framework; allowed: a "
+                f"module with @hookimpl functions such as {', '.join(_HOOKS.values())}"
+            )
     return Registry(pm, broken)
+
+
+def _validation_message(pm_error: pluggy.PluginValidationError) -> str:
+    """pluggy's several lines about a hook implemented with the wrong arguments, as one,
+    with the arguments the framework's hook has."""
+    text = "; ".join(line.strip() for line in str(pm_error).splitlines() if line.strip())
+    hook = re.search(r"for hook '(\w+)'", text)
+    spec = getattr(hookspecs, hook.group(1), None) if hook else None
+    if spec is None:
+        return text
+    arguments = ", ".join(inspect.signature(spec).parameters)
+    return f"{text}; allowed: {hook.group(1)}({arguments})"

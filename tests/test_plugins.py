@@ -140,6 +140,29 @@ PLUGIN_FAULTS = {
         "    register('mine', object, config=dict)\n",
         "registers a config that is not a dataclass type",
     ),
+    "plug_exits": ("import sys\nsys.exit(3)\n", "it called sys.exit(3)"),
+    "plug_signature": (
+        "from framework import hookimpl\n\n@hookimpl\ndef register_strategies(reg):\n    pass\n",
+        "allowed: register_strategies(register)",
+    ),
+    "plug_number_name": (
+        "from framework import hookimpl\n\n@hookimpl\ndef register_strategies(register):\n"
+        "    register(42, object)\n",
+        "registers the strategy name 42; allowed: a name of letters, digits and underscores",
+    ),
+    "plug_config_instance": (
+        "from dataclasses import dataclass\nfrom framework import hookimpl\n\n@dataclass\n"
+        "class C:\n    a: int = 1\n\n@hookimpl\ndef register_strategies(register):\n"
+        "    register('mine', object, config=C())\n",
+        "registers a config that is not a dataclass type",
+    ),
+    "plug_field_type": (
+        "from dataclasses import dataclass\nfrom framework import hookimpl\n\nclass Weird:\n"
+        "    pass\n\n@dataclass\nclass C:\n    a: Weird = None\n\n@hookimpl\n"
+        "def register_strategies(register):\n    register('mine', object, config=C)\n",
+        "registers a config OmegaConf cannot hold (Unexpected type annotation: Weird)",
+    ),
+    "plug_nothing": ("import json\n", "implements no hook of the framework"),
 }
 
 
@@ -181,3 +204,35 @@ def test_a_broken_installed_plugin_is_left_out_and_named_when_needed(monkeypatch
     assert any("plugin 'bad' failed to import" in r.getMessage() for r in caplog.records)
     with pytest.raises(PluginNotFound, match="plugin 'bad' failed to import"):
         registry.get("strategy", "what_bad_would_register")
+
+
+def test_a_settings_check_that_raises_valueerror_is_a_config_error(tmp_path, monkeypatch):
+    from framework.errors import ConfigError
+    from framework.registry import load_registry
+
+    (tmp_path / "plug_check.py").write_text(
+        "from dataclasses import dataclass\nfrom framework import hookimpl\n\n@dataclass\n"
+        "class C:\n    a: int = 1\n\n    def check(self):\n"
+        "        raise ValueError('a must be even')\n\n@hookimpl\n"
+        "def register_strategies(register):\n    register('checked', object, config=C)\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ConfigError, match="strategy 'checked': a must be even"):
+        load_registry(["plug_check"]).settings("strategy", {"name": "checked"})
+
+
+def test_a_plugin_fault_every_job_shares_is_one_line_before_the_sweep(cli, tmp_path):
+    """A name registered twice by a module every job loads: said once, before any job."""
+    (tmp_path / "plug_twice.py").write_text(
+        "from framework import hookimpl\n\n@hookimpl\ndef register_strategies(register):\n"
+        "    register('static', object)\n"
+    )
+    sweep = tmp_path / "sweep"
+    proc = cli("run", "-m", "+experiment=sphere_local", "seed=0,1", "plugins=[plug_twice]",
+               f"hydra.sweep.dir={sweep}", env={"PYTHONPATH": str(tmp_path)})  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.splitlines() == [
+        "error: strategy 'static' is registered twice (in-tree (plugins.strategies.static); "
+        "registered at run time (plug_twice)) (shared by every job of the sweep)"
+    ]
+    assert not sweep.exists()
