@@ -149,11 +149,21 @@ _FAILED = object()
 
 def check_slot(path: Path) -> None:
     """:class:`UserError` when a directory (or anything but a file) is where the cache keeps
-    the file ``path``: not the cache's to remove."""
-    if path.exists() and not path.is_file():
+    the file ``path`` or its checksum and lock beside it, or a file where it keeps the
+    directory above: not the cache's to remove."""
+    for slot in (path, _checksum_path(path), path.with_name(path.name + ".lock")):
+        if slot.exists() and not slot.is_file():
+            raise UserError(
+                f"cache_dir: {slot} is a directory where the cache keeps a file; allowed: a "
+                "file, or nothing there (remove it and the cache rebuilds the file)"
+            )
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
         raise UserError(
-            f"cache_dir: {path} is a directory where the cache keeps a file; allowed: a "
-            "file, or nothing there (remove it and the cache rebuilds the file)"
+            f"cache_dir: {folder} is a file where the cache keeps a directory; allowed: a "
+            "directory, or nothing there"
         )
 
 

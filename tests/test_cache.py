@@ -241,6 +241,24 @@ def test_a_directory_where_an_artefact_belongs_is_one_line_and_kept(tmp_path):
     assert (path / "mine").is_dir()
 
 
+@pytest.mark.parametrize("slot", [".npz.lock", ".npz.sha256", "folder"])
+def test_a_directory_for_the_lock_or_checksum_or_a_file_for_the_folder_is_one_line(tmp_path, slot):
+    from framework.errors import UserError
+
+    cache = Cache(tmp_path)
+    path = cache.path("things", "k", ".npz")
+    if slot == "folder":
+        path.parent.write_text("mine")  # a file where the cache keeps the directory
+        expected = f"cache_dir: {path.parent} is a file where the cache keeps a directory"
+    else:
+        (path.parent / f"k{slot}" / "mine").mkdir(parents=True)
+        expected = f"cache_dir: {path.parent / f'k{slot}'} is a directory where the cache"
+    with pytest.raises(UserError) as err:
+        cache.get_or_build("things", "k", ".npz", _npz_build, _npz_load)
+    assert str(err.value).startswith(expected), err.value
+    assert (path.parent.read_text() == "mine") if slot == "folder" else path.parent.is_dir()
+
+
 def test_a_killed_writers_temporary_files_are_removed_when_the_artefact_is_built(tmp_path):
     cache = Cache(tmp_path)
     leftover = tmp_path / "things" / ".k.npz.abc123.npz"
