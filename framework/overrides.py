@@ -274,6 +274,35 @@ def check_dirs(args: Sequence[str]) -> str | None:
             problem = _creatable(key, path)
             if problem:
                 return problem
+        if literal and path.is_dir() and key != "cache_dir":
+            problem = _hydra_files(key, path)
+            if problem:
+                return problem
+    return None
+
+
+def _is(path: Path, kind: str) -> bool:
+    """Whether something is at ``path``: ``kind`` "file", anything but a directory; "dir",
+    anything but a file."""
+    return path.exists() and (not path.is_dir() if kind == "file" else not path.is_file())
+
+
+#: what Hydra writes in a run directory (a directory, files) and a sweep's (a file)
+_HYDRA_DIRS = (".hydra",)
+_HYDRA_FILES = ("run.log", "multirun.yaml", ".hydra/config.yaml", ".hydra/hydra.yaml",
+                ".hydra/overrides.yaml")  # fmt: skip
+
+
+def _hydra_files(key: str, path: Path) -> str | None:
+    """The error line when a run or sweep directory holds a file where Hydra writes a
+    directory, or a directory where it writes a file (Hydra would fail with a traceback)."""
+    wrong = [(n, "a file", "a directory") for n in _HYDRA_DIRS if _is(path / n, "file")]
+    wrong += [(n, "a directory", "a file") for n in _HYDRA_FILES if _is(path / n, "dir")]
+    for name, found, wanted in wrong:
+        return (
+            f"{key}: '{path / name}' is {found} where Hydra writes {wanted}; allowed: "
+            f"{wanted}, or nothing there"
+        )
     return None
 
 

@@ -253,6 +253,29 @@ def test_a_read_only_directory_is_one_line_before_hydra_writes(tmp_path, monkeyp
     assert check_dirs([f"cache_dir={tmp_path / 'cache'}"]) is None
 
 
+@pytest.mark.parametrize(
+    ("name", "kind", "allowed"),
+    [("run.log", "a directory where Hydra writes a file", "a file"),
+     ("multirun.yaml", "a directory where Hydra writes a file", "a file"),
+     (".hydra", "a file where Hydra writes a directory", "a directory")],
+)  # fmt: skip
+def test_a_directory_where_hydra_writes_a_file_or_the_other_way_is_one_line(
+    cli, tmp_path, name, kind, allowed
+):
+    """Hydra's log handler or its config writer would fail there with a traceback."""
+    run = tmp_path / "run"
+    if name == ".hydra":
+        run.mkdir()
+        (run / name).write_text("mine")
+    else:
+        (run / name).mkdir(parents=True)
+    proc = cli("run", "+experiment=sphere_local", f"hydra.run.dir={run}")
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"error: hydra.run.dir: '{run / name}' is {kind}; allowed: {allowed}, or nothing there"
+    ]
+
+
 @pytest.mark.parametrize("key", ["hydra.run.dir", "hydra.sweep.dir", "cache_dir"])
 def test_a_directory_that_cannot_be_created_empty_or_a_dangling_link_is_one_line(tmp_path, key):
     """/proc admits no new directory, even to root (whom os.access says yes to)."""
