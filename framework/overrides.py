@@ -241,6 +241,47 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
         for choice in _values(arg) or []:  # None: a sweep only Hydra expands (glob)
             if choice and choice not in allowed and choice != "null":
                 return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
+            problem = _option_file(group, str(choice), dirs) if not hydras else None
+            if problem:
+                return problem
+    return None
+
+
+#: the config groups that choose a plugin: each option names it (``name:``)
+PLUGIN_GROUPS = frozenset(
+    {"simulator", "extractor", "controller", "strategy", "estimator", "perturbation"}
+)
+
+
+def _option_file(group: str, choice: str, dirs: Sequence[Path]) -> str | None:
+    """The error line for an option's YAML file that Hydra would fail on with a traceback
+    (no YAML, or no mapping), or that names no plugin in a plugin group (the group's default
+    plugin would then be given its settings)."""
+    import yaml
+
+    for d in dirs:
+        path = d / group / f"{choice}.yaml"
+        if not path.is_file():
+            continue
+        try:
+            content = yaml.safe_load(path.read_text())
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+            mark = getattr(exc, "problem_mark", None)
+            why = getattr(exc, "problem", None) or type(exc).__name__
+            if mark is not None:
+                why = f"{why} at line {mark.line + 1}, column {mark.column + 1}"
+            return f"{group}={choice}: {path} is no YAML ({why}); allowed: a YAML mapping"
+        if content is not None and not isinstance(content, dict):
+            return (
+                f"{group}={choice}: {path} is a YAML {type(content).__name__}; allowed: a "
+                "mapping of settings"
+            )
+        named = isinstance(content, dict) and ("name" in content or "defaults" in content)
+        if group in PLUGIN_GROUPS and not named:
+            return (
+                f"{group}={choice}: {path} names no {group} plugin; allowed: a mapping with "
+                f"'name:' (python -m framework plugins lists them) and its settings"
+            )
     return None
 
 

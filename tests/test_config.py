@@ -451,3 +451,25 @@ def test_every_option_of_every_plugin_group_validates(group_option):
     group = group_option.split("=")[0]
     spec, _ = load_registry().settings(group, getattr(cfg, group))
     assert spec.name == group_option.split("=")[1]
+
+
+@pytest.mark.parametrize(
+    ("content", "why"),
+    [
+        ("name: [1,2\n", "is no YAML (expected ',' or ']', but got '<stream end>' at line 2, "
+         "column 1); allowed: a YAML mapping"),
+        ("- a\n- b\n", "is a YAML list; allowed: a mapping of settings"),
+        ("patience: 3\n", "names no strategy plugin; allowed: a mapping with 'name:' (python "
+         "-m framework plugins lists them) and its settings"),
+    ],
+)  # fmt: skip
+def test_a_users_option_file_hydra_cannot_use_is_one_line(cli, tmp_path, content, why):
+    """A group option of one's own (hydra.searchpath) that is no YAML, no mapping, or names
+    no plugin: one line naming the file, before Hydra (whose traceback ran to 89 lines)."""
+    mine = tmp_path / "conf" / "strategy" / "mine.yaml"
+    mine.parent.mkdir(parents=True)
+    mine.write_text(content)
+    proc = cli("run", "+experiment=sphere_local", f"hydra.searchpath=[file://{tmp_path / 'conf'}]",
+               "strategy=mine", f"hydra.run.dir={tmp_path / 'run'}")  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [f"error: strategy=mine: {mine} {why}"]
