@@ -19,9 +19,13 @@ from pathlib import Path
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from framework import hookimpl
-from framework.app import CONF_DIR, execute
-from framework.registry import add_plugin, remove_plugin
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.arguments import at_least, directory  # noqa: E402
+from framework import hookimpl  # noqa: E402
+from framework.app import CONF_DIR, execute  # noqa: E402
+from framework.registry import add_plugin, remove_plugin  # noqa: E402
 
 
 class StageTimes:
@@ -50,9 +54,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--simulator", default="globe", choices=["globe", "globe_pybullet"])
     parser.add_argument("--extractor", default="sift", choices=["sift", "orb"])
-    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--runs", type=at_least(1), default=3)
     parser.add_argument("--recording", action="store_true", help="also log to Rerun")
-    parser.add_argument("--cache-dir", default="runs/cache")
+    parser.add_argument("--cache-dir", type=directory, default="runs/cache")
     args = parser.parse_args()
 
     listener = StageTimes()

@@ -33,6 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.arguments import at_least, directory  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, method_statistics  # noqa: E402
 
@@ -176,12 +177,14 @@ def figure(rows: list[dict], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "benchmarks" / "navigation")
+    ap.add_argument("--out", type=directory, default=ROOT / "runs" / "benchmarks" / "navigation")
     ap.add_argument("--scenes", default=",".join(SCENES), help="experiments, comma-separated")
-    ap.add_argument("--pairs", type=int, default=0, help="pairs per scene (0: each scene's own)")
+    ap.add_argument(
+        "--pairs", type=at_least(0), default=0, help="pairs per scene (0: each scene's own)"
+    )
     ap.add_argument("--strategies", default=",".join(STRATEGIES))
     ap.add_argument("--no-task", action="store_true", help="skip each scene's own task")
-    ap.add_argument("--jobs", type=int, default=2, help="joblib processes")
+    ap.add_argument("--jobs", type=at_least(1), default=2, help="joblib processes")
     ap.add_argument(
         "--report-only", action="store_true", help="only rebuild the statistics from OUT's sweeps"
     )
@@ -192,12 +195,10 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: --scenes: no experiment '{unknown[0]}' in conf/experiment", file=sys.stderr)
         return 2
-    if args.pairs < 0 or args.jobs < 1:
-        print("error: --pairs must be >= 0 and --jobs >= 1", file=sys.stderr)
-        return 2
     strategies = [s for s in args.strategies.split(",") if s]
     out = args.out.resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    if not args.report_only:
+        out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
     for scene in scenes:
         started = time.time()
@@ -229,6 +230,9 @@ def main(argv: list[str] | None = None) -> int:
             + ", ".join(f"{r['strategy']} {r['converged']}/{r['tasks']}" for r in done),
             flush=True,
         )
+    if not rows:  # --report-only with no sweeps there: nothing to say, nothing written
+        print(f"error: --out: no sweeps under {out}; allowed: a benchmark's OUT", file=sys.stderr)
+        return 2
     atomic_write(out / "statistics.csv", lambda tmp: tmp.write_text(csv_text(rows, COLUMNS)))
     figure(rows, out / "statistics.png")
     print(f"wrote {out / 'statistics.csv'} and {out / 'statistics.png'}")

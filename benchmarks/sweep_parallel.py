@@ -29,6 +29,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.arguments import at_least, directory  # noqa: E402
 
 
 def sweep(out: Path, args: argparse.Namespace, *extra: str, env: dict | None = None) -> float:
@@ -64,12 +67,12 @@ def job_times(out: Path) -> list[float]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=300)
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
+    parser.add_argument("--iterations", type=at_least(1), default=300)
+    parser.add_argument("--jobs", type=at_least(1), default=2)
+    parser.add_argument("--cache-dir", type=directory, default=str(ROOT / "runs" / "cache"))
     parser.add_argument("--threads", choices=["default", "one", "both"], default="both")
     parser.add_argument(
-        "--repeats", type=int, default=1, help="pairs of sweeps, in alternating order"
+        "--repeats", type=at_least(1), default=1, help="pairs of sweeps, in alternating order"
     )
     args = parser.parse_args()
     timed = [

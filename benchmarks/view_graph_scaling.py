@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "runs" / "results" / "view_graph_scaling"
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.arguments import at_least, directory, numbers  # noqa: E402
 from framework import graph  # noqa: E402
 from framework.app import CONF_DIR  # noqa: E402
 from framework.cache import Cache, atomic_write  # noqa: E402
@@ -143,14 +144,16 @@ def exponent(views: list[int], seconds: list[float]) -> float:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", default="30,15,10", help="grid steps in degrees")
-    parser.add_argument("--sample", type=int, default=3000, help="pairs timed one by one")
-    parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
     parser.add_argument(
-        "--out", type=Path, default=ROOT / "runs" / "results" / "view_graph_scaling"
+        "--steps", type=numbers(1, 90), default="30,15,10", help="grid steps in degrees"
+    )
+    parser.add_argument("--sample", type=at_least(1), default=3000, help="pairs timed one by one")
+    parser.add_argument("--cache-dir", type=directory, default=str(ROOT / "runs" / "cache"))
+    parser.add_argument(
+        "--out", type=directory, default=ROOT / "runs" / "results" / "view_graph_scaling"
     )
     args = parser.parse_args()
-    rows = [measure(float(s), args) for s in args.steps.split(",")]
+    rows = [measure(step, args) for step in args.steps]
     print(
         "views   pairs  edges | pair by pair s | all at once s | in workers s (n) | "
         "flann: pairs  s  missed edges | strongest: edges  s"

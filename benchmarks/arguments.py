@@ -1,0 +1,53 @@
+"""Argument types the benchmarks share: a bad flag is argparse's one line and exit 2."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+
+
+def at_least(low: int) -> Callable[[str], int]:
+    """An integer of at least ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}'; allowed: an integer >= {low}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{value}; allowed: an integer >= {low}")
+        return value
+
+    return parse
+
+
+def numbers(low: float, high: float) -> Callable[[str], list[float]]:
+    """Comma-separated numbers in ``[low, high]``, at least one."""
+
+    def parse(text: str) -> list[float]:
+        allowed = f"allowed: numbers in {low:g}..{high:g}, comma-separated"
+        try:
+            values = [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}'; {allowed}") from None
+        if not values or any(not low <= v <= high for v in values):
+            raise argparse.ArgumentTypeError(f"'{text}'; {allowed}")
+        return values
+
+    return parse
+
+
+def directory(text: str) -> Path:
+    """A directory, created if missing: not a file, nor under one."""
+    path = Path(text).expanduser()
+    if not text.strip():
+        raise argparse.ArgumentTypeError("empty; allowed: a directory (created if missing)")
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"'{existing}' is a file; allowed: a directory (created if missing)"
+        )
+    return path
