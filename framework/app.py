@@ -45,11 +45,11 @@ def execute(
     started = time.time()
     header: dict[str, Any] = {"overrides": list(overrides or [])}
     _mark_running(output_dir, header, started)
-    if raw is not None and isinstance(raw, DictConfig | dict):
-        cache_dir = Path(str(raw.get("cache_dir", "runs/cache")))
-        if cache_dir.exists() and not cache_dir.is_dir():
-            raise UserError(f"cache_dir: '{cache_dir}' is a file; allowed: a directory")
     try:
+        if raw is not None and isinstance(raw, DictConfig | dict):
+            cache_dir = Path(str(raw.get("cache_dir", "runs/cache")))
+            if cache_dir.exists() and not cache_dir.is_dir():
+                raise UserError(f"cache_dir: '{cache_dir}' is a file; allowed: a directory")
         cfg = validate(raw)
         header.update(seed=cfg.seed, experiment=cfg.experiment)
         registry = registry or load_registry(cfg.plugins)

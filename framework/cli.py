@@ -50,6 +50,7 @@ def parser() -> argparse.ArgumentParser:
     view.add_argument("--print", action="store_true", help="print the viewer command only")
     for sub in verbs.choices.values():
         sub.__class__ = _Parser  # one-line errors in every verb too
+    top.verbs = verbs.choices
     return top
 
 
@@ -91,7 +92,13 @@ def _main(argv: list[str] | None) -> int:
         sys.argv = [f"{sys.argv[0]} run", *argv[1:]]
         hydra_main()
         return 0
-    args = parser().parse_args(argv)
+    top = parser()
+    args, unknown = top.parse_known_args(argv)
+    verb = top.verbs[args.verb]  # its errors come with its usage, not the top level's
+    if unknown:
+        verb.error(f"unrecognized arguments: {' '.join(unknown)}")
+    if getattr(args, "baseline", None) == "":
+        verb.error("argument --baseline: empty; allowed: a strategy's name")
     try:
         if args.verb == "plugins":
             return _plugins()

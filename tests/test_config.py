@@ -209,7 +209,8 @@ def test_cli_unknown_verb_or_option_is_one_line_with_the_usage(cli):
     ]
     proc = cli("report", "--bogus", "x")
     assert proc.returncode == 2
-    assert proc.stderr.splitlines() == [f"error: unrecognized arguments: --bogus; {usage}"]
+    report = "usage: python -m framework report [-h] [--no-plots] [--baseline STRATEGY] SWEEP_DIR"
+    assert proc.stderr.splitlines() == [f"error: unrecognized arguments: --bogus; {report}"]
     proc = cli()
     assert proc.returncode == 2 and "the following arguments are required" in proc.stderr
 

@@ -319,3 +319,16 @@ def test_one_row_down_converges_with_the_level_arm(run_task, controller, level):
     else:
         assert result["status"] != "converged"
         assert result["final_error"]["translation_m"] > 0.005
+
+
+@pytest.mark.parametrize("simulator", ["cylinder", "globe_pybullet"])
+def test_a_missing_texture_is_one_line_without_pybullets_banner(cli, tmp_path, simulator):
+    experiment = "cylinder_local" if simulator == "cylinder" else "sphere_local"
+    run = tmp_path / "run"
+    proc = cli("run", f"+experiment={experiment}", f"simulator={simulator}",
+               "simulator.texture=bluemarble_typo", f"hydra.run.dir={run}")  # fmt: skip
+    assert proc.returncode == 2
+    assert proc.stdout == ""  # no "pybullet build time" before the error
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith("error: simulator.texture: no such image file 'bluemarble_typo'")
+    assert "allowed:" in line

@@ -55,3 +55,21 @@ def test_a_recording_that_cannot_be_flushed_is_a_warning_not_a_lost_run(tmp_path
         recorder.close()  # does not raise: the run's result is written after it
     assert not recorder.is_open
     assert "run.rrd is incomplete (File-writer thread shut down prematurely)" in caplog.text
+
+
+def test_a_cache_dir_that_is_a_file_leaves_an_error_result_not_a_running_one(tmp_path):
+    """The run says why it did not run (the check used to come before the run's own error
+    handling, and left result.json saying 'running')."""
+    from conftest import compose_config
+
+    from framework.app import execute
+    from framework.errors import UserError
+
+    cache = tmp_path / "cache"
+    cache.write_text("mine")
+    cfg = compose_config(["+experiment=sphere_local", f"cache_dir={cache}"])
+    with pytest.raises(UserError, match="is a file; allowed: a directory"):
+        execute(cfg, tmp_path / "run")
+    result = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert result["status"] == "error" and "is a file" in result["reason"]
+    assert cache.read_text() == "mine"

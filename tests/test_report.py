@@ -308,6 +308,7 @@ def test_cli_report_of_an_empty_directory_is_one_line_and_exit_2(cli, tmp_path):
         ([], "error: the following arguments are required: SWEEP_DIR; usage:"),
         (["--colour", "EMPTY"], "error: unrecognized arguments: --colour; usage:"),
         (["EMPTY", "EMPTY"], "error: unrecognized arguments: "),
+        (["--baseline=", "EMPTY"], "error: argument --baseline: empty; allowed: a strategy's"),
         (["--baseline"], "error: argument --baseline: expected one argument; usage:"),
     ],
 )

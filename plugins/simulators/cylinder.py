@@ -179,7 +179,10 @@ def texture_file(cfg: CylinderConfig, cache_dir: Path) -> Path:
         if src.is_dir():
             raise ConfigError(f"simulator.texture: '{src}' is a directory; allowed: an image file")
         if not src.is_file():
-            raise ConfigError(f"simulator.texture: no such image file '{src}'")
+            raise ConfigError(
+                f"simulator.texture: no such image file '{src}'; allowed: an image file, or "
+                "empty for the panorama built from scikit-image's photographs"
+            )
         image = cv2.imread(str(src), cv2.IMREAD_COLOR)
         if image is None:
             raise ConfigError(f"simulator.texture: '{src}' is not an image OpenCV can read")
@@ -266,11 +269,11 @@ class CylinderSimulator(Simulator):
         self._projection = projection_matrix(self._intrinsics, 0.01, 5.0)
         self._wd = float(cfg.distance)
         self._level_projection, self._level_basis = self._level_motions()
+        texture = texture_file(cfg, Path(cache_dir))  # a bad one is said before the banner
         # Imported here: pybullet prints a banner on import (see globe_pybullet).
         import pybullet
 
         self._p = pybullet
-        texture = texture_file(cfg, Path(cache_dir))
         self._client = self._p.connect(self._p.DIRECT)
         if self._client < 0:
             raise RuntimeError("cylinder: could not connect to PyBullet (DIRECT)")

@@ -114,13 +114,13 @@ class GlobePyBulletSimulator(GlobeCamera):
         self._near = 0.01 * R
         self._far = 10.0 * cfg.distance * R
         self._projection = projection_matrix(self._intrinsics, self._near, self._far)
+        mesh = mesh_file(Path(cache_dir))
+        texture = texture_file(cfg, Path(cache_dir), mesh)  # a bad one is said before the banner
         # Imported here: pybullet prints a banner on import, which `plugins` listings and
         # runs with other simulators need not show.
         import pybullet
 
         self._p = pybullet
-        mesh = mesh_file(Path(cache_dir))
-        texture = texture_file(cfg, Path(cache_dir), mesh)
         self._client = self._p.connect(self._p.DIRECT)
         if self._client < 0:
             raise RuntimeError("globe_pybullet: could not connect to PyBullet (DIRECT)")
