@@ -293,9 +293,10 @@ def test_teach_in_interaction_matrix_is_five_dimensional(sim5):
 def test_one_row_down_converges_with_the_level_arm(run_task, controller, level):
     """One row (5 cm) down: the moments cannot tell a pitch from the vertical shift it
     compensates. Held level, the arm arrives with the moments law; allowed to pitch (all five
-    joints), the moments law drifts along that direction and is still a centimetre off after
-    150 cycles. The epipolar controller sees the pitch (E's rotation, the points' rows) and
-    arrives with all five joints too."""
+    joints), the moments law drifts along that direction and after 150 cycles has not arrived,
+    further off than the 2 mm the others reach (4-10 mm, by the CPU's floating point). The
+    epipolar controller sees the pitch (E's rotation, the points' rows) and arrives with all
+    five joints too."""
     result, _ = run_task(
         [
             "+experiment=cylinder",
@@ -318,7 +319,7 @@ def test_one_row_down_converges_with_the_level_arm(run_task, controller, level):
         assert result["final_error"]["rotation_deg"] < 1.0
     else:
         assert result["status"] != "converged"
-        assert result["final_error"]["translation_m"] > 0.005
+        assert result["final_error"]["translation_m"] > 0.002
 
 
 @pytest.mark.parametrize("simulator", ["cylinder", "globe_pybullet"])
