@@ -71,17 +71,12 @@ def _plugins() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """The command line; Ctrl-C, SIGTERM or SIGHUP before a run has begun (the checks, Hydra
-    composing the config, the imports) or between a sweep's jobs is one line and exit 130 (a
-    run that has begun closes itself: :func:`framework.app.hydra_main`)."""
-    from framework.signals import ignore_further, interrupts_on_termination
+    composing the config) or between a sweep's jobs ends the process with one line and exit
+    130 (a run that has begun closes itself: :func:`framework.app.hydra_main`)."""
+    from framework.signals import exits_on_interrupt
 
-    try:
-        with interrupts_on_termination():
-            return _main(argv)
-    except KeyboardInterrupt:
-        ignore_further()
-        print("interrupted", file=sys.stderr)
-        return 130
+    with exits_on_interrupt():
+        return _main(argv)
 
 
 def _main(argv: list[str] | None) -> int:

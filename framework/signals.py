@@ -9,6 +9,7 @@ recording is completed and the process exits with code 130.
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 from collections.abc import Iterator
@@ -48,3 +49,28 @@ def ignore_further() -> None:
     if threading.current_thread() is threading.main_thread():
         for s in (signal.SIGINT, *SIGNALS):
             signal.signal(s, signal.SIG_IGN)
+
+
+def _exit(signum: int, frame: Any) -> None:
+    os.write(2, b"interrupted\n")
+    os._exit(130)
+
+
+@contextmanager
+def exits_on_interrupt() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP end the process at once, with one line and exit code 130,
+    while the block runs: for the time before a run begins (the checks, Hydra composing the
+    config, a sweep between its jobs), when nothing is open that needs closing. An exception
+    raised there instead would land anywhere in the libraries' code, and some turn it into
+    an error of their own (an interrupt inside OmegaConf came out as its AttributeError). A
+    run inside the block installs :func:`interrupts_on_termination` for its own time."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.signal(s, _exit) for s in (signal.SIGINT, *SIGNALS)}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            if signal.getsignal(s) is _exit:
+                signal.signal(s, handler)
