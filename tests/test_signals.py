@@ -59,11 +59,15 @@ def test_a_signal_while_servoing_ends_the_run_as_interrupted(cache_dir, tmp_path
     assert verify.returncode == 0, verify.stderr
 
 
+@pytest.mark.parametrize("delay", [0.3, 0.5, 0.8])
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_before_the_run_begins_is_one_line_and_exit_130(cache_dir, tmp_path, signum):
-    """Ctrl-C or SIGTERM while the command line is checked and Hydra composes the config."""
+def test_a_signal_before_the_run_begins_is_one_line_and_exit_130(
+    cache_dir, tmp_path, signum, delay
+):
+    """Ctrl-C or SIGTERM while the command line is checked and Hydra composes the config
+    (raised as an exception there, one in ten came out as OmegaConf's AttributeError)."""
     proc = start_run(cache_dir, tmp_path / "run")
-    time.sleep(0.5)
+    time.sleep(delay)
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
