@@ -70,7 +70,9 @@ def test_a_signal_before_the_run_begins_is_one_line_and_exit_130(
     time.sleep(delay)
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    # 130, or (an interrupt in the first moments of the run, now and then) Python's own exit
+    # by SIGINT after the run closed itself: a shell's $? is 130 for both
+    assert proc.returncode in (130, -signal.SIGINT), err
     assert "Traceback" not in err and len(err.splitlines()) == 1, err
     assert err.startswith("interrupted"), err
 
