@@ -183,7 +183,7 @@ def main() -> int:
         f"at {last['views']} views all at once is {once:.2f}x faster than pair by pair, "
         f"and {spread:.2f}x faster again in {last['workers']} workers"
     )
-    run = cold_graph_run(float(args.steps.split(",")[-1]), args.cache_dir)
+    run = cold_graph_run(args.steps[-1], args.cache_dir)
     print(
         f"pole to pole on that grid with a cold graph cache: setup_s.graph "
         f"{run['setup_s']['graph']:.1f}, {run['status']} in {run['iterations']} iterations "

@@ -259,12 +259,13 @@ def _option_file(group: str, choice: str, dirs: Sequence[Path]) -> str | None:
     plugin would then be given its settings)."""
     import yaml
 
-    for d in dirs:
+    for d in dirs:  # the first found is the one Hydra reads (conf/, then the search path)
         path = d / group / f"{choice}.yaml"
         if not path.is_file():
             continue
         try:
-            content = yaml.safe_load(path.read_text())
+            text = path.read_text()
+            content = yaml.safe_load(text)
         except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
             mark = getattr(exc, "problem_mark", None)
             why = getattr(exc, "problem", None) or type(exc).__name__
@@ -277,11 +278,13 @@ def _option_file(group: str, choice: str, dirs: Sequence[Path]) -> str | None:
                 "mapping of settings"
             )
         named = isinstance(content, dict) and ("name" in content or "defaults" in content)
-        if group in PLUGIN_GROUPS and not named:
+        elsewhere = re.search(r"^#\s*@package\b", text, re.M)  # its keys go where it says
+        if group in PLUGIN_GROUPS and not named and not elsewhere:
             return (
                 f"{group}={choice}: {path} names no {group} plugin; allowed: a mapping with "
                 f"'name:' (python -m framework plugins lists them) and its settings"
             )
+        return None
     return None
 
 
@@ -328,17 +331,25 @@ def _is(path: Path, kind: str) -> bool:
     return path.exists() and (not path.is_dir() if kind == "file" else not path.is_file())
 
 
-#: what Hydra writes in a run directory (a directory, files) and a sweep's (a file)
-_HYDRA_DIRS = (".hydra",)
-_HYDRA_FILES = ("run.log", "multirun.yaml", ".hydra/config.yaml", ".hydra/hydra.yaml",
-                ".hydra/overrides.yaml")  # fmt: skip
+#: what Hydra writes in a run directory (a directory, files; with conf/config.yaml's
+#: hydra.job.name and output_subdir) and at the top of a sweep's (a file)
+_HYDRA_DIRS = {"hydra.run.dir": (".hydra",), "hydra.sweep.dir": ()}
+_HYDRA_FILES = {
+    "hydra.run.dir": (
+        "run.log",
+        ".hydra/config.yaml",
+        ".hydra/hydra.yaml",
+        ".hydra/overrides.yaml",
+    ),
+    "hydra.sweep.dir": ("multirun.yaml",),
+}
 
 
 def _hydra_files(key: str, path: Path) -> str | None:
     """The error line when a run or sweep directory holds a file where Hydra writes a
     directory, or a directory where it writes a file (Hydra would fail with a traceback)."""
-    wrong = [(n, "a file", "a directory") for n in _HYDRA_DIRS if _is(path / n, "file")]
-    wrong += [(n, "a directory", "a file") for n in _HYDRA_FILES if _is(path / n, "dir")]
+    wrong = [(n, "a file", "a directory") for n in _HYDRA_DIRS[key] if _is(path / n, "file")]
+    wrong += [(n, "a directory", "a file") for n in _HYDRA_FILES[key] if _is(path / n, "dir")]
     for name, found, wanted in wrong:
         return (
             f"{key}: '{path / name}' is {found} where Hydra writes {wanted}; allowed: "
@@ -407,12 +418,16 @@ def check_earlier(args: Sequence[str]) -> str | None:
 
     jobs = _sweep_jobs(where)
     earlier_sweep = bool(jobs) or any((where / name).exists() for name in REPORT_FILES)
+    # a run's own directory has its result.json or .hydra/ at the top (and may hold a report
+    # of that run, or runs of its own below); a sweep's has Hydra's multirun.yaml, or jobs only
+    a_run = (where / "result.json").exists() or (where / ".hydra").is_dir()
+    a_sweep = (where / "multirun.yaml").exists() or (bool(jobs) and not a_run)
     if sweep and (where / "result.json").exists():
         return (
             f"{key}: '{where}' holds an earlier run (result.json), not a sweep; allowed: "
             "another directory (overwrite=true replaces a sweep with a sweep)"
         )
-    if not sweep and earlier_sweep:
+    if not sweep and a_sweep:
         return (
             f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs), not a run; allowed: "
             "another directory (overwrite=true replaces a run with a run)"
@@ -521,7 +536,8 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
         return None  # a run's own directory says what was wrong (its result.json)
     chosen = []  # (key, the sweep's values) or (the override as given, None)
     for arg in args:
-        if arg.startswith("-") or arg.lstrip("+~").startswith("hydra"):
+        searchpath = arg.lstrip("+").startswith("hydra.searchpath=")  # composes with it
+        if arg.startswith("-") or (arg.lstrip("+~").startswith("hydra") and not searchpath):
             continue
         o = _parsed(arg)
         if o is None:
@@ -538,7 +554,7 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
     picks = sorted({0, min(1, widest - 1), widest - 1})
     from hydra import compose, initialize_config_dir
 
-    from framework.errors import ConfigError, UserError
+    from framework.errors import UserError
     from framework.registry import KINDS, load_registry
     from framework.schema import validate
 
@@ -550,13 +566,10 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
         try:
             with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
                 cfg = validate(compose("config", overrides=overrides))
-            try:
-                registry = load_registry(cfg.plugins)
-            except UserError as exc:  # the plugins every job loads (unless they are swept)
-                return None if "plugins" in swept else f"{exc} (shared by every job of the sweep)"
+            registry = load_registry(cfg.plugins)
             for kind in KINDS:
                 registry.settings(kind, getattr(cfg, kind))
-        except ConfigError as exc:
+        except UserError as exc:  # a value, or the plugins (a module, what it registers)
             problems.append(str(exc))
             continue
         except Exception:  # anything else is for the run or its jobs to say, as before

@@ -108,10 +108,10 @@ class Registry:
             description: str = "",
             requires: tuple[str, ...] = (),
         ) -> None:
-            if not isinstance(name, str) or not name.isidentifier():
+            if not isinstance(name, str) or not re.fullmatch(r"[\w.\-]+", name):
                 raise PluginError(
-                    f"plugin {source}: registers the {kind} name {name!r}; allowed: a name "
-                    "of letters, digits and underscores (a string)"
+                    f"plugin {source}: registers the {kind} name {name!r}; allowed: a string "
+                    "of letters, digits, '_', '-' and '.' (what an override can name)"
                 )
             if name in self._specs[kind]:
                 other = self._specs[kind][name].source

@@ -34,13 +34,23 @@ def interrupts_on_termination() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, _raise) for s in (signal.SIGINT, *SIGNALS)}
+    previous = _install(_raise)
     try:
         yield
     finally:
-        if signal.getsignal(signal.SIGINT) is _raise:  # no interrupt came: as before
-            for s, handler in previous.items():
+        for s, handler in previous.items():  # as before, unless an interrupt came (ignored)
+            if signal.getsignal(s) is _raise:
                 signal.signal(s, handler)
+
+
+def _install(handler: Any) -> dict[int, Any]:
+    """``handler`` for SIGINT, SIGTERM and SIGHUP, except where the process was started to
+    ignore one (``nohup``, a shell's background job): the handlers replaced."""
+    return {
+        s: signal.signal(s, handler)
+        for s in (signal.SIGINT, *SIGNALS)
+        if signal.getsignal(s) is not signal.SIG_IGN
+    }
 
 
 def ignore_further() -> None:
@@ -67,7 +77,7 @@ def exits_on_interrupt() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, _exit) for s in (signal.SIGINT, *SIGNALS)}
+    previous = _install(_exit)
     try:
         yield
     finally:

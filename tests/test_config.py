@@ -257,7 +257,7 @@ def test_a_read_only_directory_is_one_line_before_hydra_writes(tmp_path, monkeyp
 @pytest.mark.parametrize(
     ("name", "kind", "allowed"),
     [("run.log", "a directory where Hydra writes a file", "a file"),
-     ("multirun.yaml", "a directory where Hydra writes a file", "a file"),
+     (".hydra/config.yaml", "a directory where Hydra writes a file", "a file"),
      (".hydra", "a file where Hydra writes a directory", "a directory")],
 )  # fmt: skip
 def test_a_directory_where_hydra_writes_a_file_or_the_other_way_is_one_line(
@@ -474,3 +474,70 @@ def test_a_users_option_file_hydra_cannot_use_is_one_line(cli, tmp_path, content
                "strategy=mine", f"hydra.run.dir={tmp_path / 'run'}")  # fmt: skip
     assert proc.returncode == 2
     assert proc.stderr.splitlines() == [f"error: strategy=mine: {mine} {why}"]
+
+
+def test_a_run_directory_with_its_report_or_runs_below_is_still_a_run(tmp_path):
+    """``report`` on a run's directory writes summary.csv there, and a run may hold runs of
+    its own below: it is still a run's directory, which overwrite=true replaces."""
+    from framework.overrides import check_earlier
+
+    run = tmp_path / "run"
+    (run / ".hydra").mkdir(parents=True)
+    (run / "result.json").write_text("{}")
+    (run / "summary.csv").write_text("job\n")
+    (run / "ablation" / ".hydra").mkdir(parents=True)
+    (run / "ablation" / "result.json").write_text("{}")
+    assert check_earlier([f"hydra.run.dir={run}", "overwrite=true"]) is None
+    assert "holds an earlier run (result.json)" in check_earlier([f"hydra.run.dir={run}"])
+    sweep = tmp_path / "sweep"
+    sweep.mkdir()
+    (sweep / "multirun.yaml").write_text("{}")
+    assert "holds an earlier sweep (0 jobs), not a run" in check_earlier(
+        [f"hydra.run.dir={sweep}", "overwrite=true"]
+    )
+
+
+def test_a_sweep_directory_holding_a_directory_for_multirun_yaml_is_one_line(tmp_path):
+    from framework.overrides import check_dirs
+
+    (tmp_path / "sweep" / "multirun.yaml").mkdir(parents=True)
+    assert check_dirs(["-m", f"hydra.sweep.dir={tmp_path / 'sweep'}"]) == (
+        f"hydra.sweep.dir: '{tmp_path / 'sweep' / 'multirun.yaml'}' is a directory where Hydra "
+        "writes a file; allowed: a file, or nothing there"
+    )
+    (tmp_path / "run" / "multirun.yaml").mkdir(parents=True)  # no file of a run's
+    assert check_dirs([f"hydra.run.dir={tmp_path / 'run'}"]) is None
+
+
+def test_option_files_hydra_reads_and_package_headers_are_accepted(tmp_path):
+    """An option with a ``# @package`` header puts its keys elsewhere (its plugin's name
+    too); a search-path copy of an option conf/ has is not the one Hydra reads."""
+    from framework.overrides import check_groups
+
+    conf = tmp_path / "conf"
+    (conf / "controller").mkdir(parents=True)
+    (conf / "controller" / "global_moments.yaml").write_text(
+        "# @package _global_\ncontroller:\n  name: moments\n  gain: 0.2\n"
+    )
+    (conf / "controller" / "epipolar.yaml").write_text("- not\n- read\n")
+    search = f"hydra.searchpath=[file://{conf}]"
+    assert check_groups(CONF_DIR, [search, "controller=global_moments"]) is None
+    assert check_groups(CONF_DIR, [search, "controller=epipolar"]) is None
+
+
+def test_a_plugin_one_job_of_a_sweep_lacks_is_that_jobs_to_say(tmp_path):
+    """A swept experiment that sets ``plugins`` for one job: not the sweep's error."""
+    from framework.overrides import check_values
+
+    conf = tmp_path / "conf"
+    (conf / "experiment").mkdir(parents=True)
+    (conf / "experiment" / "withplug.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - sphere_local\n  - _self_\n"
+        "plugins: [no_such_plugin_module]\n"
+    )
+    search = f"hydra.searchpath=[file://{conf}]"
+    assert check_values(CONF_DIR, ["-m", search, "+experiment=withplug,sphere_local"]) is None
+    assert check_values(CONF_DIR, ["-m", search, "+experiment=withplug", "seed=0,1"]) == (
+        "plugins: cannot import plugin module 'no_such_plugin_module' (ModuleNotFoundError: No "
+        "module named 'no_such_plugin_module') (shared by every job of the sweep)"
+    )

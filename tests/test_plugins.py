@@ -148,7 +148,7 @@ PLUGIN_FAULTS = {
     "plug_number_name": (
         "from framework import hookimpl\n\n@hookimpl\ndef register_strategies(register):\n"
         "    register(42, object)\n",
-        "registers the strategy name 42; allowed: a name of letters, digits and underscores",
+        "registers the strategy name 42; allowed: a string of letters, digits, '_', '-' and '.'",
     ),
     "plug_config_instance": (
         "from dataclasses import dataclass\nfrom framework import hookimpl\n\n@dataclass\n"
@@ -236,3 +236,15 @@ def test_a_plugin_fault_every_job_shares_is_one_line_before_the_sweep(cli, tmp_p
         "registered at run time (plug_twice)) (shared by every job of the sweep)"
     ]
     assert not sweep.exists()
+
+
+def test_a_plugin_name_with_a_hyphen_or_a_dot_is_a_name(tmp_path, monkeypatch):
+    from framework.registry import load_registry
+
+    (tmp_path / "plug_hyphen.py").write_text(
+        "from framework import hookimpl\n\n@hookimpl\ndef register_strategies(register):\n"
+        "    register('goal-only', object)\n    register('v1.2', object)\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    names = load_registry(["plug_hyphen"]).names("strategy")
+    assert "goal-only" in names and "v1.2" in names

@@ -172,3 +172,22 @@ def _running(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
     except OSError:
         return False
+
+
+def test_a_signal_the_process_was_started_to_ignore_stays_ignored(cache_dir, tmp_path):
+    """Under ``nohup`` SIGHUP is ignored from the start: neither before the run begins nor
+    during it does it end the run."""
+    run_dir = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "framework", "run", "+experiment=sphere_local",
+         "recording.enabled=false", f"cache_dir={cache_dir}", f"hydra.run.dir={run_dir}"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN),
+    )  # fmt: skip
+    for delay in (0.5, 1.5):
+        time.sleep(delay)
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGHUP)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "converged"
