@@ -47,7 +47,7 @@ def loop_hz(mode: str, cache_dir: str, out: Path) -> float:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=5, help="runs of each mode")
+    parser.add_argument("--runs", type=int, default=10, help="runs of each mode")
     parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
     parser.add_argument(
         "--out", type=Path, default=ROOT / "runs" / "results" / "recording_overhead"

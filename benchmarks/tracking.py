@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "tracking")
     ap.add_argument("--seeds", type=int, default=20, help="sphere_local seeds")
-    ap.add_argument("--runs", type=int, default=3, help="timed pole-to-pole runs each")
+    ap.add_argument("--runs", type=int, default=5, help="timed pole-to-pole runs each")
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.runs < 1:

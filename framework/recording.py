@@ -50,10 +50,12 @@ Entity path                             Archetype                       When
 ``result``                              TextDocument (JSON)             static, at run end
 ======================================  ==============================  =======================
 
-(*) All ``Scalars`` entities, the camera's transform and the trajectory are buffered and sent
-column-wise every :data:`SCALAR_BATCH` steps and at the end, which keeps the per-step cost
-below 1 ms; the Pinhole of ``world/camera`` and the colours and radii of the 2D overlays and
-the trajectory are static, only positions go per step.
+(*) All ``Scalars`` entities, the camera's transform and the trajectory, and the camera
+images (JPEG-encoded as they come) with their keypoints, matches and flow are buffered and sent
+column-wise every :data:`SCALAR_BATCH` steps and at the end: one call per entity, which keeps
+the recorder's cost in the loop to about 0.5 ms a step; the Pinhole of ``world/camera`` and
+the colours and radii of the 2D overlays and the trajectory are static, only positions go per
+step.
 
 View ids are escaped with :func:`rerun.escape_entity_path_part` (``lat+30_lon+015`` becomes
 ``world/views/lat\\+30_lon\\+015``).
@@ -104,7 +106,7 @@ APPLICATION_ID = "large_view_servoing"
 _RECORDING_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "urn:large_view_servoing:recording")
 #: Scalars are buffered and sent column-wise every this many steps (and at run end): one
 #: ``rr.log`` per scalar would cost ~60 us each, a third of the per-step budget.
-SCALAR_BATCH = 10
+SCALAR_BATCH = 50
 
 _KEYPOINT_COLOR = (255, 200, 0)
 _MATCH_COLOR = (0, 255, 80)
@@ -120,14 +122,19 @@ _ROBOT_COLOR = (230, 230, 230)
 _ROBOT_JOINT_COLOR = (255, 120, 40)
 
 
-def encode_jpeg(image: np.ndarray, quality: int) -> rr.EncodedImage:
-    """An RGB uint8 image as a JPEG :class:`rerun.EncodedImage` (OpenCV's encoder is the
-    fastest here: about 0.5 ms at 320x240, half of ``rr.Image(...).compress``)."""
+def jpeg_bytes(image: np.ndarray, quality: int) -> bytes:
+    """An RGB uint8 image as JPEG bytes (OpenCV's encoder is the fastest here: about 0.5 ms
+    at 320x240, half of ``rr.Image(...).compress``)."""
     bgr = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2BGR)
     ok, buf = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
     if not ok:
         raise RuntimeError("JPEG encoding failed")
-    return rr.EncodedImage(contents=buf.tobytes(), media_type="image/jpeg")
+    return buf.tobytes()
+
+
+def encode_jpeg(image: np.ndarray, quality: int) -> rr.EncodedImage:
+    """An RGB uint8 image as a JPEG :class:`rerun.EncodedImage`."""
+    return rr.EncodedImage(contents=jpeg_bytes(image, quality), media_type="image/jpeg")
 
 
 def pinhole(K: Intrinsics, image_plane_distance: float, color: tuple[int, int, int]) -> rr.Pinhole:
@@ -289,6 +296,8 @@ class RerunRecorder:
         self._last_phase = ""
         self._pending: StepRecord | None = None  # last step whose image was not logged
         self._scalars: dict[str, tuple[list[int], list[float]]] = {}
+        #: camera images not yet sent: (iteration, JPEG, keypoints, matches, flow), pixels
+        self._images: list[tuple[int, bytes, np.ndarray, np.ndarray, np.ndarray]] = []
         self._stream: rr.RecordingStream | None = None
         self._worker: ThreadPoolExecutor | None = None
         self._failure: BaseException | None = None
@@ -523,15 +532,47 @@ class RerunRecorder:
         return np.array([run.views[v].pose[:3, 3] for v in graph.path(view)], dtype=np.float32)
 
     def _log_image(self, rec: rr.RecordingStream, K: Intrinsics, step: StepRecord) -> None:
-        # Colours and radii are static (logged at run start): only positions go per step.
-        rec.log("world/camera/image", encode_jpeg(step.frame.image, self._quality))
+        """The camera image with its keypoints, matches and flow, encoded now and sent with
+        the scalars (:meth:`_send_images`)."""
         keypoints = np.asarray(step.features.positions, dtype=np.float32).reshape(-1, 2)
-        rec.log("world/camera/image/keypoints", rr.Points2D(keypoints))
-        current = to_pixels(K, step.matched.positions).astype(np.float32)
-        reference = to_pixels(K, step.matched.ref_positions).astype(np.float32)
-        rec.log("world/camera/image/matches", rr.Points2D(current))
-        flow = rr.Arrows2D(origins=current, vectors=reference - current)
-        rec.log("world/camera/image/flow", flow)
+        current = to_pixels(K, step.matched.positions).astype(np.float32).reshape(-1, 2)
+        reference = to_pixels(K, step.matched.ref_positions).astype(np.float32).reshape(-1, 2)
+        jpeg = jpeg_bytes(step.frame.image, self._quality)
+        self._images.append((int(step.iteration), jpeg, keypoints, current, reference - current))
+
+    def _send_images(self, rec: rr.RecordingStream) -> None:
+        """Send the buffered camera images and overlays column-wise, one call per entity
+        (colours and radii are static, logged at run start: only positions go per image)."""
+        if not self._images:
+            return
+        its, jpegs, keypoints, matches, flows = zip(*self._images, strict=True)
+        index = [rr.TimeColumn(TIMELINE, sequence=list(its))]
+        rec.send_columns(
+            "world/camera/image",
+            indexes=index,
+            columns=rr.EncodedImage.columns(blob=list(jpegs), media_type=["image/jpeg"] * len(its)),
+        )
+        lengths = [len(m) for m in matches]
+        rec.send_columns(
+            "world/camera/image/keypoints",
+            indexes=index,
+            columns=rr.Points2D.columns(positions=np.concatenate(keypoints)).partition(
+                [len(k) for k in keypoints]
+            ),
+        )
+        rec.send_columns(
+            "world/camera/image/matches",
+            indexes=index,
+            columns=rr.Points2D.columns(positions=np.concatenate(matches)).partition(lengths),
+        )
+        rec.send_columns(
+            "world/camera/image/flow",
+            indexes=index,
+            columns=rr.Arrows2D.columns(
+                origins=np.concatenate(matches), vectors=np.concatenate(flows)
+            ).partition(lengths),
+        )
+        self._images = []
 
     def _scalar(self, entity: str, iteration: int, value: float) -> None:
         its, values = self._scalars.setdefault(entity, ([], []))
@@ -560,8 +601,10 @@ class RerunRecorder:
         self._poses = []
 
     def _send_scalars(self, rec: rr.RecordingStream) -> None:
-        """Send the buffered scalars column-wise (one call per entity, not one per value)."""
+        """Send the buffered scalars column-wise (one call per entity, not one per value),
+        with the camera's path and images."""
         self._send_path(rec)
+        self._send_images(rec)
         for entity, (its, values) in self._scalars.items():
             if its:
                 rec.send_columns(

@@ -245,6 +245,24 @@ def test_rows_per_entity(recorded: Path) -> None:
     assert _rows(recorded, "/events") == 4
 
 
+def test_each_image_carries_its_own_steps_overlays(recorded: Path) -> None:
+    """Images and overlays go column-wise in batches: each row is still one step's, on that
+    step's iteration, with that step's 12 matches (and the JPEG of its frame)."""
+    chunks = RrdReader(recorded).store().stream().to_chunks()
+
+    def rows(entity: str, column: str) -> tuple[list, list]:
+        (chunk,) = [c for c in chunks if c.entity_path == entity and not c.is_static]
+        batch = chunk.to_record_batch()
+        return batch.column("iteration").to_pylist(), batch.column(column).to_pylist()
+
+    its, matches = rows("/world/camera/image/matches", "Points2D:positions")
+    assert its == [1, 3] and [len(m) for m in matches] == [12, 12]
+    its, flows = rows("/world/camera/image/flow", "Arrows2D:vectors")
+    assert its == [1, 3] and [len(f) for f in flows] == [12, 12]
+    its, blobs = rows("/world/camera/image", "EncodedImage:blob")
+    assert its == [1, 3] and all(bytes(b[0][:2]) == b"\xff\xd8" for b in blobs)  # JPEG
+
+
 def test_values_are_those_of_the_step_they_were_logged_at(recorded: Path) -> None:
     """Logged from the recorder's thread or not, each step's values are as the loop handed
     them over, not as the loop changed them later."""
