@@ -3,8 +3,10 @@
 Runs ``+experiment=sphere`` (warm cache) in turn without recording, with it on the recorder's
 own thread (``recording.background=true``) and with it in the loop (``background=false``,
 the default), ``--runs`` times each, and prints each run's ``loop_hz`` (servo cycles
-per second of the loop, result.json) and the ratios of the medians to "off": measured in one
-run of this script, so a noisy machine affects all sides alike.
+per second of the loop, result.json) and, per mode, the median over the runs of its rate over
+the rate of the run without recording just before it: paired, so the machine's drift from run
+to run (larger than what the recording costs) cancels; ``spread`` is a mode's largest run
+over its smallest, minus one.
 
     .venv/bin/python benchmarks/recording_overhead.py [--runs 2] [--cache-dir runs/cache]
         [--out runs/results/recording_overhead]    # OUT/recording.csv
@@ -68,11 +70,14 @@ def main() -> int:
     print("\nloop_hz median: " + ", ".join(f"{m} {v:.1f}" for m, v in median.items()))
     rows = []
     for mode in MODES:
-        ratio = median[mode] / median["off"]
+        # paired: each run against the run without recording just before it (the machine's
+        # speed drifts between runs far more than the recording costs)
+        ratio = float(np.median(np.array(hz[mode]) / np.array(hz["off"])))
+        spread = max(hz[mode]) / min(hz[mode]) - 1.0
         rows.append({"recording": mode, "runs": args.runs, "loop_hz": round(median[mode], 1),
-                     "ratio_vs_off": round(ratio, 3)})  # fmt: skip
+                     "ratio_vs_off": round(ratio, 3), "spread": round(spread, 3)})  # fmt: skip
         if mode != "off":
-            print(f"recording {mode} / off = {ratio:.3f}")
+            print(f"recording {mode} / off = {ratio:.3f} (median of the {args.runs} pairs)")
     table = args.out / "recording.csv"
     table.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(table, lambda tmp: tmp.write_text(csv_text(rows, list(rows[0]))))

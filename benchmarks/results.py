@@ -422,13 +422,17 @@ def speed() -> list[str]:
         )
     recording = benchmark("recording_overhead", "recording")
     ratios = {r["recording"]: float(r["ratio_vs_off"]) for r in recording}
+    spread = max(float(r.get("spread") or 0.0) for r in recording)
     out += [
         "",
         f"`sift_klt` runs the loop {hz['sift_klt'] / hz['sift']:.2f}x as fast as `sift`.",
-        "The Rerun recording (every 2nd image; poses and scalars sent column-wise) costs",
-        f"{1 - ratios['in the loop']:.1%} of the loop rate in the loop (the default) and",
+        "The Rerun recording (every 2nd image; images, poses and scalars sent column-wise",
+        f"every 50 steps) costs {1 - ratios['in the loop']:.1%} of the loop rate in the loop "
+        "(the default) and",
         f"{1 - ratios['background']:.1%} on the recorder's own thread (`recording.background`):",
-        "on two cores the loop keeps both busy, and the thread only adds contention.",
+        "the median of each run's loop rate over the run without recording just before it,",
+        f"over 10 runs each. Single runs of one mode spread over up to {spread:.0%} here, so",
+        "differences of a few percent between the modes are within the machine's noise.",
         "",
         "![success and loop rate, SIFT against sift_klt](tracking.png)",
         "",
