@@ -31,26 +31,30 @@ def interrupts_on_termination() -> Iterator[None]:
     """SIGINT, SIGTERM and SIGHUP raise :class:`KeyboardInterrupt` while the block runs, the
     first of them only: from then on the process ignores them, to its exit (in the main thread
     only: elsewhere signals cannot be handled)."""
+    with _handling(_raise):
+        yield
+
+
+@contextmanager
+def _handling(handler: Any) -> Iterator[None]:
+    """``handler`` for SIGINT, SIGTERM and SIGHUP while the block runs (in the main thread:
+    elsewhere signals cannot be handled), except where the process was started to ignore one
+    (``nohup``, a shell's background job); then the handlers as before, unless an interrupt
+    came (the process ignores them from then on)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = _install(_raise)
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():  # as before, unless an interrupt came (ignored)
-            if signal.getsignal(s) is _raise:
-                signal.signal(s, handler)
-
-
-def _install(handler: Any) -> dict[int, Any]:
-    """``handler`` for SIGINT, SIGTERM and SIGHUP, except where the process was started to
-    ignore one (``nohup``, a shell's background job): the handlers replaced."""
-    return {
+    previous = {
         s: signal.signal(s, handler)
         for s in (signal.SIGINT, *SIGNALS)
         if signal.getsignal(s) is not signal.SIG_IGN
     }
+    try:
+        yield
+    finally:
+        for s, before in previous.items():
+            if signal.getsignal(s) is handler:
+                signal.signal(s, before)
 
 
 def ignore_further() -> None:
@@ -74,13 +78,5 @@ def exits_on_interrupt() -> Iterator[None]:
     raised there instead would land anywhere in the libraries' code, and some turn it into
     an error of their own (an interrupt inside OmegaConf came out as its AttributeError). A
     run inside the block installs :func:`interrupts_on_termination` for its own time."""
-    if threading.current_thread() is not threading.main_thread():
+    with _handling(_exit):
         yield
-        return
-    previous = _install(_exit)
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            if signal.getsignal(s) is _exit:
-                signal.signal(s, handler)
