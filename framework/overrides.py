@@ -247,17 +247,13 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
     return None
 
 
-#: the config groups that choose a plugin: each option names it (``name:``)
-PLUGIN_GROUPS = frozenset(
-    {"simulator", "extractor", "controller", "strategy", "estimator", "perturbation"}
-)
-
-
 def _option_file(group: str, choice: str, dirs: Sequence[Path]) -> str | None:
     """The error line for an option's YAML file that Hydra would fail on with a traceback
     (no YAML, or no mapping), or that names no plugin in a plugin group (the group's default
     plugin would then be given its settings)."""
     import yaml
+
+    from framework.registry import KINDS  # the groups that choose a plugin (``name:``)
 
     for d in dirs:  # the first found is the one Hydra reads (conf/, then the search path)
         path = d / group / f"{choice}.yaml"
@@ -279,7 +275,7 @@ def _option_file(group: str, choice: str, dirs: Sequence[Path]) -> str | None:
             )
         named = isinstance(content, dict) and ("name" in content or "defaults" in content)
         elsewhere = re.search(r"^#\s*@package\b", text, re.M)  # its keys go where it says
-        if group in PLUGIN_GROUPS and not named and not elsewhere:
+        if group in KINDS and not named and not elsewhere:
             return (
                 f"{group}={choice}: {path} names no {group} plugin; allowed: a mapping with "
                 f"'name:' (python -m framework plugins lists them) and its settings"
