@@ -39,15 +39,12 @@ def numbers(low: float, high: float) -> Callable[[str], list[float]]:
 
 
 def directory(text: str) -> Path:
-    """A directory, created if missing: not a file, nor under one."""
-    path = Path(text).expanduser()
-    if not text.strip():
-        raise argparse.ArgumentTypeError("empty; allowed: a directory (created if missing)")
-    existing = path
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        raise argparse.ArgumentTypeError(
-            f"'{existing}' is a file; allowed: a directory (created if missing)"
-        )
-    return path
+    """A directory, created if missing: what the framework's own command line accepts for
+    ``cache_dir`` (:func:`framework.overrides.check_dirs`: not a file nor under one, not
+    empty, no dangling link, creatable)."""
+    from framework.overrides import check_dirs
+
+    problem = check_dirs([f"cache_dir={text}"])
+    if problem:
+        raise argparse.ArgumentTypeError(problem.split(": ", 1)[1])
+    return Path(text).expanduser()

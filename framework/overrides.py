@@ -416,9 +416,10 @@ def check_earlier(args: Sequence[str]) -> str | None:
     earlier_sweep = bool(jobs) or any((where / name).exists() for name in REPORT_FILES)
     # a run's own directory has its result.json or .hydra/ at the top (and may hold a report
     # of that run, or runs of its own below); a sweep's has Hydra's multirun.yaml, or jobs only
-    a_run = (where / "result.json").exists() or (where / ".hydra").is_dir()
+    earlier_run = (where / "result.json").exists()
+    a_run = earlier_run or (where / ".hydra").is_dir()
     a_sweep = (where / "multirun.yaml").exists() or (bool(jobs) and not a_run)
-    if sweep and (where / "result.json").exists():
+    if sweep and earlier_run:
         return (
             f"{key}: '{where}' holds an earlier run (result.json), not a sweep; allowed: "
             "another directory (overwrite=true replaces a sweep with a sweep)"
@@ -435,7 +436,7 @@ def check_earlier(args: Sequence[str]) -> str | None:
             f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs); allowed: "
             "another directory, or overwrite=true to replace that sweep"
         )
-    if not sweep and (where / "result.json").exists():
+    if not sweep and earlier_run:
         return (
             f"{key}: '{where}' holds an earlier run (result.json); allowed: another "
             "directory, or overwrite=true to replace that run"

@@ -289,7 +289,7 @@ def load_registry(modules: list[str] | tuple[str, ...] = ()) -> Registry:
     try:
         pm = plugin_manager(extra, broken)
     except pluggy.PluginValidationError as exc:
-        raise PluginError(f"plugins: {_validation_message(pm_error=exc)}") from None
+        raise PluginError(f"plugins: {_validation_message(exc)}") from None
     for name, module in named:
         if not pm.get_hookcallers(module):
             raise ConfigError(
@@ -299,10 +299,10 @@ def load_registry(modules: list[str] | tuple[str, ...] = ()) -> Registry:
     return Registry(pm, broken)
 
 
-def _validation_message(pm_error: pluggy.PluginValidationError) -> str:
+def _validation_message(error: pluggy.PluginValidationError) -> str:
     """pluggy's several lines about a hook implemented with the wrong arguments, as one,
     with the arguments the framework's hook has."""
-    text = "; ".join(line.strip() for line in str(pm_error).splitlines() if line.strip())
+    text = "; ".join(line.strip() for line in str(error).splitlines() if line.strip())
     hook = re.search(r"for hook '(\w+)'", text)
     spec = getattr(hookspecs, hook.group(1), None) if hook else None
     if spec is None:
