@@ -18,6 +18,11 @@ from framework.types import MatchedSet
 
 NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
 
+#: The definition of :func:`feature_error`, in the key of everything learned from feature
+#: errors (training runs, networks, edge costs): a change of it is a new cache. 2: f_gamma
+#: about the differences' circular mean (:func:`orientation_error`).
+DEFINITION = 2
+
 
 def centroid_weights(ref_positions: np.ndarray) -> np.ndarray:
     """Weights of the weighted centroid (eq. 2), computed from the reference positions.
@@ -57,10 +62,15 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
 def orientation_error(angles: np.ndarray, ref_angles: np.ndarray) -> float:
     """Delta f_gamma (eq. 1): mean orientation error about the optical axis.
 
-    The mean of eq. 1 is taken over the wrapped per-feature differences phi_i - phi*_i, never
-    over raw angles, so a set straddling +-pi averages correctly.
+    The mean of eq. 1 over the per-feature differences phi_i - phi*_i, each taken within pi of
+    their circular mean (the direction of the mean of their unit vectors), and the result
+    wrapped to [-pi, pi). Where the differences lie within pi of zero this is the plain mean
+    of the wrapped differences; near a half turn of roll, where they straddle +-pi, the plain
+    mean would average -pi and +pi to about zero, and this one gives the half turn.
     """
-    return float(np.mean(wrap_angle(np.asarray(angles) - np.asarray(ref_angles))))
+    d = np.asarray(angles, dtype=float) - np.asarray(ref_angles, dtype=float)
+    centre = float(np.arctan2(np.sin(d).sum(), np.cos(d).sum()))
+    return float(wrap_angle(centre + np.mean(wrap_angle(d - centre))))
 
 
 @lru_cache(maxsize=128)

@@ -17,6 +17,7 @@ from framework.controller import Controller
 from framework.extractor import Extractor
 from framework.loop import Loop
 from framework.matching import Matcher
+from framework.moments import DEFINITION
 from framework.registry import Registry, load_registry
 from framework.schema import Config
 from framework.simulator import Simulator
@@ -71,9 +72,10 @@ class Rig:
         return self.cfg.moments.max_points
 
     def controller_key(self) -> dict[str, Any]:
-        """The controller's name and settings: part of the key of everything learned from
+        """The controller's name and settings, and the definition of the feature error it acts
+        on (:data:`framework.moments.DEFINITION`): part of the key of everything learned from
         servoing (training runs, networks, edge costs), so that each controller has its own."""
-        return dict(self.controller_settings)
+        return {**self.controller_settings, "feature_error": DEFINITION}
 
     def view_key(self) -> dict[str, Any]:
         """Every setting that changes a taught reference view."""

@@ -99,6 +99,24 @@ def test_orientation_error_averages_wrapped_differences_not_raw_angles():
     )
 
 
+@pytest.mark.parametrize("theta", [np.pi - 0.05, -np.pi + 0.02, np.pi / 2, 0.1])
+def test_a_noisy_turn_near_half_a_turn_gives_that_turn(theta):
+    # each keypoint's orientation is measured with 0.1 rad of noise: near a half turn the
+    # differences straddle +-pi, and their plain mean would say about zero
+    rng = np.random.default_rng(2)
+    ref = rng.uniform(-np.pi, np.pi, 60)
+    cur = ref + theta + rng.normal(0.0, 0.1, 60)
+    gap = wrap_angle(orientation_error(cur, ref) - theta)
+    assert abs(gap) < 0.05
+
+
+def test_orientation_error_is_the_plain_mean_away_from_a_half_turn():
+    rng = np.random.default_rng(3)
+    ref = rng.uniform(-np.pi, np.pi, 40)
+    d = rng.normal(0.4, 0.3, 40)
+    assert orientation_error(ref + d, ref) == pytest.approx(np.mean(d), abs=1e-12)
+
+
 @pytest.mark.parametrize(("axis", "index"), [("x", ALPHA), ("y", BETA)])
 def test_f_alpha_and_f_beta_change_sign_with_the_rotation(axis, index):
     pts = plane_points(offset=(0.0, 0.0))
