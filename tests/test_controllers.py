@@ -152,6 +152,29 @@ def test_epipolar_hands_over_once_and_arrives_from_the_neighbouring_view(cache_d
         assert rotation < 0.3
 
 
+@pytest.mark.parametrize(
+    ("start", "goal"),
+    [
+        # from the north pole to a view across the pole's meridian: a half turn of roll, whose
+        # SIFT orientation changes straddle +-pi (f_gamma must say a half turn, not zero)
+        ("north_pole", "lat+60_lon-180"),
+        # 51 degrees round the pole and 120 of roll: 23 shared features, whose first E is
+        # degenerate from chance inliers far from the view (no hand-over there)
+        ("lat+60_lon-180", "lat+60_lon+060"),
+    ],
+)
+def test_epipolar_arrives_across_the_pole(cache_dir, start, goal):
+    with rig_for(["controller=epipolar", "extractor.n_features=300"], cache_dir) as rig:
+        grid = {g.id: g for g in rig.sim.reference_grid()}
+        poses = {**{k: g.pose for k, g in grid.items()}, **rig.sim.named_poses()}
+        view = teach(rig, [grid[goal]], Cache(cache_dir))[goal]
+        status, iterations, phases = servo(rig, view, poses[start], 120)
+        assert status == "converged", (status, iterations, phases)
+        assert "far" in phases  # E trusted on the way
+        translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
+        assert translation / rig.sim.working_distance < 0.01 and rotation < 0.5
+
+
 @pytest.mark.parametrize("controller", ["moments", "epipolar"])
 def test_each_controller_converges_from_constructed_starts(cache_dir, controller):
     """Starts 15% of the working distance and 10 degrees off the view, about three axes."""

@@ -22,9 +22,13 @@ stall a degree or two off. The matched keypoints say more than their moments:
   ``handover_parallax``, or E degenerate: enough RANSAC inliers, but the pose recovered from
   it puts fewer than half of them in front of both cameras (the image motion is a rotation's;
   on the globe this happens within a few hundredths of the working distance, where the
-  weak pair x-translation / y-rotation of the moments leaves almost no parallax). E
+  weak pair x-translation / y-rotation of the moments leaves almost no parallax), while the
+  keypoints lie within the hand-over's image motion of their reference positions (median
+  displacement below ``handover_rotation_deg`` in radians plus ``handover_parallax``). E
   degenerates near the view (pure rotation, small baseline), so it never meets a tight
-  tolerance on its own.
+  tolerance on its own; far from the view a degenerate E comes from a few chance inliers
+  (an edge of 51 degrees and 120 degrees of roll gave one in its first cycle) and is a cycle
+  without a trusted E.
 * **Near phase.** Point IBVS on all matched keypoints, ``v = -lambda L_s*^+ (s - s*)``, with
   ``L_s*`` the interaction matrix of normalised image points at the reference positions and
   depths ``Z*`` of the keypoints (triangulated at teach-in, :mod:`framework.depth`). It
@@ -117,6 +121,8 @@ class Epipole:
     parallax: float
     inliers: int
     degenerate: bool = False
+    #: the median image displacement of the RANSAC inliers from their reference positions
+    motion: float = 0.0
 
 
 def relative_rotation(
@@ -145,7 +151,9 @@ def relative_rotation(
         return None
     keep = pose_mask.ravel() > 0
     if 2 * int(keep.sum()) < ransac:
-        return Epipole(np.zeros(3), 0.0, int(keep.sum()), degenerate=True)
+        inlier = mask.ravel() > 0
+        motion = float(np.median(np.linalg.norm(p_cur[inlier] - p_ref[inlier], axis=1)))
+        return Epipole(np.zeros(3), 0.0, int(keep.sum()), degenerate=True, motion=motion)
     if int(keep.sum()) < min_inliers:
         return None
     rotvec = cv2.Rodrigues(R)[0].ravel()
@@ -164,6 +172,8 @@ class EpipolarController(Controller):
         self._max_v = cfg.max_translation * working_distance
         self._max_w = np.radians(cfg.max_rotation_deg)
         self._threshold = cfg.ransac_px / intrinsics.fx
+        #: the image motion within which a degenerate E means the view is near
+        self._near_motion = np.radians(cfg.handover_rotation_deg) + cfg.handover_parallax
         self.near = False
 
     def reset(self) -> None:
@@ -201,6 +211,8 @@ class EpipolarController(Controller):
             )
             if epi is not None and not epi.degenerate and not self.agrees(epi, error):
                 epi = None  # E's rotation contradicts the keypoints' orientations
+            if epi is not None and epi.degenerate and epi.motion > self._near_motion:
+                epi = None  # degenerate far from the view: chance inliers, not a small baseline
             if epi is not None:
                 small = np.degrees(np.linalg.norm(epi.rotvec)) < cfg.handover_rotation_deg
                 self.near = epi.degenerate or bool(small and epi.parallax < cfg.handover_parallax)
