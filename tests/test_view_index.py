@@ -131,13 +131,13 @@ def _same_sets(a, b) -> bool:
 
 
 @pytest.mark.parametrize(
-    "case", ["sift", "sift_bfloat16", "halved", "min_shared_20", "no_vote", "not_mutual"]
+    "case", ["sift", "sift_bfloat16", "halved", "min_shared_10", "no_vote", "not_mutual"]
 )
 def test_a_view_against_many_at_once_matches_as_pair_by_pair(small_globe, case):
     cfg, rig, views = small_globe
     feats = [v.features for v in views.values()]
     settings = MatcherSettings()
-    min_matches = 20 if case == "min_shared_20" else 5
+    min_matches = 10 if case == "min_shared_10" else 5
     if case == "halved":  # not integers: the float32 product, not the exact one
         feats = [Features(f.positions, f.angles, f.scales, f.descriptors * 0.5) for f in feats]
     if case == "no_vote":
@@ -176,7 +176,7 @@ def test_a_view_against_many_at_once_matches_as_pair_by_pair(small_globe, case):
                 edges += 1
                 assert _same_sets(forward, sets[0]) and _same_sets(back, sets[1])
     # the comparison covered edges, not only pairs that share nothing
-    assert edges >= (1 if case == "min_shared_20" else 10)
+    assert edges >= (1 if case == "min_shared_10" else 10)
 
 
 def test_sift_distances_from_the_bfloat16_product_are_exact():
