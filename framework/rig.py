@@ -9,6 +9,8 @@ from the same (picklable) config.
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -63,8 +65,11 @@ class Rig:
             perturbation,
         )  # fmt: skip
         # the validated settings, defaults filled in: the same law has the same key however
-        # its config was written
+        # its config was written; and the code of the law, so an edited controller learns anew
         key = {"name": spec.name, **(asdict(settings) if settings is not None else {})}
+        code = source_digest(spec.factory)
+        if code is not None:
+            key["code"] = code
         return cls(cfg, sim, extractor, matcher, controller, stop, loop, key, live)
 
     @property
@@ -72,9 +77,10 @@ class Rig:
         return self.cfg.moments.max_points
 
     def controller_key(self) -> dict[str, Any]:
-        """The controller's name and settings, and the definition of the feature error it acts
-        on (:data:`framework.moments.DEFINITION`): part of the key of everything learned from
-        servoing (training runs, networks, edge costs), so that each controller has its own."""
+        """The controller's name, settings and code (:func:`source_digest` of its module), and
+        the definition of the feature error it acts on (:data:`framework.moments.DEFINITION`):
+        part of the key of everything learned from servoing (training runs, networks, edge
+        costs), so that each controller, and each version of one, has its own."""
         return {**self.controller_settings, "feature_error": DEFINITION}
 
     def view_key(self) -> dict[str, Any]:
@@ -99,3 +105,16 @@ class Rig:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def source_digest(obj: Any) -> str | None:
+    """A digest of the source file that defines ``obj`` (a plugin's factory), or ``None``
+    where there is none (compiled code): part of the key of what a plugin's behaviour makes,
+    so that editing the plugin's module is a new cache, not a stale one."""
+    try:
+        path = inspect.getsourcefile(inspect.unwrap(obj))
+    except TypeError:
+        return None
+    if path is None or not Path(path).is_file():
+        return None
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]

@@ -248,6 +248,30 @@ def test_everything_learned_is_keyed_by_the_controller(cache_dir):
     assert len(set(views.values())) == 1
 
 
+def test_an_edited_controller_learns_anew(cache_dir, tmp_path):
+    """The controller's code is in the key of what it learns: the same module the same key,
+    an edited one (a comment suffices) a new one, so no training run of the old law is
+    reused."""
+    import importlib.util
+
+    from framework.rig import source_digest
+    from plugins.controllers import epipolar
+
+    def digest_of(text: str, name: str):
+        path = tmp_path / f"{name}.py"
+        path.write_text(text)
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return source_digest(module.create)
+
+    law = "def create(cfg, **_):\n    return None\n"
+    assert digest_of(law, "law_a") == digest_of(law, "law_b")
+    assert digest_of(law + "# tuned\n", "law_c") != digest_of(law, "law_a")
+    with rig_for(["controller=epipolar"], cache_dir) as rig:
+        assert rig.controller_key()["code"] == source_digest(epipolar.create)
+
+
 def test_epipolar_survives_the_image_of_its_own_view():
     """At the reference pose itself (a random pair starts there) the matched points do not
     move: OpenCV's five-point solver asserts on that sample. No trusted E: the near law."""
