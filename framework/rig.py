@@ -9,12 +9,12 @@ from the same (picklable) config.
 
 from __future__ import annotations
 
-import hashlib
 import inspect
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from framework.cache import checksum
 from framework.controller import Controller
 from framework.extractor import Extractor
 from framework.loop import Loop
@@ -117,4 +117,4 @@ def source_digest(obj: Any) -> str | None:
         return None
     if path is None or not Path(path).is_file():
         return None
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16]
+    return checksum(Path(path))[:16]

@@ -33,8 +33,8 @@ class GlobeSimulator(GlobeCamera):
         rays = np.stack(((u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u, float)), -1)
         # float32 throughout: half the memory traffic of float64 and its SIMD trigonometry,
         # 1.6x as fast; texture coordinates within 0.02 texel of float64's (tests/test_globe.py)
-        self._rays = (rays / np.linalg.norm(rays, axis=-1, keepdims=True)).reshape(-1, 3)
-        self._rays = self._rays.astype(np.float32)
+        rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+        self._rays = rays.reshape(-1, 3).astype(np.float32)
         # texture coordinates from longitude and latitude: x = lon * sx + ox, y = lat * sy + oy
         w, h = self._tex_w, self._tex_h
         self._scale = np.float32(w / (2.0 * np.pi)), np.float32(-h / np.pi)
