@@ -451,22 +451,34 @@ def graph_scaling() -> list[str]:
     out = [
         "## Scale: the view graph on finer grids",
         "",
-        "The view graph on finer globe grids (`simulator.lat_step_deg=15 lon_step_deg=15`, `10`),",
-        "seconds of its matching (f(I) and c(I) of every edge included) for each way of matching",
-        "the pairs. Verifying every pair with enough votes: one by one; every view against all",
-        "others at once (one exact matrix product per block of views, the descriptor stages of",
-        f"all pairs together), in one process and in the run's {workers} worker processes; and",
-        "only the pairs a FLANN index over all views' descriptors votes for (`graph.index=flann`).",
-        "These give the same graph, except the edges FLANN misses. On the globe 27-30% of all",
-        "pairs are edges at every density (the whole globe is in view from 2.75 radii), so they",
-        "grow quadratically. The default (*strongest*) votes on every pair in the workers and",
-        f"verifies (RANSAC, f, c) only each view's `graph.strongest` = {k} partners of most votes,",
-        "as retrieval-based structure from motion does: the experiments' grids (at most 26",
-        "partners a view) keep every edge; the finer grids keep the strongest.",
+        *textwrap.wrap(
+            "The view graph on finer globe grids (`simulator.lat_step_deg=15 lon_step_deg=15`, "
+            "`10`), seconds of its matching (f(I) and c(I) of every edge included) for each way "
+            "of matching the pairs. Verifying every pair with enough votes: one by one; every "
+            "view against all others at once (one exact matrix product per block of views, the "
+            "descriptor stages of all pairs together), in one process and in the run's "
+            f"{workers} worker processes; and only the pairs with enough votes of a FLANN index "
+            "over all views' descriptors (`graph.index=flann graph.shortlist=0`). These give "
+            "the same graph, except the edges FLANN misses. On the globe 27-30% of all pairs "
+            "are edges at every density (the whole globe is in view from 2.75 radii), so they "
+            "grow quadratically. *Strongest*: every pair voted on in the workers, RANSAC, f and "
+            f"c only for each view's `graph.strongest` = {k} partners of most votes, as "
+            "retrieval-based structure from motion verifies an image's best-ranked matches: the "
+            "experiments' grids (at most 26 partners a view) keep every edge, the finer ones "
+            "the strongest. The default (`graph.index=auto`) is that on grids of at most "
+            f"{int(last['index_pairs'])} pairs; beyond, only each view's `graph.shortlist` = "
+            f"{last['shortlist']} partners of most index votes are voted on (the index's "
+            "queries split over the workers), as image retrieval shortlists before it "
+            "verifies: neither stage compares every pair. *common*: its edges that *strongest* "
+            "has too.",
+            90,
+            break_on_hyphens=False,
+        ),
         "",
         f"| views | pairs | edges | one by one | all at once | in {workers} workers "
-        "| `flann`: pairs, s, missed edges | strongest: edges, s |",
-        "| ---: | ---: | ---: | ---: | ---: | ---: | --- | --- |",
+        "| `flann`: pairs, s, missed edges | strongest: edges, s "
+        "| default: pairs voted, edges (common), s |",
+        "| ---: | ---: | ---: | ---: | ---: | ---: | --- | --- | --- |",
     ]
     for r in rows:
         out.append(
@@ -474,9 +486,11 @@ def graph_scaling() -> list[str]:
             f"{float(r['pair_by_pair_s']):.1f} | {float(r['all_pairs_s']):.1f} | "
             f"{float(r['all_pairs_workers_s']):.1f} | {r['flann_pairs']}, "
             f"{float(r['flann_s']):.1f}, {r['flann_missed_edges']} | "
-            f"{r['strongest_edges']}, {float(r['strongest_s']):.1f} |"
+            f"{r['strongest_edges']}, {float(r['strongest_s']):.1f} | "
+            f"{r['default_voted_pairs']}, {r['default_edges']} ({r['default_common_edges']}), "
+            f"{float(r['default_s']):.1f} |"
         )
-    methods = ("pair_by_pair", "all_pairs", "all_pairs_workers", "strongest")
+    methods = ("pair_by_pair", "all_pairs", "all_pairs_workers", "strongest", "default")
     b = {m: float(last[f"growth_{m}"]) for m in methods}
     a, z = rows[-2], rows[-1]
 
@@ -492,8 +506,9 @@ def graph_scaling() -> list[str]:
         f"({tail('all_pairs_workers'):.2f} from {a['views']} to {z['views']} views: the fit "
         "over three grids is lower only by the workers' fixed start, which a run on 62 views "
         f"does not pay), strongest b = {b['strongest']:.2f} ({tail('strongest'):.2f} from "
-        f"{a['views']} to {z['views']}): the verification grows with the views, the vote, "
-        "still over every pair, with their square. A run on the "
+        f"{a['views']} to {z['views']}: its verification grows with the views, its vote, over "
+        f"every pair, with their square), the default b = {b['default']:.2f} "
+        f"({tail('default'):.2f} from {a['views']} to {z['views']}). A run on the "
         f"{z['views']}-view grid with a cold graph cache spends `setup_s.graph` = "
         f"{float(z['run_setup_graph_s']):.1f} s on the graph (the matching in the workers, the "
         f"edges' costs and Dijkstra), and pole to pole it ends {z['run_status']} after "

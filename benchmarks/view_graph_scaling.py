@@ -3,9 +3,11 @@ matching the pairs: one by one (:meth:`framework.matching.Matcher.match_both`, t
 ``--sample`` random pairs and extrapolated), every view against all others at once in this
 process and in the run's worker processes (:meth:`~framework.matching.Matcher.match_many`,
 ``graph.index=all_pairs``), only the pairs the descriptor index votes for
-(``graph.index=flann``), all three verifying every pair with enough votes, and the default:
+(``graph.index=flann graph.shortlist=0``), all three verifying every pair with enough votes;
 every pair voted on in the workers, RANSAC, f and c only for each view's ``graph.strongest``
-partners of most votes.
+partners of most votes; and the default (``graph.index=auto``): the same on grids of at most
+:data:`framework.graph.INDEX_PAIRS` pairs, beyond them only each view's ``graph.shortlist``
+partners of most index votes voted on, its queries in the workers, then the strongest verified.
 
 For the globe of ``+experiment=sphere`` on grids of 30, 15 and 10 degrees (62, 266 and 614
 views; taught first, from the cache, not timed) it builds the overlaps of the view graph
@@ -45,7 +47,7 @@ from benchmarks.arguments import at_least, directory, numbers  # noqa: E402
 from framework import graph  # noqa: E402
 from framework.app import CONF_DIR  # noqa: E402
 from framework.cache import Cache, atomic_write  # noqa: E402
-from framework.graph import candidate_pairs, overlaps  # noqa: E402
+from framework.graph import candidate_pairs, overlaps, resolve  # noqa: E402
 from framework.rig import Rig  # noqa: E402
 from framework.schema import validate  # noqa: E402
 from framework.summary import csv_text  # noqa: E402
@@ -106,6 +108,17 @@ def measure(step: float, args) -> dict:
     strong = overlaps(views, *settings, "all_pairs", g.neighbours, spread, g.strongest)
     row["strongest_s"], row["strongest_edges"] = time.perf_counter() - t, len(strong.edges)
     row["strongest"] = g.strongest
+    t = time.perf_counter()  # the default: every pair or the index's shortlists, as auto says
+    default = overlaps(views, *settings, "auto", g.neighbours, spread, g.strongest, g.shortlist)
+    row["default_s"], row["default_edges"] = time.perf_counter() - t, len(default.edges)
+    row["default_method"], row["shortlist"] = resolve("auto", n), g.shortlist
+    row["index_pairs"] = graph.INDEX_PAIRS
+    row["default_voted_pairs"] = len(
+        candidate_pairs(views, rig.matcher.norm, "auto", g.min_shared, g.neighbours, g.shortlist)
+    )
+    row["default_common_edges"] = len(
+        {(int(a), int(b)) for a, b in default.edges} & {(int(a), int(b)) for a, b in strong.edges}
+    )
     t = time.perf_counter()
     pairs = candidate_pairs(views, rig.matcher.norm, "flann", g.min_shared, g.neighbours)
     row["index_s"], row["flann_pairs"] = time.perf_counter() - t, len(pairs)
@@ -156,7 +169,7 @@ def main() -> int:
     rows = [measure(step, args) for step in args.steps]
     print(
         "views   pairs  edges | pair by pair s | all at once s | in workers s (n) | "
-        "flann: pairs  s  missed edges | strongest: edges  s"
+        "flann: pairs  s  missed edges | strongest: edges  s | default: voted, edges, common, s"
     )
     for r in rows:
         print(
@@ -165,10 +178,11 @@ def main() -> int:
             f"{r['all_pairs_workers_s']:>8.1f} ({r['workers']})"
             f"{'' if r['workers_same'] else ' DIFFERENT'} | {r['flann_pairs']:>12} "
             f"{r['flann_s']:.1f} {r['flann_missed_edges']:>4} | "
-            f"{r['strongest_edges']:>15} {r['strongest_s']:.1f}"
+            f"{r['strongest_edges']:>15} {r['strongest_s']:.1f} | {r['default_voted_pairs']} "
+            f"{r['default_edges']} {r['default_common_edges']} {r['default_s']:.1f}"
         )
     views = [r["views"] for r in rows]
-    methods = ("pair_by_pair", "all_pairs", "all_pairs_workers", "flann", "strongest")
+    methods = ("pair_by_pair", "all_pairs", "all_pairs_workers", "flann", "strongest", "default")
     growth = {m: exponent(views, [r[f"{m}_s"] for r in rows]) for m in methods}
     print(
         "\ngrowth exponent b (seconds ~ views^b): "

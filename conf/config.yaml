@@ -68,8 +68,11 @@ criteria:
 # >= min_shared matches and an estimated success >= navigation.min_success.
 graph:
   min_shared: 5
-  index: all_pairs   # or flann: match only the pairs a descriptor index votes for
+  # which pairs are voted on: all_pairs (every pair), flann (each view's shortlist of most
+  # votes of one descriptor index over all views), auto (all_pairs up to 20000 pairs, flann beyond)
+  index: auto
   neighbours: 32     # flann: nearest descriptors asked of the index per descriptor
+  shortlist: 64      # flann: each view's 64 partners of most index votes (0: all with min_shared)
   strongest: 32      # RANSAC, f and c for each view's 32 partners of most votes (0: all)
 
 # The navigation's rules beyond the paper, for every strategy (framework/recovery.py).

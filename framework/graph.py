@@ -1,13 +1,14 @@
 """The view graph (paper, section III-C.1): reference views as nodes, overlaps as edges.
 
 An edge joins two views sharing at least ``min_shared`` (five) features. Which pairs are
-matched is ``graph.index``: ``all_pairs`` matches every pair (O(n^2) matchings); ``flann``
-matches only the pairs the descriptor index over all views votes for
-(:mod:`framework.view_index`), those with at least ``min_shared`` votes: a pair sharing
-``min_shared`` features has about twice as many votes, so the index leaves out pairs that
-share (almost) nothing and keeps the edges, as far as its limits allow (chance votes, crowding
-on dense grids: :mod:`framework.view_index`). Each view is matched against all its candidate
-views at once, both directions of a pair from one distance matrix
+matched is ``graph.index``: ``all_pairs`` votes on every pair (O(n^2) matchings); ``flann``
+only on each view's ``graph.shortlist`` partners of most votes of one descriptor index over
+all views (:mod:`framework.view_index`), as image retrieval shortlists the images it then
+verifies (with ``graph.shortlist=0``: every pair with ``min_shared`` votes, which on the globe
+leaves out almost nothing: chance votes); ``auto`` (the default) is ``all_pairs`` up to
+:data:`INDEX_PAIRS` pairs and ``flann`` beyond, so the experiments' grids keep the graph of
+every pair and dense grids do not compare every pair. Each view is matched against all its
+candidate views at once, both directions of a pair from one distance matrix
 (:meth:`framework.matching.Matcher.match_many`: the results of
 :meth:`~framework.matching.Matcher.match_both`, pair by pair), the rows of views spread over
 the run's worker processes when there are many pairs. On dense grids of views only each
@@ -39,11 +40,26 @@ from framework.estimator import Estimate, Estimator, Start
 from framework.matching import FeatureBank, Matcher
 from framework.moments import feature_error
 from framework.types import Intrinsics, ReferenceView
-from framework.view_index import votes
+from framework.view_index import Index, Search, shortlist, votes
 
 FORMAT = 1
 #: how the pairs to match are chosen (``graph.index``)
-METHODS = ("all_pairs", "flann")
+METHODS = ("auto", "all_pairs", "flann")
+#: ``auto``: every pair while there are at most this many (seconds of votes), the index's
+#: shortlists beyond
+INDEX_PAIRS = 20000
+#: the index's queries in this many slices over the workers (each builds the index once)
+SEARCH_PARTS = 16
+
+
+def resolve(method: str, views: int) -> str:
+    """The way of choosing pairs ``method`` means for ``views`` views (``auto``: ``all_pairs``
+    up to :data:`INDEX_PAIRS` pairs, ``flann`` beyond)."""
+    if method not in METHODS:
+        raise ValueError(f"graph.index: '{method}'; allowed: {', '.join(METHODS)}")
+    if method == "auto":
+        return "all_pairs" if views * (views - 1) // 2 <= INDEX_PAIRS else "flann"
+    return method
 
 
 @dataclass
@@ -82,18 +98,26 @@ class Overlaps:
 
 
 def candidate_pairs(
-    views: Mapping[str, ReferenceView], norm: int, method: str, min_shared: int, neighbours: int
+    views: Mapping[str, ReferenceView],
+    norm: int,
+    method: str,
+    min_shared: int,
+    neighbours: int,
+    length: int = 0,
+    search: Search | None = None,
 ) -> list[tuple[int, int]]:
     """The pairs (i, j), i < j, of view indices to match: every pair (``all_pairs``) or those
     with at least ``min_shared`` votes of the descriptor index (``flann``, ``neighbours``
-    nearest descriptors per descriptor)."""
+    nearest descriptors per descriptor) that are among the ``length`` of most votes of either
+    view (``graph.shortlist``; 0: every such pair). ``search``: the index's queries in worker
+    processes (:func:`framework.view_index.votes`)."""
     n = len(views)
+    method = resolve(method, n)
     if method == "all_pairs":
         return [(i, j) for i in range(n) for j in range(i + 1, n)]
-    if method != "flann":
-        raise ValueError(f"graph.index: '{method}'; allowed: {', '.join(METHODS)}")
-    count = votes([v.features for v in views.values()], norm, neighbours)
-    i, j = np.nonzero(np.triu(count >= min_shared, k=1))
+    count = votes([v.features for v in views.values()], norm, neighbours, search)
+    chosen = shortlist(count, length, min_shared) if length > 0 else count >= min_shared
+    i, j = np.nonzero(np.triu(chosen, k=1))
     return list(zip(i.tolist(), j.tolist(), strict=True))
 
 
@@ -116,8 +140,10 @@ def overlaps(
     neighbours: int,
     spread: Spread | None = None,
     strongest: int = 0,
+    length: int = 0,
 ) -> Overlaps:
-    """Match the candidate pairs of views (:func:`candidate_pairs`): each pair once for the
+    """Match the candidate pairs of views (:func:`candidate_pairs`, the index's shortlists
+    ``length`` long): each pair once for the
     count, both directions for the edges' f(I) and c(I); each view against all its candidates
     at once (:meth:`framework.matching.Matcher.match_many`), over worker processes
     (``spread``) when there are many pairs.
@@ -130,24 +156,40 @@ def overlaps(
     that many partners keeps them all, so the graph is the one of every pair until the grid
     is dense enough (on the globe: finer than 30 degrees); the pairs left out share 0 in
     ``shared`` and have no edge. That makes the verification grow with the number of views,
-    not with the pairs, whose vote is about half of the matching's cost."""
+    not with the pairs, whose vote is about half of the matching's cost. With the index
+    (``flann``) only the shortlisted pairs are voted on: on dense grids neither the vote nor
+    the verification compares every pair."""
     ids = list(views)
     n = len(ids)
-    targets: dict[int, list[int]] = {}
-    for i, j in candidate_pairs(views, matcher.norm, method, min_shared, neighbours):
-        targets.setdefault(i, []).append(j)
-    rows = sorted(targets.items())
     bank = FeatureBank.of([views[v].features for v in ids])
-    many = sum(len(t) for _, t in rows) >= SPREAD_PAIRS
     shared = np.zeros((n, n), dtype=int)
     with tempfile.TemporaryDirectory(prefix="view-bank-") as folder:
+
+        def saved() -> str:
+            if not any(Path(folder).iterdir()):
+                bank.save(Path(folder))
+            return folder
+
+        def search(k: int, descriptors: int) -> np.ndarray:
+            """The index's queries, split over the workers (each builds the same index)."""
+            cuts = np.linspace(0, descriptors, SEARCH_PARTS + 1).astype(int)
+            parts = [(int(a), int(b)) for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+            jobs = [(_nearest_rows, saved(), part, k) for part in parts]
+            return np.concatenate(spread(_rows_job, jobs))
+
+        wide = spread is not None and n * (n - 1) // 2 >= SPREAD_PAIRS
+        targets: dict[int, list[int]] = {}
+        for i, j in candidate_pairs(
+            views, matcher.norm, method, min_shared, neighbours, length, search if wide else None
+        ):
+            targets.setdefault(i, []).append(j)
+        rows = sorted(targets.items())
+        many = sum(len(t) for _, t in rows) >= SPREAD_PAIRS
 
         def run(fn: Callable, rows: list, *settings: Any) -> list:
             if spread is None or not many:
                 return fn(matcher, intrinsics, bank, rows, *settings)
-            if not any(Path(folder).iterdir()):
-                bank.save(Path(folder))
-            jobs = [(fn, folder, part, *settings) for part in _balanced(rows, 64)]
+            jobs = [(fn, saved(), part, *settings) for part in _balanced(rows, 64)]
             return [row for part in spread(_rows_job, jobs) for row in part]
 
         if strongest > 0 and any(len(t) > strongest for _, t in rows):
@@ -182,11 +224,7 @@ def _strongest(
     votes = np.zeros((n, n), dtype=int)
     for i, js, sizes in voted:
         votes[i, js] = votes[js, i] = sizes
-    votes[votes < floor] = 0
-    order = np.lexsort((np.broadcast_to(np.arange(n), (n, n)), -votes), axis=1)
-    rank = np.empty_like(order)
-    np.put_along_axis(rank, order, np.arange(n)[None, :].repeat(n, 0), 1)
-    chosen = (votes > 0) & ((rank < k) | (rank < k).T)
+    chosen = shortlist(votes, k, floor)
     rows = []
     for i in range(n):
         js = np.flatnonzero(chosen[i, i + 1 :]) + i + 1
@@ -257,11 +295,24 @@ def _vote_rows(
 
 
 _BANK: dict[str, FeatureBank] = {}
+_INDEX: list[tuple[FeatureBank, Index]] = []
 
 
-def _rows_job(rig: Any, job: tuple) -> list:
-    """In a worker: ``fn`` (:func:`_match_rows`, :func:`_vote_rows`) on the bank the parent
-    saved (mapped, not copied)."""
+def _nearest_rows(
+    matcher: Matcher, intrinsics: Intrinsics, bank: FeatureBank, rows: tuple[int, int], k: int
+) -> np.ndarray:
+    """The ``k`` nearest descriptors (:meth:`framework.view_index.Index.nearest`) of the
+    bank's descriptors ``rows[0]:rows[1]`` (the views' descriptors one after another), in
+    the index over all of them, which a worker builds once per bank."""
+    if not _INDEX or _INDEX[0][0] is not bank:
+        every = np.concatenate([bank.descriptors[v, :m] for v, m in enumerate(bank.counts)])
+        _INDEX[:] = [(bank, Index(every, matcher.norm))]
+    return _INDEX[0][1].nearest(k, rows)
+
+
+def _rows_job(rig: Any, job: tuple) -> Any:
+    """In a worker: ``fn`` (:func:`_match_rows`, :func:`_vote_rows`, :func:`_nearest_rows`)
+    on the bank the parent saved (mapped, not copied)."""
     fn, folder, rows, *settings = job
     if folder not in _BANK:
         _BANK.clear()
@@ -282,10 +333,15 @@ def cached_overlaps(
     neighbours: int,
     spread: Spread | None = None,
     strongest: int = 0,
+    length: int = 0,
 ) -> Overlaps:
     """:func:`overlaps`, from the cache when the views and settings are the same (the
-    method too: another method may miss an edge this one finds)."""
+    method too, as ``auto`` resolves it for these views: another method may miss an edge
+    this one finds)."""
+    method = resolve(method, len(views))
     index = [method] if method == "all_pairs" else [method, neighbours]
+    if method == "flann" and length > 0:
+        index.append(["shortlist", length])
     if strongest > 0:
         index.append(["strongest", strongest])
     key = digest(FORMAT, views_key, sorted(views), criteria, min_shared, max_points, index)
@@ -302,6 +358,7 @@ def cached_overlaps(
             neighbours,
             spread,
             strongest,
+            length,
         ).save(tmp)
 
     return cache.get_or_build("graphs", key, ".npz", build, Overlaps.load)

@@ -48,7 +48,8 @@ def scene_overlaps(
     cfg: Config, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
 ) -> Overlaps:
     """The views' pairwise shared features and the graph's edges (``graph.min_shared``,
-    the pairs matched as ``graph.index`` says, each view's ``graph.strongest`` verified),
+    the pairs matched as ``graph.index`` says (``auto``: every pair on small grids, the
+    index's ``graph.shortlist`` on large ones), each view's ``graph.strongest`` verified),
     cached."""
     return cached_overlaps(
         views,
@@ -63,6 +64,7 @@ def scene_overlaps(
         cfg.graph.neighbours,
         lambda fn, items: parallel_map(cfg, fn, items, cfg.workers, "view graph", rig=rig),
         cfg.graph.strongest,
+        cfg.graph.shortlist,
     )
 
 

@@ -77,14 +77,17 @@ class GraphConfig:
 
     #: an edge joins two views sharing at least this many features
     min_shared: int = 5
-    #: which pairs of views are matched: all_pairs, every pair (O(n^2) matchings); flann,
-    #: those the descriptor index votes for (framework/view_index.py), which on the globe
-    #: leaves out too few pairs to pay for itself (benchmarks/view_graph_scaling.py)
-    index: str = "all_pairs"
+    #: which pairs of views are voted on: all_pairs, every pair (O(n^2) matchings); flann,
+    #: each view's ``shortlist`` partners of most votes of one descriptor index over all
+    #: views (framework/view_index.py), as image retrieval shortlists; auto, all_pairs up to
+    #: framework.graph.INDEX_PAIRS pairs (seconds of votes), flann beyond
+    index: str = "auto"
     #: flann: nearest descriptors each descriptor asks the index for (more: fewer edges missed
-    #: on dense grids of views, where one feature is seen by many views, but fewer pairs left
-    #: out and a slower index)
+    #: on dense grids of views, where one feature is seen by many views, but a slower index)
     neighbours: int = 32
+    #: flann: each view's this many partners of most index votes go on to the exact vote (a
+    #: pair stays when either view shortlists it); 0: every pair with ``min_shared`` votes
+    shortlist: int = 64
     #: RANSAC, f and c only for each view's this many partners of most votes (matches past
     #: the descriptor stages and the orientation and scale vote; framework/graph.py), so that
     #: the verification grows with the views, not the pairs; 0: every pair with enough votes
@@ -311,6 +314,7 @@ RANGES = (
     ("criteria.bins", 1, None),
     ("graph.min_shared", 3, None),
     ("graph.neighbours", 1, None),
+    ("graph.shortlist", 0, None),
     ("graph.strongest", 0, None),
     ("training.runs", 1, None),
     ("training.seed", 0, None),

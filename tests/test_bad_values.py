@@ -48,7 +48,7 @@ def check(overrides: list[str]) -> None:
         ("matcher.consistency_scale=0.5", "matcher.consistency_scale: 0.5; allowed: 0 (off)"),
         ("workers=-3", "workers: -3; allowed: an integer >= 0"),
         ("graph.min_shared=0", "graph.min_shared: 0; allowed: an integer >= 3"),
-        ("graph.index=kdtree", "graph.index: 'kdtree'; allowed: all_pairs, flann"),
+        ("graph.index=kdtree", "graph.index: 'kdtree'; allowed: auto, all_pairs, flann"),
         ("graph.neighbours=0", "graph.neighbours: 0; allowed: an integer >= 1"),
         ("graph.strongest=-1", "graph.strongest: -1; allowed: an integer >= 0"),
         ("training.convergence_ratio=1", "training.convergence_ratio: 1; allowed"),

@@ -25,7 +25,7 @@ from framework.rig import Rig
 from framework.schema import validate
 from framework.teach_in import teach
 from framework.types import Features, Intrinsics
-from framework.view_index import votes
+from framework.view_index import Index, shortlist, tally, votes
 
 
 def features(descriptors: np.ndarray) -> Features:
@@ -264,3 +264,85 @@ def test_the_graph_verifies_only_each_views_strongest_partners(small_globe):
             for a, b in ((i, j), (j, i))
         ]
         assert min(rank) < k
+
+
+def test_each_descriptor_votes_once_for_each_other_view_among_its_nearest():
+    rng = np.random.default_rng(4)
+    owner = np.repeat(np.arange(4), [5, 3, 0, 6])  # a view without keypoints too
+    hits = rng.integers(-1, len(owner), (len(owner), 5))  # -1: the index found fewer
+    expected = np.zeros((4, 4), int)
+    for q, row in enumerate(hits):
+        for view in {owner[h] for h in row if h >= 0} - {owner[q]}:
+            expected[owner[q], view] += 1
+    assert np.array_equal(tally(owner, hits, 4), expected + expected.T)
+
+
+def test_the_index_is_the_same_in_every_process():
+    rng = np.random.default_rng(5)
+    descriptors = rng.integers(0, 256, (400, 128)).astype(np.float32)
+    first = Index(descriptors, cv2.NORM_L2).nearest(6)
+    cv2.randu(np.zeros((50, 50)), 0, 1)  # OpenCV's generator moved on, as in another process
+    cv2.setRNGSeed(123)
+    again = Index(descriptors, cv2.NORM_L2)
+    assert np.array_equal(again.nearest(6), first)
+    # a slice of the queries finds what the whole query found for it
+    assert np.array_equal(again.nearest(6, (100, 250)), first[100:250])
+
+
+def test_a_shortlist_keeps_each_views_partners_of_most_votes():
+    count = np.array(
+        [
+            [0, 9, 7, 2, 0],
+            [9, 0, 1, 6, 5],
+            [7, 1, 0, 3, 3],
+            [2, 6, 3, 0, 8],
+            [0, 5, 3, 8, 0],
+        ]
+    )
+    chosen = shortlist(count, 1, 1)
+    # each view's top partner: 0-1, 1-0, 2-0, 3-4, 4-3
+    assert {tuple(p) for p in np.argwhere(np.triu(chosen))} == {(0, 1), (0, 2), (3, 4)}
+    assert np.array_equal(chosen, chosen.T)
+    # the floor: pairs with fewer votes are out however few partners a view has
+    assert not shortlist(count, 4, 4)[1, 2] and not shortlist(count, 4, 4)[0, 3]
+    assert np.array_equal(shortlist(count, 4, 1), count >= 1)
+
+
+def test_the_shortlisted_graph_in_workers_is_the_one_matched_here(small_globe, monkeypatch):
+    cfg, rig, views = small_globe
+    settings = (rig.matcher, rig.sim.intrinsics, cfg.criteria, cfg.graph.min_shared, 200)
+    n = len(views)
+    every = overlaps(views, *settings, method="all_pairs", neighbours=4)
+    short = overlaps(views, *settings, "flann", 4, length=2)
+    pairs = candidate_pairs(views, cv2.NORM_L2, "flann", 5, 4, length=2)
+    assert n - 1 <= len(pairs) < n * (n - 1) // 2 // 2
+    # its edges are every pair's, with the same f and c
+    index = {tuple(e): m for m, e in enumerate(every.edges.tolist())}
+    assert 0 < len(short.edges) < len(every.edges)
+    for m, e in enumerate(short.edges.tolist()):
+        assert np.array_equal(short.f[m], every.f[index[tuple(e)]])
+    monkeypatch.setattr(graph_module, "SPREAD_PAIRS", 0)
+    jobs = []
+
+    def spread(fn, items):  # what parallel_map does with each item, in this process
+        jobs.extend(items)
+        return [fn(rig, item) for item in items]
+
+    out = overlaps(views, *settings, "flann", 4, spread=spread, length=2)
+    assert "_nearest_rows" in {job[0].__name__ for job in jobs}
+    for name in ("shared", "edges", "f", "c"):
+        assert np.array_equal(getattr(short, name), getattr(out, name))
+
+
+def test_auto_votes_on_every_pair_of_a_small_grid_and_shortlists_a_large_one(
+    small_globe, monkeypatch
+):
+    cfg, rig, views = small_globe
+    settings = (rig.matcher, rig.sim.intrinsics, cfg.criteria, cfg.graph.min_shared, 200)
+    every = overlaps(views, *settings, method="all_pairs", neighbours=4)
+    auto = overlaps(views, *settings, method="auto", neighbours=4, length=2)
+    assert np.array_equal(auto.edges, every.edges)
+    monkeypatch.setattr(graph_module, "INDEX_PAIRS", 10)  # the grid is large now
+    short = overlaps(views, *settings, "flann", 4, length=2)
+    auto = overlaps(views, *settings, method="auto", neighbours=4, length=2)
+    assert np.array_equal(auto.edges, short.edges) and len(short.edges) < len(every.edges)
