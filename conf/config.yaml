@@ -74,6 +74,9 @@ graph:
   neighbours: 32     # flann: nearest descriptors asked of the index per descriptor
   shortlist: 64      # flann: each view's 64 partners of most index votes (0: all with min_shared)
   strongest: 32      # RANSAC, f and c for each view's 32 partners of most votes (0: all)
+  # > 0: only matches whose reference keypoint, carried by its taught depth and the views'
+  # known poses, lands within this many pixels count (repeated texture); 0: the paper's count
+  reprojection_px: 0
 
 # The navigation's rules beyond the paper, for every strategy (framework/recovery.py).
 # The paper: navigation.recovery.enabled=false navigation.learn_costs=false

@@ -59,3 +59,19 @@ def random_perturbation(
     axis = rng.normal(size=3)
     axis /= np.linalg.norm(axis)
     return make_pose(Rotation.from_rotvec(axis * np.radians(rotation_deg)).as_matrix(), t)
+
+
+def transfer(
+    ref_positions: np.ndarray, depths: np.ndarray, ref_pose: np.ndarray, pose: np.ndarray
+) -> np.ndarray:
+    """Where the points at normalised ``ref_positions`` (n, 2) and ``depths`` (n,) of the
+    camera at ``ref_pose`` appear in the camera at ``pose`` (normalised, n x 2; NaN behind
+    it): the reference view's keypoints carried to another view by the two known poses."""
+    Z = np.asarray(depths, dtype=float)
+    X = np.column_stack((np.asarray(ref_positions, dtype=float) * Z[:, None], Z))
+    world = X @ ref_pose[:3, :3].T + ref_pose[:3, 3]
+    local = (world - pose[:3, 3]) @ pose[:3, :3]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = local[:, :2] / local[:, 2:3]
+    out[local[:, 2] <= 0] = np.nan
+    return out

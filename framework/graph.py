@@ -37,9 +37,10 @@ import numpy as np
 from framework.cache import Cache, digest
 from framework.criteria import CriteriaSettings, control_criteria
 from framework.estimator import Estimate, Estimator, Start
+from framework.geometry import transfer
 from framework.matching import FeatureBank, Matcher
 from framework.moments import feature_error
-from framework.types import Intrinsics, ReferenceView
+from framework.types import Intrinsics, MatchedSet, ReferenceView
 from framework.view_index import Index, Search, shortlist, votes
 
 FORMAT = 1
@@ -97,6 +98,38 @@ class Overlaps:
             return cls(json.loads(str(z["ids"])), z["shared"], z["edges"], z["f"], z["c"])
 
 
+@dataclass(frozen=True)
+class TaughtGeometry:
+    """The views' known poses and their keypoints' taught depths (:mod:`framework.depth`),
+    against which a match between two views is checked (``graph.reprojection_px``): the
+    reference keypoint carried by its depth and the two poses to the other view must land
+    within ``tolerance`` (normalised units) of the keypoint it matched. A robot knows where
+    it took its views; a match of repeated texture, consistent with the epipolar geometry
+    but not with the depths, fails it. Views without depths (NaN) are not checked."""
+
+    poses: np.ndarray  # (n, 4, 4) camera to world
+    depths: np.ndarray  # (n, width), NaN where unknown or padding
+    tolerance: float
+
+    @classmethod
+    def of(cls, views: Sequence[ReferenceView], tolerance: float) -> TaughtGeometry:
+        width = max([len(v.features) for v in views] + [1])
+        depths = np.full((len(views), width), np.nan)
+        for k, v in enumerate(views):
+            if v.depths is not None:
+                depths[k, : len(v.depths)] = v.depths
+        return cls(np.stack([v.pose for v in views]), depths, float(tolerance))
+
+    def consistent(self, m: MatchedSet, current: int, reference: int) -> MatchedSet:
+        """The matches of ``m`` (view ``current``'s keypoints against view ``reference``'s)
+        that the taught geometry confirms, or cannot check."""
+        Z = self.depths[reference, m.ref_index]
+        seen = transfer(m.ref_positions, Z, self.poses[reference], self.poses[current])
+        off = np.linalg.norm(seen - m.positions, axis=1)
+        keep = np.isnan(Z) | (off <= self.tolerance)  # behind the camera: NaN, not kept
+        return m if keep.all() else m.subset(np.flatnonzero(keep))
+
+
 def candidate_pairs(
     views: Mapping[str, ReferenceView],
     norm: int,
@@ -141,9 +174,11 @@ def overlaps(
     spread: Spread | None = None,
     strongest: int = 0,
     length: int = 0,
+    reprojection_px: float = 0.0,
 ) -> Overlaps:
     """Match the candidate pairs of views (:func:`candidate_pairs`, the index's shortlists
-    ``length`` long): each pair once for the
+    ``length`` long; with ``reprojection_px`` > 0 only the matches the taught geometry
+    confirms count, :class:`TaughtGeometry`): each pair once for the
     count, both directions for the edges' f(I) and c(I); each view against all its candidates
     at once (:meth:`framework.matching.Matcher.match_many`), over worker processes
     (``spread``) when there are many pairs.
@@ -198,7 +233,11 @@ def overlaps(
             for i, js, sizes in voted:  # below the floor the vote is match_many's count
                 shared[i, js] = shared[js, i] = np.where(sizes < floor, sizes, 0)
             rows = _strongest(voted, n, strongest, floor)
-        found = run(_match_rows, rows, criteria, min_shared, max_points, many)
+        geometry = None
+        if reprojection_px > 0:
+            taught = [views[v] for v in ids]
+            geometry = TaughtGeometry.of(taught, reprojection_px / intrinsics.fx)
+        found = run(_match_rows, rows, criteria, min_shared, max_points, many, geometry)
     directed: list[tuple[int, int, np.ndarray, np.ndarray]] = []
     for i, js, counts, edges in found:
         shared[i, js] = shared[js, i] = counts
@@ -253,9 +292,12 @@ def _match_rows(
     min_shared: int,
     max_points: int,
     bfloat16: bool,
+    geometry: TaughtGeometry | None = None,
 ) -> list[tuple[int, list[int], list[int], list]]:
     """For each row (view i, its candidate views): the shared counts, and the directed edges
-    i -> j and j -> i (with at least three matches) with their f(I) and c(I)."""
+    i -> j and j -> i (with at least three matches) with their f(I) and c(I); with
+    ``geometry``, of the matches it confirms (a pair left with fewer than ``min_shared`` has
+    no edge)."""
     out = []
     for i, js in rows:
         counts, edges = [], []
@@ -264,6 +306,11 @@ def _match_rows(
             matcher.match_many(bank.features(i), bank, js, min_shared, bfloat16=bfloat16),
             strict=True,
         ):
+            if geometry is not None and forward is not None and back is not None:
+                forward, back = geometry.consistent(forward, i, j), geometry.consistent(back, j, i)
+                count = len(forward)
+                if count < min_shared or len(back) < min_shared:
+                    forward = back = None
             counts.append(count)
             for a, b, m in ((i, j, forward), (j, i, back)):
                 if m is not None and len(m) >= 3:
@@ -334,6 +381,7 @@ def cached_overlaps(
     spread: Spread | None = None,
     strongest: int = 0,
     length: int = 0,
+    reprojection_px: float = 0.0,
 ) -> Overlaps:
     """:func:`overlaps`, from the cache when the views and settings are the same (the
     method too, as ``auto`` resolves it for these views: another method may miss an edge
@@ -344,6 +392,8 @@ def cached_overlaps(
         index.append(["shortlist", length])
     if strongest > 0:
         index.append(["strongest", strongest])
+    if reprojection_px > 0:
+        index.append(["reprojection_px", float(reprojection_px)])
     key = digest(FORMAT, views_key, sorted(views), criteria, min_shared, max_points, index)
 
     def build(tmp: Path) -> None:
@@ -359,6 +409,7 @@ def cached_overlaps(
             spread,
             strongest,
             length,
+            reprojection_px,
         ).save(tmp)
 
     return cache.get_or_build("graphs", key, ".npz", build, Overlaps.load)

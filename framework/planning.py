@@ -65,6 +65,7 @@ def scene_overlaps(
         lambda fn, items: parallel_map(cfg, fn, items, cfg.workers, "view graph", rig=rig),
         cfg.graph.strongest,
         cfg.graph.shortlist,
+        cfg.graph.reprojection_px,
     )
 
 

@@ -92,6 +92,11 @@ class GraphConfig:
     #: the descriptor stages and the orientation and scale vote; framework/graph.py), so that
     #: the verification grows with the views, not the pairs; 0: every pair with enough votes
     strongest: int = 32
+    #: a match counts toward an edge only when its reference keypoint, carried by its taught
+    #: depth and the two views' known poses, lands within this many pixels of the keypoint it
+    #: matched (framework.graph.TaughtGeometry: repeated texture makes matches the epipolar
+    #: geometry accepts and the depths do not); 0: off, the paper's image-only count
+    reprojection_px: float = 0.0
 
 
 @dataclass
@@ -316,6 +321,7 @@ RANGES = (
     ("graph.neighbours", 1, None),
     ("graph.shortlist", 0, None),
     ("graph.strongest", 0, None),
+    ("graph.reprojection_px", 0.0, None),
     ("training.runs", 1, None),
     ("training.seed", 0, None),
     ("training.candidates", 0, None),

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 from strategy_fixtures import chain_graph
 
-from framework.graph import Overlaps, ViewGraph
+from framework.geometry import make_pose, transfer
+from framework.graph import Overlaps, TaughtGeometry, ViewGraph
+from framework.types import Features, MatchedSet, ReferenceView
 
 
 def grid_graph(rows: int, cols: int, cost=lambda a, b: 10.0, goal=None) -> ViewGraph:
@@ -184,3 +186,36 @@ def test_candidates_need_the_estimated_success():
     assert {c.view for c in scene.nav.candidates(None, ["a", "b"])} == {"a", "b"}
     scene.nav.min_success = 0.5
     assert [c.view for c in scene.nav.candidates(None, ["a", "b"])] == ["a"]
+
+
+def _view(vid: str, pose: np.ndarray, positions: np.ndarray, depths) -> ReferenceView:
+    n = len(positions)
+    features = Features(positions, np.zeros(n), np.ones(n), np.zeros((n, 128), np.float32))
+    return ReferenceView(vid, pose, np.zeros((2, 2, 3), np.uint8), features, depths=depths)
+
+
+def test_the_taught_geometry_keeps_matches_the_depths_confirm_and_drops_repeated_texture():
+    rng = np.random.default_rng(0)
+    # two cameras 0.3 apart along x, both looking along +z at a wall at depth 2
+    ref_pose, pose = np.eye(4), make_pose(np.eye(3), [0.3, 0.0, 0.0])
+    ref_positions = rng.uniform(-0.3, 0.3, (12, 2))
+    depths = np.full(12, 2.0)
+    seen = transfer(ref_positions, depths, ref_pose, pose)
+    assert np.allclose(seen, ref_positions - [0.15, 0.0])  # x shifts by t / Z
+    # 8 true matches, and 4 of a pattern repeated 0.2 further along the epipolar line (x)
+    positions = seen.copy()
+    positions[8:, 0] += 0.2
+    views = [_view("a", pose, positions, None), _view("b", ref_pose, ref_positions, depths)]
+    zeros, ones = np.zeros(12), np.ones(12)
+    m = MatchedSet(positions, zeros, ones, ref_positions, zeros, ones, np.arange(12))
+    geometry = TaughtGeometry.of(views, tolerance=0.01)
+    kept = geometry.consistent(m, current=0, reference=1)
+    assert kept.ref_index.tolist() == list(range(8))
+    # a reference view without depths cannot be checked: everything stays
+    assert len(geometry.consistent(m, current=1, reference=0)) == 12
+    # a point behind the other camera is no match
+    behind = TaughtGeometry.of(
+        [_view("a", make_pose(np.diag([1.0, -1.0, -1.0]), [0, 0, 0]), positions, None), views[1]],
+        tolerance=10.0,
+    )
+    assert len(behind.consistent(m, 0, 1)) == 0

@@ -346,3 +346,28 @@ def test_auto_votes_on_every_pair_of_a_small_grid_and_shortlists_a_large_one(
     short = overlaps(views, *settings, "flann", 4, length=2)
     auto = overlaps(views, *settings, method="auto", neighbours=4, length=2)
     assert np.array_equal(auto.edges, short.edges) and len(short.edges) < len(every.edges)
+
+
+def test_the_graph_of_confirmed_matches_keeps_the_edges_the_taught_depths_confirm(small_globe):
+    cfg, rig, views = small_globe
+    settings = (rig.matcher, rig.sim.intrinsics, cfg.criteria, cfg.graph.min_shared, 200)
+    every = overlaps(views, *settings, method="all_pairs", neighbours=1)
+
+    def edges(o) -> set:
+        return {tuple(e) for e in o.edges.tolist()}
+
+    # any tolerance: only the matches whose point would lie behind the other camera go
+    loose = overlaps(views, *settings, "all_pairs", 1, reprojection_px=1e6)
+    assert edges(loose) <= edges(every) and len(loose.edges) >= 0.85 * len(every.edges)
+    # the depths triangulated at teach-in confirm most of the globe's matches within 20 px
+    checked = overlaps(views, *settings, "all_pairs", 1, reprojection_px=20.0)
+    assert edges(checked) <= edges(loose) and len(checked.edges) >= 0.85 * len(every.edges)
+    index = {tuple(e): m for m, e in enumerate(every.edges.tolist())}
+    changed = sum(
+        not np.array_equal(checked.f[m], every.f[index[tuple(e)]])
+        for m, e in enumerate(checked.edges.tolist())
+    )
+    assert changed < len(checked.edges)  # edges whose matches all hold keep their f(I)
+    # a tolerance below the depths' precision leaves out edges
+    tight = overlaps(views, *settings, "all_pairs", 1, reprojection_px=0.05)
+    assert len(tight.edges) < len(checked.edges)
