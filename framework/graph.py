@@ -43,7 +43,7 @@ from framework.moments import feature_error
 from framework.types import Intrinsics, MatchedSet, ReferenceView
 from framework.view_index import Index, Search, shortlist, votes
 
-FORMAT = 1
+FORMAT = 2
 #: how the pairs to match are chosen (``graph.index``)
 METHODS = ("auto", "all_pairs", "flann")
 #: ``auto``: every pair while there are at most this many (seconds of votes), the index's
@@ -70,13 +70,22 @@ class Overlaps:
     ``shared[i, j]`` (symmetric) is the number of matches of view min(i, j)'s image (current)
     against view max(i, j) (reference) for every pair that was matched; a pair the index left
     out (``graph.index=flann``, fewer votes than ``min_shared``) has 0, which only the
-    diagnostics of a broken chain of views read (:func:`framework.scene.unreachable`)."""
+    diagnostics of a broken chain of views read (:func:`framework.scene.unreachable`).
+    ``reprojection[k]``: the median over edge k's matches of how far the taught geometry puts
+    each reference keypoint from the keypoint it matched, in pixels
+    (:class:`TaughtGeometry`; NaN where the views have no depths): about a pixel for a true
+    edge, hundreds for one of repeated texture."""
 
     ids: list[str]
     shared: np.ndarray  # (n, n)
     edges: np.ndarray  # (m, 2) indices (i, j), i -> j, shared >= min_shared
     f: np.ndarray  # (m, 6)
     c: np.ndarray  # (m, 7)
+    reprojection: np.ndarray | None = None  # (m,) pixels
+
+    def __post_init__(self) -> None:
+        if self.reprojection is None:
+            self.reprojection = np.full(len(self.edges), np.nan)
 
     def save(self, path: Path) -> None:
         with open(path, "wb") as fh:
@@ -88,6 +97,7 @@ class Overlaps:
                 edges=self.edges,
                 f=self.f,
                 c=self.c,
+                reprojection=self.reprojection,
             )
 
     @classmethod
@@ -95,7 +105,14 @@ class Overlaps:
         with np.load(path) as z:
             if int(z["format"]) != FORMAT:
                 raise ValueError(f"{path}: overlap format {int(z['format'])}, expected {FORMAT}")
-            return cls(json.loads(str(z["ids"])), z["shared"], z["edges"], z["f"], z["c"])
+            return cls(
+                json.loads(str(z["ids"])),
+                z["shared"],
+                z["edges"],
+                z["f"],
+                z["c"],
+                z["reprojection"],
+            )
 
 
 @dataclass(frozen=True)
@@ -109,24 +126,43 @@ class TaughtGeometry:
 
     poses: np.ndarray  # (n, 4, 4) camera to world
     depths: np.ndarray  # (n, width), NaN where unknown or padding
+    #: normalised units; 0: nothing is left out (:meth:`consistent` keeps every match)
     tolerance: float
+    #: pixels per normalised unit (the focal length), for :meth:`median_px`
+    focal: float = 1.0
 
     @classmethod
-    def of(cls, views: Sequence[ReferenceView], tolerance: float) -> TaughtGeometry:
+    def of(
+        cls, views: Sequence[ReferenceView], tolerance: float, focal: float = 1.0
+    ) -> TaughtGeometry:
         width = max([len(v.features) for v in views] + [1])
         depths = np.full((len(views), width), np.nan)
         for k, v in enumerate(views):
             if v.depths is not None:
                 depths[k, : len(v.depths)] = v.depths
-        return cls(np.stack([v.pose for v in views]), depths, float(tolerance))
+        return cls(np.stack([v.pose for v in views]), depths, float(tolerance), float(focal))
 
-    def consistent(self, m: MatchedSet, current: int, reference: int) -> MatchedSet:
-        """The matches of ``m`` (view ``current``'s keypoints against view ``reference``'s)
-        that the taught geometry confirms, or cannot check."""
+    def offsets(self, m: MatchedSet, current: int, reference: int) -> np.ndarray:
+        """How far (normalised) each reference keypoint of ``m`` lands from the keypoint of
+        view ``current`` it matched; NaN without a depth, inf behind the camera."""
         Z = self.depths[reference, m.ref_index]
         seen = transfer(m.ref_positions, Z, self.poses[reference], self.poses[current])
         off = np.linalg.norm(seen - m.positions, axis=1)
-        keep = np.isnan(Z) | (off <= self.tolerance)  # behind the camera: NaN, not kept
+        return np.where(np.isnan(Z), np.nan, np.where(np.isnan(off), np.inf, off))
+
+    def median_px(self, m: MatchedSet, current: int, reference: int) -> float:
+        """The median of :meth:`offsets` in pixels (NaN where no match has a depth)."""
+        off = self.offsets(m, current, reference)
+        off = off[~np.isnan(off)]
+        return float(np.median(off) * self.focal) if len(off) else float("nan")
+
+    def consistent(self, m: MatchedSet, current: int, reference: int) -> MatchedSet:
+        """The matches of ``m`` (view ``current``'s keypoints against view ``reference``'s)
+        that the taught geometry confirms, or cannot check (every match with no tolerance)."""
+        if self.tolerance <= 0:
+            return m
+        off = self.offsets(m, current, reference)
+        keep = np.isnan(off) | (off <= self.tolerance)  # behind the camera (inf): not kept
         return m if keep.all() else m.subset(np.flatnonzero(keep))
 
 
@@ -233,12 +269,11 @@ def overlaps(
             for i, js, sizes in voted:  # below the floor the vote is match_many's count
                 shared[i, js] = shared[js, i] = np.where(sizes < floor, sizes, 0)
             rows = _strongest(voted, n, strongest, floor)
-        geometry = None
-        if reprojection_px > 0:
-            taught = [views[v] for v in ids]
-            geometry = TaughtGeometry.of(taught, reprojection_px / intrinsics.fx)
+        geometry = TaughtGeometry.of(
+            [views[v] for v in ids], reprojection_px / intrinsics.fx, intrinsics.fx
+        )
         found = run(_match_rows, rows, criteria, min_shared, max_points, many, geometry)
-    directed: list[tuple[int, int, np.ndarray, np.ndarray]] = []
+    directed: list[tuple[int, int, np.ndarray, np.ndarray, float]] = []
     for i, js, counts, edges in found:
         shared[i, js] = shared[js, i] = counts
         directed += edges
@@ -249,9 +284,10 @@ def overlaps(
     return Overlaps(
         ids,
         shared,
-        np.array([(i, j) for i, j, _, _ in directed], dtype=int).reshape(-1, 2),
-        np.array([f for _, _, f, _ in directed]).reshape(-1, 6),
-        np.array([c for _, _, _, c in directed]).reshape(-1, 7),
+        np.array([(i, j) for i, j, *_ in directed], dtype=int).reshape(-1, 2),
+        np.array([e[2] for e in directed]).reshape(-1, 6),
+        np.array([e[3] for e in directed]).reshape(-1, 7),
+        np.array([e[4] for e in directed], dtype=float),
     )
 
 
@@ -295,9 +331,9 @@ def _match_rows(
     geometry: TaughtGeometry | None = None,
 ) -> list[tuple[int, list[int], list[int], list]]:
     """For each row (view i, its candidate views): the shared counts, and the directed edges
-    i -> j and j -> i (with at least three matches) with their f(I) and c(I); with
-    ``geometry``, of the matches it confirms (a pair left with fewer than ``min_shared`` has
-    no edge)."""
+    i -> j and j -> i (with at least three matches) with their f(I), c(I) and median
+    reprojection (:meth:`TaughtGeometry.median_px`); with a ``geometry`` of some tolerance,
+    of the matches it confirms (a pair left with fewer than ``min_shared`` has no edge)."""
     out = []
     for i, js in rows:
         counts, edges = [], []
@@ -306,7 +342,7 @@ def _match_rows(
             matcher.match_many(bank.features(i), bank, js, min_shared, bfloat16=bfloat16),
             strict=True,
         ):
-            if geometry is not None and forward is not None and back is not None:
+            if geometry is not None and geometry.tolerance > 0 and forward is not None:
                 forward, back = geometry.consistent(forward, i, j), geometry.consistent(back, j, i)
                 count = len(forward)
                 if count < min_shared or len(back) < min_shared:
@@ -320,6 +356,7 @@ def _match_rows(
                             b,
                             feature_error(m, max_points),
                             control_criteria(m, intrinsics, criteria),
+                            geometry.median_px(m, a, b) if geometry is not None else np.nan,
                         )
                     )
         out.append((i, list(js), counts, edges))
@@ -433,12 +470,18 @@ class ViewGraph:
         #: every candidate edge (i, j) -> (shared, estimated success, cost), also those the
         #: estimator ruled out (infinite cost): what the scene diagnostics show
         self.estimates: dict[tuple[str, str], tuple[int, float, float]] = {}
+        #: every candidate edge (i, j) -> the median reprojection of its matches by the taught
+        #: geometry, pixels (NaN: not known), for the scene diagnostics
+        self.reprojection: dict[tuple[str, str], float] = {}
         g = nx.DiGraph()
         g.add_nodes_from(self.ids)
-        for (i, j), cost, p in zip(overlaps.edges, costs, success, strict=True):
+        for (i, j), cost, p, px in zip(
+            overlaps.edges, costs, success, overlaps.reprojection, strict=True
+        ):
             a, b = self.ids[i], self.ids[j]
             shared = int(overlaps.shared[i, j])
             self.estimates[a, b] = (shared, float(p), float(cost))
+            self.reprojection[a, b] = float(px)
             if not np.isfinite(cost):
                 continue  # the estimator says this transition does not converge
             g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=shared)

@@ -3,7 +3,11 @@
 ``views.json`` lists every reference view (pose, feature count, neighbours, cost-to-go) and
 every candidate edge of the view graph (two views sharing at least ``graph.min_shared``
 features, section III-C.1) with its shared count, the estimator's probability that the
-transition converges and its cost (``null`` where the estimator rules it out). ``views.png``
+transition converges and its cost (``null`` where the estimator rules it out), and the median
+distance in pixels at which the taught depths and the two views' known poses put its matched
+reference keypoints from the keypoints they matched (``reprojection_px``: about a pixel for a
+true overlap, hundreds where repeated texture made the matches; ``graph.reprojection_px``
+leaves those matches out). ``views.png``
 draws the same: views coloured by their feature count, edges by their estimated success, so a
 feature-poor region (the globe's Pacific, the semi-cylinder's sky) is visible at a glance.
 Every servo run writes both; ``job=scene`` writes only them.
@@ -63,10 +67,19 @@ def diagnostics(
                 "shared": shared,
                 "success": round(success, 4),
                 "cost": round(cost, 3) if np.isfinite(cost) else None,
+                "reprojection_px": _px(graph.reprojection.get((a, b), float("nan"))),
             }
             for (a, b), (shared, success, cost) in graph.estimates.items()
         ]
     return out
+
+
+def _px(value: float) -> float | None:
+    """A median reprojection for JSON: pixels to 0.1, ``None`` when unknown, and a match
+    behind the other camera (infinite) as ``1e9``."""
+    if np.isnan(value):
+        return None
+    return round(float(value), 1) if np.isfinite(value) else 1e9
 
 
 def write_diagnostics(

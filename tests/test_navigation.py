@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from framework.errors import ConfigError
@@ -66,5 +67,8 @@ def test_scene_job_writes_the_diagnostics_without_servoing(run_task):
     assert by_pair[("lat+00_lon+000", "lat+00_lon+030")] > by_pair.get(
         ("lat-30_lon-150", "lat-30_lon-120"), 0
     )
+    # the taught depths and the views' poses put a true overlap's matches within pixels
+    px = [e["reprojection_px"] for e in edges]
+    assert all(p is None or p >= 0 for p in px) and np.median([p for p in px if p]) < 3.0
     assert (out / "views.png").stat().st_size > 10_000
     assert not (out / "trace.json").exists()

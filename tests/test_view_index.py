@@ -371,3 +371,16 @@ def test_the_graph_of_confirmed_matches_keeps_the_edges_the_taught_depths_confir
     # a tolerance below the depths' precision leaves out edges
     tight = overlaps(views, *settings, "all_pairs", 1, reprojection_px=0.05)
     assert len(tight.edges) < len(checked.edges)
+
+
+def test_each_edge_says_where_the_taught_geometry_puts_its_matches(small_globe):
+    cfg, rig, views = small_globe
+    settings = (rig.matcher, rig.sim.intrinsics, cfg.criteria, cfg.graph.min_shared, 200)
+    every = overlaps(views, *settings, method="all_pairs", neighbours=1)
+    px = every.reprojection
+    assert px.shape == (len(every.edges),) and np.all(px >= 0)
+    # a true overlap's matches land within a few pixels; the graph's edges are mostly true
+    assert np.median(px) < 3.0
+    # the edges a tolerance of 20 px keeps lose their far matches, so their medians drop
+    checked = overlaps(views, *settings, "all_pairs", 1, reprojection_px=20.0)
+    assert np.all(checked.reprojection <= 20.0)
