@@ -510,13 +510,14 @@ def graph_scaling() -> list[str]:
         f"({tail('default'):.2f} from {a['views']} to {z['views']}). By construction "
         "*strongest* verifies as many pairs as there are views but votes on every pair, and "
         "the default's shortlists make its vote and verification grow with the views too, "
-        "with the index's queries (n log n) beside them; at "
+        "with the index's queries (n log n) beside them. It takes "
         + ", ".join(
-            f"{r['views']} views {float(r['default_s']) / float(r['strongest_s']):.2f}x"
+            f"{float(r['default_s']) / float(r['strongest_s']):.2f}x as long as *strongest* at "
+            f"{r['views']} views"
             for r in rows
             if r.get("default_method") == "flann"
         )
-        + " the time of *strongest* takes it. A run on the "
+        + ". A run on the "
         f"{z['views']}-view grid with a cold graph cache spends `setup_s.graph` = "
         f"{float(z['run_setup_graph_s']):.1f} s on the graph (the matching in the workers, the "
         f"edges' costs and Dijkstra), and pole to pole it ends {z['run_status']} after "
