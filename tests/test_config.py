@@ -57,6 +57,8 @@ def test_wrong_type_names_the_key():
         ("controller.gain=nan", "controller.gain: nan"),
         ("controller=epipolar", None),
         ("controller=epipolar controller.min_inliers=4", "controller.min_inliers: 4"),
+        ("controller=epipolar controller.pnp_min_inliers=3", "controller.pnp_min_inliers: 3"),
+        ("controller=epipolar controller.pnp_px=0", "controller.pnp_px: 0; allowed"),
         ("controller=moments controller.interaction=sparse", "controller.interaction: 'sparse'"),
         ("stop.max_iterations=0", "stop.max_iterations: 0; allowed: 1 or more"),
         ("stop.tolerance_translation=-1", "stop.tolerance_translation: -1"),

@@ -19,7 +19,7 @@ from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
 from framework.teach_in import teach
-from plugins.controllers.epipolar import point_interaction, relative_rotation
+from plugins.controllers.epipolar import point_interaction, pose_rotation, relative_rotation
 
 
 def points_in_front(rng: np.random.Generator, n: int = 80) -> np.ndarray:
@@ -89,6 +89,32 @@ def test_a_pure_rotation_makes_the_essential_matrix_degenerate():
     noisy = seen_from(make_pose(turn, np.zeros(3)), P) + rng.normal(0, 3e-4, (80, 2))
     epi = relative_rotation(seen_from(np.eye(4), P), noisy, 1e-3, 20)
     assert epi is not None and epi.degenerate
+
+
+def test_pnp_on_the_depths_gives_the_rotation_from_few_points():
+    """Eight keypoints at their depths give the current camera's pose (PnP): the same
+    rotation to make as from E, where E has too few points to be trusted."""
+    rng = np.random.default_rng(4)
+    P = points_in_front(rng, 8)
+    R = Rotation.from_rotvec(np.radians(40.0) * np.array([0.6, 0.0, 0.8])).as_matrix()
+    current = make_pose(R, np.array([0.4, -0.2, 0.1]))
+    ref, cur = seen_from(np.eye(4), P), seen_from(current, P)
+    assert relative_rotation(ref, cur, 1e-4, 12) is None
+    rotvec, t = pose_rotation(ref, cur, P[:, 2], 1e-3, 6)
+    turned = R @ Rotation.from_rotvec(rotvec).as_matrix()
+    assert np.degrees(Rotation.from_matrix(turned).magnitude()) < 0.01
+    # t: the reference camera's origin in the current camera's frame
+    np.testing.assert_allclose(t, (np.linalg.inv(current) @ [0, 0, 0, 1])[:3], atol=1e-6)
+
+
+def test_pnp_is_not_trusted_on_too_few_or_mostly_wrong_points():
+    rng = np.random.default_rng(5)
+    P = points_in_front(rng, 10)
+    current = make_pose(np.eye(3), np.array([0.3, 0.0, 0.0]))
+    ref, cur = seen_from(np.eye(4), P), seen_from(current, P)
+    assert pose_rotation(ref[:5], cur[:5], P[:5, 2], 1e-3, 6) is None
+    cur[3:] = rng.uniform(-0.4, 0.4, (7, 2))  # 7 of 10 matches wrong
+    assert pose_rotation(ref, cur, P[:, 2], 1e-3, 6) is None
 
 
 def test_e_is_trusted_only_while_its_roll_agrees_with_the_keypoints():
@@ -173,6 +199,29 @@ def test_epipolar_arrives_across_the_pole(cache_dir, start, goal):
         assert "far" in phases  # E trusted on the way
         translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
         assert translation / rig.sim.working_distance < 0.01 and rotation < 0.5
+
+
+@pytest.mark.parametrize(("pnp", "arrives"), [(6, True), (0, False)])
+def test_epipolar_with_few_matches_takes_the_rotation_from_pnp(cache_dir, pnp, arrives):
+    """Two grid steps to the south pole with 10 shared features, too few for E: point IBVS
+    this far from the view turns the camera away and loses the features (``pnp_min_inliers=0``);
+    the rotation from PnP on the taught depths brings it there."""
+    overrides = [
+        "controller=epipolar",
+        "extractor.n_features=300",
+        f"controller.pnp_min_inliers={pnp}",
+    ]
+    with rig_for(
+        [*overrides, "simulator.lat_step_deg=30", "simulator.lon_step_deg=30"], cache_dir
+    ) as rig:
+        grid = {g.id: g for g in rig.sim.reference_grid()}
+        view = teach(rig, [grid["south_pole"]], Cache(cache_dir))["south_pole"]
+        status, iterations, phases = servo(rig, view, grid["lat-30_lon+090"].pose, 80)
+        assert (status == "converged") == arrives, (status, iterations, phases)
+        if arrives:
+            assert phases[0] == "far" and phases[-1] == "near"
+            translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
+            assert translation / rig.sim.working_distance < 0.005 and rotation < 0.3
 
 
 @pytest.mark.parametrize("controller", ["moments", "epipolar"])

@@ -16,7 +16,14 @@ stall a degree or two off. The matched keypoints say more than their moments:
   its roll agrees with the keypoints' own change of orientation (f_gamma of eq. 1, within
   ``roll_agreement_deg``): from few inliers E can be far off (a 15-match edge with 105
   degrees of roll gave a first estimate 91 degrees wrong), and the SIFT orientations measure
-  the roll independently. A cycle without a trusted E uses the near law.
+  the roll independently.
+* **Few matches** (fewer than ``min_inliers``, on the globe's ocean and two grid steps apart):
+  E is not trusted, and point IBVS this far from the view turns the camera the wrong way (an
+  edge of 10 matches from 30 degrees south to the pole was lost with 95 degrees of rotation
+  error). The rotation then comes from the pose of the current camera against the reference
+  keypoints at their taught depths (PnP, ``cv2.solvePnPRansac``, ``pnp_min_inliers`` inliers
+  within ``pnp_px``), checked against f_gamma in the same way, and the translation from the
+  derotated moments as before. A cycle with neither uses the near law.
 * **Hand-over**, latched, decided by E itself: E's rotation below ``handover_rotation_deg`` and
   the derotated parallax (the image motion left once R is undone, about t/Z) below
   ``handover_parallax``, or E degenerate: enough RANSAC inliers, but the pose recovered from
@@ -71,6 +78,12 @@ class EpipolarConfig:
     handover_rotation_deg: float = 1.5
     #: ... and the derotated parallax (normalised image units, about t / Z) below this
     handover_parallax: float = 0.02
+    #: fewer than ``min_inliers`` matches: E's rotation replaced by that of the camera's pose
+    #: from the reference keypoints at their taught depths (PnP) with this many RANSAC
+    #: inliers (0: never; the near law instead) ...
+    pnp_min_inliers: int = 6
+    #: ... within this reprojection threshold, pixels
+    pnp_px: float = 2.0
     #: an arm (fewer motions than the far phase's six rows): weigh each row by the inverse of
     #: its norm
     normalise_rows: bool = True
@@ -84,6 +97,7 @@ class EpipolarConfig:
             "handover_rotation_deg",
             "handover_parallax",
             "roll_agreement_deg",
+            "pnp_px",
         )
         for name in positive:
             value = getattr(self, name)
@@ -93,6 +107,11 @@ class EpipolarConfig:
             raise ConfigError(
                 f"controller.min_inliers: {self.min_inliers}; allowed: 5 or more (an essential "
                 "matrix needs five correspondences)"
+            )
+        if self.pnp_min_inliers != 0 and not 6 <= self.pnp_min_inliers:
+            raise ConfigError(
+                f"controller.pnp_min_inliers: {self.pnp_min_inliers}; allowed: 0 (no PnP) or "
+                "6 or more (a pose from fewer points has no check left)"
             )
 
 
@@ -163,6 +182,34 @@ def relative_rotation(
     return Epipole(rotvec, parallax, int(keep.sum()))
 
 
+def pose_rotation(
+    ref: np.ndarray, cur: np.ndarray, depths: np.ndarray, threshold: float, min_inliers: int
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The current camera's pose against the reference keypoints at their depths (PnP with
+    RANSAC on normalised points): ``(rotvec, t)`` with ``X_cur = R X_ref + t``, so
+    ``theta-u(R)`` is the rotation to make, as from :func:`relative_rotation`; ``None`` with
+    fewer than ``min_inliers`` inliers within ``threshold`` (normalised units)."""
+    if len(ref) < min_inliers:
+        return None
+    points = np.column_stack((ref * depths[:, None], depths)).astype(np.float64)
+    image = np.ascontiguousarray(cur, dtype=np.float64)
+    try:
+        ok, rvec, tvec, inliers = cv2.solvePnPRansac(
+            points,
+            image,
+            np.eye(3),
+            None,
+            iterationsCount=200,
+            reprojectionError=threshold,
+            confidence=0.999,
+        )
+    except cv2.error:  # a degenerate sample
+        return None
+    if not ok or inliers is None or len(inliers) < min_inliers:
+        return None
+    return rvec.ravel(), tvec.ravel()
+
+
 class EpipolarController(Controller):
     """Far: E's rotation and the derotated moments; near (latched): point IBVS."""
 
@@ -172,6 +219,7 @@ class EpipolarController(Controller):
         self._max_v = cfg.max_translation * working_distance
         self._max_w = np.radians(cfg.max_rotation_deg)
         self._threshold = cfg.ransac_px / intrinsics.fx
+        self._pnp_threshold = cfg.pnp_px / intrinsics.fx
         #: the image motion within which a degenerate E means the view is near
         self._near_motion = np.radians(cfg.handover_rotation_deg) + cfg.handover_parallax
         self.near = False
@@ -189,8 +237,35 @@ class EpipolarController(Controller):
         make) matches f_gamma, the mean change of the keypoints' orientations (eq. 1), within
         ``roll_agreement_deg``: a wrong E from few or clustered inliers is caught by the
         keypoints themselves."""
-        gap = (epi.rotvec[2] - error[5] + np.pi) % (2 * np.pi) - np.pi
+        return self._roll_agrees(epi.rotvec, error)
+
+    def _roll_agrees(self, rotvec: np.ndarray, error: np.ndarray) -> bool:
+        gap = (rotvec[2] - error[5] + np.pi) % (2 * np.pi) - np.pi
         return bool(abs(np.degrees(gap)) <= self.cfg.roll_agreement_deg)
+
+    def few_matches_rotation(
+        self, matched: MatchedSet, error: np.ndarray, view: ReferenceView
+    ) -> np.ndarray | None:
+        """The rotation to make from PnP on the taught depths, when E has too few matches:
+        ``None`` without ``pnp_min_inliers`` inliers, when its roll disagrees with f_gamma,
+        or when the pose is within the hand-over's tolerances (the near law's)."""
+        cfg = self.cfg
+        if cfg.pnp_min_inliers == 0:
+            return None
+        pose = pose_rotation(
+            matched.ref_positions,
+            matched.positions,
+            self.depths(matched, view),
+            self._pnp_threshold,
+            cfg.pnp_min_inliers,
+        )
+        if pose is None or not self._roll_agrees(pose[0], error):
+            return None
+        rotvec, t = pose
+        near = np.degrees(np.linalg.norm(rotvec)) < cfg.handover_rotation_deg and (
+            np.linalg.norm(t) / self.wd < cfg.handover_parallax
+        )
+        return None if near else rotvec
 
     def point_offset(
         self, matched: MatchedSet, view: ReferenceView, basis: np.ndarray
@@ -206,23 +281,27 @@ class EpipolarController(Controller):
         cfg = self.cfg
         offset = self.point_offset(matched, view, basis)
         if not self.near:
+            rotvec = None
             epi = relative_rotation(
                 matched.ref_positions, matched.positions, self._threshold, cfg.min_inliers
             )
-            if epi is not None and not epi.degenerate and not self.agrees(epi, error):
-                epi = None  # E's rotation contradicts the keypoints' orientations
-            if epi is not None and epi.degenerate and epi.motion > self._near_motion:
-                epi = None  # degenerate far from the view: chance inliers, not a small baseline
-            if epi is not None:
+            if epi is None:  # too few matches or inliers for E
+                rotvec = self.few_matches_rotation(matched, error, view)
+            elif not epi.degenerate and not self.agrees(epi, error):
+                pass  # E's rotation contradicts the keypoints' orientations
+            elif epi.degenerate and epi.motion > self._near_motion:
+                pass  # degenerate far from the view: chance inliers, not a small baseline
+            else:
                 small = np.degrees(np.linalg.norm(epi.rotvec)) < cfg.handover_rotation_deg
                 self.near = epi.degenerate or bool(small and epi.parallax < cfg.handover_parallax)
                 if not self.near:
-                    omega = cfg.gain * epi.rotvec
-                    L = view.interaction
-                    A = np.vstack((L[:3], np.hstack((np.zeros((3, 3)), np.eye(3)))))
-                    b = np.concatenate((-cfg.gain * error[:3], omega))
-                    twist = solve_in_subspace(A, b, basis, cfg.normalise_rows)
-                    return Command(saturate(twist, self._max_v, self._max_w), offset, False, "far")
+                    rotvec = epi.rotvec
+            if rotvec is not None:
+                L = view.interaction
+                A = np.vstack((L[:3], np.hstack((np.zeros((3, 3)), np.eye(3)))))
+                b = np.concatenate((-cfg.gain * error[:3], cfg.gain * rotvec))
+                twist = solve_in_subspace(A, b, basis, cfg.normalise_rows)
+                return Command(saturate(twist, self._max_v, self._max_w), offset, False, "far")
         twist = saturate(-cfg.gain * offset, self._max_v, self._max_w)
         return Command(twist, offset, True, "near" if self.near else "points")
 
