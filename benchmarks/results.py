@@ -137,7 +137,69 @@ def edges() -> list[str]:
         "",
         *commands,
         "",
+        *few_matches(),
     ]
+
+
+#: the few-matches table's edges per scene, and its bins of shared features
+FEW_EDGES = 200
+FEW_BINS = ((5, 9), (10, 14), (15, None))
+
+
+def few_matches() -> list[str]:
+    """Edges of every strength, the view graph's floor of five shared features up: the
+    epipolar controller with and without the PnP rotation where E has too few matches."""
+    scenes = [
+        ("sphere", "`sphere` (Blue Marble)", []),
+        ("sphere_etopo", "`sphere`, the ETOPO1 relief map", ["simulator.texture=etopo1"]),
+        ("cylinder", "`cylinder`", []),
+    ]
+    variants = [("on", "6 (the default)"), ("off", "0 (the near law instead)")]
+    bins = [f"{lo}-{hi}" if hi else f"{lo}+" for lo, hi in FEW_BINS]
+    out = [
+        "### Few matches",
+        "",
+        f"{FEW_EDGES} edges of every strength (`edge_study.min_shared=5`, the view graph's",
+        "floor), with and without the rotation from PnP on the taught depths where E has too",
+        "few matches (`controller.pnp_min_inliers`): converged / edges (Wilson 95% interval),",
+        "and the rate over the edges sharing so many features.",
+        "",
+        "| scene | `pnp_min_inliers` | converged / edges | "
+        + " | ".join(f"shared {b}" for b in bins)
+        + " |",
+        "| --- | --- | --- | " + " | ".join("---:" for _ in bins) + " |",
+    ]
+    commands = []
+    for name, label, extra in scenes:
+        experiment = "sphere" if name.startswith("sphere") else "cylinder"
+        for key, shown_as in variants:
+            args = [
+                f"+experiment={experiment}",
+                "job=edge_study",
+                "edge_study.min_shared=5",
+                f"edge_study.edges={FEW_EDGES}",
+                *extra,
+                *([] if key == "on" else ["controller.pnp_min_inliers=0"]),
+            ]
+            report = json.loads(
+                (framework(args, f"few_{name}_{key}", False) / "edge_report.json").read_text()
+            )
+            rows = report["rows"]
+            cells = []
+            for lo, hi in FEW_BINS:
+                inside = [
+                    r for r in rows if r["shared"] >= lo and (hi is None or r["shared"] <= hi)
+                ]
+                done = sum(r["status"] == "converged" for r in inside)
+                cells.append(f"{done}/{len(inside)}" if inside else "-")
+            lo, hi = report["rate_ci"]
+            out.append(
+                f"| {label} | {shown_as} | {report['converged']}/{report['edges']} "
+                f"({lo:.2f}-{hi:.2f}) | " + " | ".join(cells) + " |"
+            )
+            if key == "on":
+                commands.append(shown(args))
+    return [*out, "", "Commands (`controller.pnp_min_inliers=0` for the other):", "", *commands, ""]
 
 
 def controller_columns(first: str) -> list[str]:
