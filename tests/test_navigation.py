@@ -19,21 +19,21 @@ COARSE = [
     "workers=2",
     "stop.max_iterations=400",
 ]
-# over Africa, three grid steps
-ROUTE = ["task.start=lat+30_lon+000", "task.goal=lat-30_lon+030"]
+# over West Africa and the Gulf of Guinea, two grid steps with no edge between start and goal
+ROUTE = ["task.start=lat+30_lon+000", "task.goal=lat-30_lon+000"]
 
 
 def test_short_navigation_switches_views_and_converges(run_task):
     result, out = run_task([*COARSE, *ROUTE, "strategy=cost_optimal"])
     assert result["status"] == "converged", result["reason"]
-    assert result["view_sequence"][-1] == "lat-30_lon+030"
+    assert result["view_sequence"][-1] == "lat-30_lon+000"
     assert len(result["view_sequence"]) >= 2
     assert result["final_error"]["translation_rel"] < 0.02
     assert result["final_error"]["rotation_deg"] < 1.0
     views = {v["id"]: v for v in json.loads((out / "views.json").read_text())["views"]}
     assert len(views) == 62
     assert views["lat+30_lon+000"]["neighbours"]
-    assert views["lat-30_lon+030"]["cost_to_go"] == 0.0
+    assert views["lat-30_lon+000"]["cost_to_go"] == 0.0
     assert (out / "run.rrd").stat().st_size > 10_000
 
 
