@@ -89,14 +89,18 @@ def override(row: dict[str, str], key: str) -> str:
     return ""
 
 
+#: the edge study's scenes: name, label, overrides
+EDGE_SCENES = [
+    ("sphere", "`sphere` (Blue Marble)", []),
+    ("sphere_seed1", "`sphere`, other edges (`edge_study.seed=1`)", ["edge_study.seed=1"]),
+    ("sphere_etopo", "`sphere`, the ETOPO1 relief map", ["simulator.texture=etopo1"]),
+    ("cylinder", "`cylinder`", []),
+    ("cylinder_pano1", "`cylinder`, another panorama", ["simulator.panorama_seed=1"]),
+]
+
+
 def edges() -> list[str]:
-    scenes = [
-        ("sphere", "`sphere` (Blue Marble)", []),
-        ("sphere_seed1", "`sphere`, other edges (`edge_study.seed=1`)", ["edge_study.seed=1"]),
-        ("sphere_etopo", "`sphere`, the ETOPO1 relief map", ["simulator.texture=etopo1"]),
-        ("cylinder", "`cylinder`", []),
-        ("cylinder_pano1", "`cylinder`, another panorama", ["simulator.panorama_seed=1"]),
-    ]
+    scenes = EDGE_SCENES
     out = [
         "## One transition: the edge study",
         "",
@@ -149,11 +153,7 @@ FEW_BINS = ((5, 9), (10, 14), (15, None))
 def few_matches() -> list[str]:
     """Edges of every strength, the view graph's floor of five shared features up: the
     epipolar controller with and without the PnP rotation where E has too few matches."""
-    scenes = [
-        ("sphere", "`sphere` (Blue Marble)", []),
-        ("sphere_etopo", "`sphere`, the ETOPO1 relief map", ["simulator.texture=etopo1"]),
-        ("cylinder", "`cylinder`", []),
-    ]
+    scenes = [x for x in EDGE_SCENES if x[0] in ("sphere", "sphere_etopo", "cylinder")]
     variants = [("on", "6 (the default)"), ("off", "0 (the near law instead)")]
     bins = [f"{lo}-{hi}" if hi else f"{lo}+" for lo, hi in FEW_BINS]
     out = [

@@ -42,7 +42,7 @@ stall a degree or two off. The matched keypoints say more than their moments:
   separates x-translation from y-rotation, which the moments do not.
 
 Arrival is the points' first-order offset ``L_s*^+ (s - s*)``, in any cycle that is not a
-far-phase one (the near phase, or a cycle without a trusted E).
+far-phase one (the near phase, or a cycle with neither a trusted E nor a PnP rotation).
 """
 
 from __future__ import annotations
@@ -108,7 +108,7 @@ class EpipolarConfig:
                 f"controller.min_inliers: {self.min_inliers}; allowed: 5 or more (an essential "
                 "matrix needs five correspondences)"
             )
-        if self.pnp_min_inliers != 0 and not 6 <= self.pnp_min_inliers:
+        if 0 < self.pnp_min_inliers < 6:
             raise ConfigError(
                 f"controller.pnp_min_inliers: {self.pnp_min_inliers}; allowed: 0 (no PnP) or "
                 "6 or more (a pose from fewer points has no check left)"
