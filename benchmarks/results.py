@@ -454,12 +454,14 @@ def speed() -> list[str]:
     tracking = benchmark("tracking", "tracking")
     hz = {r["extractor"]: float(r["loop_hz"]) for r in tracking if r["loop_hz"]}
     ceiling = {r["extractor"]: float(r["ceiling_hz"]) for r in tracking if r.get("ceiling_hz")}
+    klt = OmegaConf.load(ROOT / "conf" / "extractor" / "sift_klt.yaml")
     out = [
         "## Speed: the loop and the recording",
         "",
         "Pole to pole (`+experiment=sphere recording.enabled=false`), `loop_hz` = servo cycles",
         "per second of the loop's wall clock, median of alternate runs. `extractor=sift_klt`",
-        "detects SIFT every 4th frame and follows the keypoints with Lucas-Kanade in between",
+        f"detects SIFT every {klt.detect_every}th frame and follows the keypoints with",
+        f"Lucas-Kanade ({klt.window_px}-pixel window) in between",
         "(the estimator is trained on its own transitions, so its routes differ from SIFT's).",
         "*render + extract alone*: the rate those two stages allow (their mean per cycle in the",
         "same runs), the loop's ceiling on this machine, which moves with the machine's speed;",

@@ -7,9 +7,9 @@ contrast_threshold: 0.015
 edge_threshold: 10.0
 sigma: 1.6
 mask_margin_px: 6
-detect_every: 4
+detect_every: 6
 min_kept: 0.6
-window_px: 15
+window_px: 11
 levels: 2
 forward_backward_px: 0.5
 neighbours: 8

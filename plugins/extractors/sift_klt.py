@@ -17,6 +17,9 @@ with OpenCV's pyramidal Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``) for a few fr
   ``forward_backward_px`` (Kalal et al.'s forward-backward check) and stays inside the object's
   mask. SIFT detects again every ``detect_every`` frames, when fewer than ``min_kept`` of the
   detection's keypoints are still followed, and at every :meth:`restart`.
+* **Cost.** Detections every 6th frame and an 11-pixel window run the loop 1.2x as fast as
+  every 4th with 15 pixels (paired pole-to-pole runs), and servo the same weak and strong
+  edges of four scenes (``docs/design.md``, "Tracking").
 
 :meth:`detect` (teach-in, the view graph) is plain SIFT: a reference view is one image.
 """
@@ -44,11 +47,11 @@ class SiftKltConfig(SiftConfig):
     """SIFT's settings, and when to detect again and how to track in between."""
 
     #: SIFT detects on every this many frames at the latest (1: every frame, SIFT alone)
-    detect_every: int = 4
+    detect_every: int = 6
     #: ... and as soon as fewer than this share of the detection's keypoints are followed
     min_kept: float = 0.6
     #: Lucas-Kanade window (pixels, odd) and pyramid levels above the image
-    window_px: int = 15
+    window_px: int = 11
     levels: int = 2
     #: a track's forward-backward disagreement above this (pixels) ends it
     forward_backward_px: float = 0.5
