@@ -50,7 +50,7 @@ class SiftKltConfig(SiftConfig):
     detect_every: int = 6
     #: ... and as soon as fewer than this share of the detection's keypoints are followed
     min_kept: float = 0.6
-    #: Lucas-Kanade window (pixels, odd) and pyramid levels above the image
+    #: Lucas-Kanade window (its side, pixels) and pyramid levels above the image
     window_px: int = 11
     levels: int = 2
     #: a track's forward-backward disagreement above this (pixels) ends it
