@@ -100,7 +100,6 @@ EDGE_SCENES = [
 
 
 def edges() -> list[str]:
-    scenes = EDGE_SCENES
     out = [
         "## One transition: the edge study",
         "",
@@ -114,7 +113,7 @@ def edges() -> list[str]:
         *controller_columns("scene"),
     ]
     commands = []
-    for name, label, extra in scenes:
+    for name, label, extra in EDGE_SCENES:
         experiment = "sphere" if name.startswith("sphere") else "cylinder"
         cells = []
         for c in CONTROLLERS:
