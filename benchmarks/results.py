@@ -418,24 +418,37 @@ def where_the_cycles_go(scenes: list[str]) -> list[str]:
 
 
 def robustness() -> list[str]:
-    """Success against image perturbation: benchmarks/robustness.py."""
+    """Success against image perturbation, losing a view at once or coasting through
+    dropouts: benchmarks/robustness.py."""
     found = benchmark("robustness", "robustness")
+    coasts = sorted({int(r["coast"]) for r in found})
     out = [
         "## Robustness: perturbed camera images",
         "",
         "The live camera's images occluded by six random blocks covering 10% x level of the",
         "image and with Gaussian noise of 5/3 x level grey levels, drawn anew every frame",
         "(`perturbation=image`); reference views and training runs clean. Converged / tasks",
-        "(Wilson 95% interval).",
+        "(Wilson 95% interval), with the view lost at the first frame with fewer than",
+        "`stop.lost_below` matches (`stop.coast=0`, the default) and with the camera coasting",
+        "on its last twist through up to that many such frames (README, Dropouts).",
         "",
-        "| level | occluded | noise sigma | measurement | converged | rate (95% CI) |",
-        "| ---: | ---: | ---: | --- | ---: | --- |",
+        "| level | occluded | noise sigma | measurement | "
+        + " | ".join(f"`stop.coast={c}`" for c in coasts)
+        + " |",
+        "| ---: | ---: | ---: | --- |" + " --- |" * len(coasts),
     ]
+    cells: dict[tuple, dict[int, str]] = {}
     for r in found:
+        key = (float(r["level"]), float(r["occlusion"]), float(r["noise_sigma"]), r["measurement"])
+        cells.setdefault(key, {})[int(r["coast"])] = (
+            f"{r['converged']}/{r['tasks']}, {float(r['rate']):.2f} "
+            f"({float(r['ci_low']):.2f}-{float(r['ci_high']):.2f})"
+        )
+    for (level, occluded, sigma, what), by in cells.items():
         out.append(
-            f"| {float(r['level']):g} | {float(r['occlusion']):.0%} | "
-            f"{float(r['noise_sigma']):.1f} | {r['measurement']} | {r['converged']}/{r['tasks']} "
-            f"| {float(r['rate']):.2f} ({float(r['ci_low']):.2f}-{float(r['ci_high']):.2f}) |"
+            f"| {level:g} | {occluded:.0%} | {sigma:.1f} | {what} | "
+            + " | ".join(by.get(c, "") for c in coasts)
+            + " |"
         )
     return [
         *out,

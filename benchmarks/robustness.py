@@ -9,11 +9,14 @@ reference views and the training runs stay clean. Per level, as a user would run
 * the edge study of ``sphere`` (60 view-graph edges between neighbours);
 * ``sphere`` pole to pole with ``cost_optimal``.
 
-``OUT/robustness.csv`` has one row per level and measurement (converged / tasks with the
-Wilson 95 % interval); ``OUT/robustness.png`` draws the rates against the level.
+Each with every ``--coast`` setting of the stop rule (``stop.coast``: frames with too few
+matches the camera coasts through on its last twist before the view is lost; 0, the default,
+loses it at the first). ``OUT/robustness.csv`` has one row per level, setting and measurement
+(converged / tasks with the Wilson 95 % interval); ``OUT/robustness.png`` draws the rates
+against the level.
 
     .venv/bin/python benchmarks/robustness.py                 # levels 0-4, about 15 min
-    .venv/bin/python benchmarks/robustness.py --levels 0,3 --seeds 10
+    .venv/bin/python benchmarks/robustness.py --levels 0,3 --seeds 10 --coast 0
 """
 
 from __future__ import annotations
@@ -31,8 +34,8 @@ sys.path.insert(0, str(ROOT))
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, rate_interval  # noqa: E402
 
-COLUMNS = ("level", "occlusion", "noise_sigma", "measurement", "converged", "tasks", "rate",
-           "ci_low", "ci_high", "command")  # fmt: skip
+COLUMNS = ("level", "occlusion", "noise_sigma", "coast", "measurement", "converged", "tasks",
+           "rate", "ci_low", "ci_high", "command")  # fmt: skip
 
 
 def perturbation(level: float) -> list[str]:
@@ -59,33 +62,36 @@ def run(args: list[str], where: Path, sweep: bool, one_thread: bool = True) -> N
         raise SystemExit(f"error: {' '.join(args)} failed (exit {code}); see {where}.log")
 
 
-def row(level: float, what: str, converged: int, tasks: int, args: list[str]) -> dict:
+def row(level: float, coast: int, what: str, converged: int, tasks: int, args: list[str]) -> dict:
     iv = rate_interval(converged, tasks)
     return {
         "level": level, "occlusion": round(0.1 * level, 3),
-        "noise_sigma": round(5.0 * level / 3.0, 3), "measurement": what,
+        "noise_sigma": round(5.0 * level / 3.0, 3), "coast": coast, "measurement": what,
         "converged": converged, "tasks": tasks, "rate": iv.value, "ci_low": iv.low,
         "ci_high": iv.high, "command": "python -m framework run " + " ".join(args),
     }  # fmt: skip
 
 
-def measure(level: float, out: Path, seeds: int, extra: list[str]) -> list[dict]:
-    p = [*perturbation(level), "recording.enabled=false", *extra]
+def measure(level: float, coast: int, out: Path, seeds: int, extra: list[str]) -> list[dict]:
+    p = [*perturbation(level), *([f"stop.coast={coast}"] if coast else [])]
+    p += ["recording.enabled=false", *extra]
+    here = out / f"level{level:g}" / (f"coast{coast}" if coast else "")
     rows = []
     local = ["+experiment=sphere_local", f"seed=range({seeds})", "hydra/launcher=joblib",
              "workers=1", "hydra.callbacks.sweep_report.plots=false", *p]  # fmt: skip
-    run(local, out / f"level{level:g}" / "local", sweep=True)
-    jobs, _ = find_jobs(out / f"level{level:g}" / "local")
+    run(local, here / "local", sweep=True)
+    jobs, _ = find_jobs(here / "local")
     done = sum(j.status == "converged" for j in jobs)
-    rows.append(row(level, "sphere_local", done, len(jobs), ["-m", *local]))
+    rows.append(row(level, coast, "sphere_local", done, len(jobs), ["-m", *local]))
     edges = ["+experiment=sphere", "job=edge_study", *p]
-    run(edges, out / f"level{level:g}" / "edges", sweep=False)
-    report = json.loads((out / f"level{level:g}" / "edges" / "edge_report.json").read_text())
-    rows.append(row(level, "edge study", report["converged"], report["edges"], edges))
+    run(edges, here / "edges", sweep=False)
+    report = json.loads((here / "edges" / "edge_report.json").read_text())
+    rows.append(row(level, coast, "edge study", report["converged"], report["edges"], edges))
     pole = ["+experiment=sphere", "strategy=cost_optimal", *p]
-    run(pole, out / f"level{level:g}" / "pole", sweep=False)
-    result = json.loads((out / f"level{level:g}" / "pole" / "result.json").read_text())
-    rows.append(row(level, "pole to pole", int(result["status"] == "converged"), 1, pole))
+    run(pole, here / "pole", sweep=False)
+    result = json.loads((here / "pole" / "result.json").read_text())
+    converged = int(result["status"] == "converged")
+    rows.append(row(level, coast, "pole to pole", converged, 1, pole))
     return rows
 
 
@@ -94,15 +100,21 @@ def figure(rows: list[dict], path: Path) -> None:
 
     fig = Figure(figsize=(6.4, 3.8), layout="constrained")
     ax = fig.subplots()
-    for what, marker in (("sphere_local", "o"), ("edge study", "s"), ("pole to pole", "^")):
-        mine = [r for r in rows if r["measurement"] == what]
-        if not mine:
-            continue
-        x = [r["level"] for r in mine]
-        y = [r["rate"] for r in mine]
-        err = [[r["rate"] - r["ci_low"] for r in mine], [r["ci_high"] - r["rate"] for r in mine]]
-        ax.errorbar(x, y, yerr=err if what != "pole to pole" else None, marker=marker,
-                    capsize=3, label=what)  # fmt: skip
+    coasts = sorted({int(r["coast"]) for r in rows})
+    measurements = (("sphere_local", "o", "C0"), ("edge study", "s", "C1"),
+                    ("pole to pole", "^", "C2"))  # fmt: skip
+    for coast, style in zip(coasts, ("-", "--", ":", "-."), strict=False):
+        for what, marker, colour in measurements:
+            mine = [r for r in rows if r["measurement"] == what and int(r["coast"]) == coast]
+            if not mine:
+                continue
+            x = [r["level"] for r in mine]
+            y = [r["rate"] for r in mine]
+            err = [[r["rate"] - r["ci_low"] for r in mine],
+                   [r["ci_high"] - r["rate"] for r in mine]]  # fmt: skip
+            ax.errorbar(x, y, yerr=err if what != "pole to pole" else None, marker=marker,
+                        capsize=3, linestyle=style, color=colour,
+                        label=f"{what}, stop.coast={coast}")  # fmt: skip
     levels = sorted({r["level"] for r in rows})
     ax.set_xticks(levels, [f"{lv:g}\n{10 * lv:.0f}%, {5 * lv / 3:.1f}" for lv in levels],
                   fontsize=7)  # fmt: skip
@@ -113,11 +125,25 @@ def figure(rows: list[dict], path: Path) -> None:
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
 
 
+def settings(text: str) -> list[int]:
+    """``--coast``: whole numbers >= 0, comma-separated, at least one."""
+    allowed = f"'{text}'; allowed: whole numbers >= 0, comma-separated"
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(allowed) from None
+    if not values or min(values) < 0:
+        raise argparse.ArgumentTypeError(allowed)
+    return values
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "robustness")
     ap.add_argument("--levels", default="0,1,2,3,4")
     ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--coast", type=settings, default="0,3",
+                    help="stop.coast settings, comma-separated")  # fmt: skip
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
     args = ap.parse_args(argv)
     try:
@@ -130,12 +156,15 @@ def main(argv: list[str] | None = None) -> int:
     if not levels or any(not 0 <= lv <= 8 for lv in levels) or args.seeds < 1:
         print("error: --levels must be in 0..8 and --seeds >= 1", file=sys.stderr)
         return 2
+    coasts = args.coast
     out = args.out.resolve()
     rows: list[dict] = []
     for level in levels:
-        rows += measure(level, out, args.seeds, args.extra)
-        print(", ".join(f"{r['measurement']} {r['converged']}/{r['tasks']}" for r in rows[-3:]),
-              f"at level {level:g}", flush=True)  # fmt: skip
+        for coast in coasts:
+            rows += measure(level, coast, out, args.seeds, args.extra)
+            print(", ".join(f"{r['measurement']} {r['converged']}/{r['tasks']}"
+                            for r in rows[-3:]),
+                  f"at level {level:g}, stop.coast={coast}", flush=True)  # fmt: skip
     atomic_write(out / "robustness.csv", lambda tmp: tmp.write_text(csv_text(rows, COLUMNS)))
     figure(rows, out / "robustness.png")
     print(f"wrote {out / 'robustness.csv'} and {out / 'robustness.png'}")

@@ -27,14 +27,17 @@ overwrite: false
 
 # When a servo run ends (framework/stop.py). Arrival: the controller's estimate of the camera
 # offset from the view within these tolerances (x working distance, degrees) for settle_steps
-# cycles; lost: fewer matches than lost_below (never fewer than 3); diverged: the offset grew
-# diverge_ratio times over diverge_steps cycles at one view.
+# cycles; lost: fewer matches than lost_below (never fewer than 3) for more than coast cycles
+# in a row, the camera keeping its last twist meanwhile (0: lost at once, the paper's reading;
+# README, Dropouts); diverged: the offset grew diverge_ratio times over diverge_steps cycles at
+# one view.
 stop:
   tolerance_translation: 0.006
   tolerance_rotation_deg: 0.3
   settle_steps: 3
   max_iterations: 300
   lost_below: 3
+  coast: 0
   diverge_ratio: 4.0
   diverge_steps: 5
 

@@ -191,16 +191,18 @@ class Dataset:
                 end, last = len(trace.f), budget
             else:
                 end, last = trace.converged_at + 1, trace.converged_at
-            if end == 0:
+            # a coasting step (a dropout, framework.loop) has no observation: no sample, but
+            # it counts in the labels of the steps before it
+            seen = np.flatnonzero(np.isfinite(trace.f[:end]).all(axis=1))
+            if len(seen) == 0:
                 continue
-            steps = np.arange(end)
-            cols["run"].append(np.full(end, run_id))
-            cols["step"].append(steps)
-            cols["f"].append(trace.f[:end])
-            cols["c"].append(trace.c[:end])
-            cols["n"].append(trace.n[:end])
-            cols["label"].append(last - steps)
-            cols["censored"].append(np.full(end, trace.converged_at is None))
+            cols["run"].append(np.full(len(seen), run_id))
+            cols["step"].append(seen)
+            cols["f"].append(trace.f[seen])
+            cols["c"].append(trace.c[seen])
+            cols["n"].append(trace.n[seen])
+            cols["label"].append(last - seen)
+            cols["censored"].append(np.full(len(seen), trace.converged_at is None))
         if not cols["run"]:  # no run with a sample: empty columns of the usual shapes
             return cls(*_empty_columns(), runs, np.zeros(0, dtype=bool))
         arrays = {k: np.concatenate(v) for k, v in cols.items()}
@@ -397,8 +399,9 @@ def _one_run(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str]]) -> 
 def dataset_key(rig: Rig, view_paths: dict[str, Path], design: TrainingDesign) -> str:
     """Every setting that changes the dataset: the views (scene, extractor, matcher), the
     controller, the parts of the stop rule a transition uses, the training design."""
-    stop = rig.stop  # the tolerances set the noise floor; lost_below ends a lost run
+    stop = rig.stop  # the tolerances set the noise floor; lost_below and coast end a lost run
     used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
+    used += (stop.coast,) if stop.coast else ()  # without coasting: the keys as before it
     return digest(
         FORMAT, rig.view_key(), rig.controller_key(), used, design_key(design), sorted(view_paths)
     )

@@ -1,6 +1,11 @@
 """One control cycle, the same in every servo loop of the framework.
 
 render -> extract -> match against the target view -> f(I) (eq. 1-3) -> controller -> twist.
+A frame with fewer than the loop's ``least_matches`` is a dropout: for up to ``coast``
+consecutive frames the camera keeps the last twist (the cycle is *coasting*, and its error and
+offset are the last observed ones); only after that is the view lost. A random occlusion or a
+marginal match that hides the features for a frame or two does not end the transition (beyond
+the paper, which does not say; ``stop.coast=0``: lost at the first such frame).
 Navigation runs (:mod:`framework.runner`), training transitions and the oracle
 (:mod:`framework.transition`), the noise ceiling and the edge study all step through
 :meth:`Loop.observe` and :meth:`Loop.act`, so a controller, a perturbation or the loss rule
@@ -28,7 +33,9 @@ from framework.types import Features, Frame, MatchedSet, ReferenceView
 @dataclass
 class Cycle:
     """One cycle's observation and command. ``error`` and ``command`` are ``None`` when
-    fewer than the loop's ``least_matches`` features matched (the view is lost)."""
+    fewer than the loop's ``least_matches`` features matched and the coasting is spent (the
+    view is lost); a coasting cycle's are the last observed error and the last command
+    (phase ``coast``, never arrivable)."""
 
     frame: Frame
     features: Features
@@ -37,6 +44,7 @@ class Cycle:
     command: Command | None
     #: wall milliseconds of the stages render, extract, match, control
     timings_ms: dict[str, float] = field(default_factory=dict)
+    coasting: bool = False
 
     @property
     def lost(self) -> bool:
@@ -56,21 +64,27 @@ class Loop:
         max_points: int = 200,
         least_matches: int = 3,
         perturbation: Perturbation | None = None,
+        coast: int = 0,
     ):
         self.sim, self.extractor, self.matcher = sim, extractor, matcher
         self.controller = controller
         self.max_points = max_points
         self.least_matches = max(int(least_matches), 3)
+        #: dropout frames the camera coasts through on its last twist before the view is lost
+        self.coast = max(int(coast), 0)
         #: what the camera does to each rendered frame (None: nothing; the live loop's)
         self.perturbation = perturbation
         self._target: str | None = None
         self._last: Frame | None = None
+        self._held: tuple[np.ndarray, Command] | None = None  # last error and command
+        self._dropouts = 0
 
     def begin(self, seed: int | None = None) -> None:
         """A new transition starts (from a restored or a new state): reset the controller (and
         draw the perturbations from ``seed``)."""
         self._target = None
         self._last = None
+        self._held, self._dropouts = None, 0
         self.extractor.restart()
         if self.perturbation is not None and seed is not None:
             self.perturbation.reset(seed)
@@ -91,6 +105,7 @@ class Loop:
         if view.id != self._target:
             self.controller.reset()
             self._target = view.id
+            self._held, self._dropouts = None, 0
         t0 = time.perf_counter()
         frame = self.camera()
         t1 = time.perf_counter()
@@ -99,9 +114,15 @@ class Loop:
         matched = self.matcher.match(view.features, features)
         t3 = time.perf_counter()
         error = command = None
+        coasting = False
         if len(matched) >= self.least_matches:
             error = feature_error(matched, self.max_points)
             command = self.controller.command(matched, error, view, self.sim.twist_basis())
+            self._held, self._dropouts = (error, command), 0
+        elif self._held is not None and self._dropouts < self.coast:
+            self._dropouts += 1
+            error, last = self._held
+            command, coasting = Command(last.twist, last.offset, False, "coast"), True
         t4 = time.perf_counter()
         ms = {
             "render": (t1 - t0) * 1e3,
@@ -109,7 +130,7 @@ class Loop:
             "match": (t3 - t2) * 1e3,
             "control": (t4 - t3) * 1e3,
         }
-        return Cycle(frame, features, matched, error, command, ms)
+        return Cycle(frame, features, matched, error, command, ms, coasting)
 
     def act(self, cycle: Cycle) -> None:
         """Apply the cycle's twist for one control period."""

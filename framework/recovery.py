@@ -7,7 +7,9 @@ Recovery makes the run survive such a transition, whatever the strategy:
 
 * **When.** The run is *losing* its current view when the matches with it fall below
   ``below`` and below ``fraction`` of the most it had there (a view chosen on few matches is
-  not losing while it keeps them), when they fall below the stop rule's ``lost_below``, when
+  not losing while it keeps them) for more than the stop rule's ``coast`` consecutive cycles
+  (a frame or two of occlusion is a dropout, not a failing transition), when the view is lost
+  (fewer than the stop rule's ``lost_below`` for longer than that, :mod:`framework.loop`), when
   the stop rule's divergence test fires, or when it has *stalled*: ``stall`` cycles without
   progress (no view the route had not visited yet): a law that holds the camera near a view
   but never within the stop rule's tolerances (the goal included: on the semi-cylinder the law
@@ -91,12 +93,15 @@ class Recovery:
     """The recovery rule applied through one run: :meth:`cause` tells whether the current
     transition is failing, :meth:`fallback` where to go back to."""
 
-    def __init__(self, rule: RecoveryRule, least: int):
+    def __init__(self, rule: RecoveryRule, least: int, patience: int = 0):
         self.rule = rule
         #: the fewest matches a view needs to be servoed to at all
         self.least = max(int(least), 3)
+        #: losing cycles in a row tolerated as a dropout (the stop rule's ``coast``)
+        self.patience = max(int(patience), 0)
         self.events: list[Event] = []
         self.peak = 0
+        self.losing_for = 0
 
     @property
     def left(self) -> int:
@@ -104,7 +109,7 @@ class Recovery:
 
     def switched(self) -> None:
         """A new target view: its match count starts afresh."""
-        self.peak = 0
+        self.peak = self.losing_for = 0
 
     def cause(self, matches: int, lost: bool, diverged: bool, cycles: int = 0) -> str | None:
         """``losing``, ``lost``, ``diverged`` or ``stalled`` when the transition fails this
@@ -118,7 +123,11 @@ class Recovery:
         if not rule.enabled:
             return None
         if matches < rule.below and matches < rule.fraction * self.peak:
-            return "losing"
+            self.losing_for += 1
+            if self.losing_for > self.patience:
+                return "losing"
+        else:
+            self.losing_for = 0
         if rule.stall and cycles >= rule.stall:
             return "stalled"
         return None

@@ -59,10 +59,13 @@ class Rig:
             sim.close()
             raise
         stop = cfg.stop
-        loop = Loop(sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches)
+        loop = Loop(
+            sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches,
+            coast=stop.coast,
+        )  # fmt: skip
         live = Loop(
             sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches,
-            perturbation,
+            perturbation, stop.coast,
         )  # fmt: skip
         # the validated settings, defaults filled in: the same law has the same key however
         # its config was written; and the code of the law, so an edited controller learns anew

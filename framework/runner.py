@@ -178,7 +178,9 @@ class Servo:
         result."""
         sim = self.loop.sim
         monitor = Monitor(self.stop, sim.working_distance)
-        run = _Run(monitor, Recovery(self.navigation.recovery, nav.least_matches()))
+        run = _Run(
+            monitor, Recovery(self.navigation.recovery, nav.least_matches(), self.stop.coast)
+        )
         try:
             run.current = self.strategy.start(nav)
         except RuntimeError as exc:

@@ -28,8 +28,12 @@ class StopRule:
     #: ... for this many consecutive cycles
     settle_steps: int = 3
     max_iterations: int = 300
-    #: lost: fewer matches than this with the current view (never fewer than 3)
+    #: lost: fewer matches than this with the current view (never fewer than 3) ...
     lost_below: int = 3
+    #: ... for more than this many consecutive cycles, the camera keeping its last twist
+    #: meanwhile (:mod:`framework.loop`; a navigation's losing test waits as long,
+    #: :mod:`framework.recovery`); 0: lost at once
+    coast: int = 0
     #: diverged: the offset stays above ``diverge_ratio`` x its baseline at the current view
     #: for ``diverge_steps`` consecutive cycles; the baseline is the largest offset of the
     #: first ``diverge_steps`` cycles there (new features entering a dynamic set make the
@@ -52,8 +56,9 @@ class StopRule:
             value = getattr(self, name)
             if value < 1:
                 raise ConfigError(f"stop.{name}: {value}; allowed: 1 or more")
-        if self.lost_below < 0:
-            raise ConfigError(f"stop.lost_below: {self.lost_below}; allowed: 0 or more")
+        for name in ("lost_below", "coast"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"stop.{name}: {getattr(self, name)}; allowed: 0 or more")
 
     @property
     def least_matches(self) -> int:

@@ -40,7 +40,8 @@ class TransitionSettings:
 @dataclass
 class Trace:
     """Per control step of one transition: raw feature error f(I) (6), criteria c(I) (7), match
-    count; ``converged_at`` is the first step meeting the convergence rule (``None``: never)."""
+    count; ``converged_at`` is the first step meeting the convergence rule (``None``: never).
+    A coasting step (a dropout, :mod:`framework.loop`) has NaN f(I) and c(I)."""
 
     target: str
     f: np.ndarray
@@ -88,6 +89,12 @@ def run_transition(
         if cycle.lost:
             status = "lost"
             break
+        if cycle.coasting:  # a dropout (framework.loop): a step without an observation
+            fs.append(np.full(6, np.nan))
+            cs.append(np.full(7, np.nan))
+            ns.append(len(cycle.matched))
+            loop.act(cycle)
+            continue
         e = cycle.error
         fs.append(e)
         cs.append(control_criteria(cycle.matched, sim.intrinsics, settings.criteria))

@@ -28,6 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
          "missing)"),
         ("sweep_parallel.py", ["--jobs", "zero"],
          "argument --jobs: 'zero'; allowed: an integer >= 1"),
+        ("robustness.py", ["--coast", "0,-1"],
+         "argument --coast: '0,-1'; allowed: whole numbers >= 0, comma-separated"),
     ],
 )  # fmt: skip
 def test_a_bad_benchmark_flag_is_argparses_error(script, flags, message):

@@ -24,7 +24,7 @@ from framework.schema import validate
 from framework.study import figure_model
 from framework.teach_in import load_view, teach, teach_paths
 from framework.training import Training, training_design
-from framework.transition import run_transition
+from framework.transition import Trace, run_transition
 from plugins.estimators.mlp import FORMAT, MLPConfig, MLPEstimator, create
 
 SMALL = [
@@ -149,6 +149,16 @@ def test_mlp_beats_a_constant_predictor_on_held_out_runs(small, cache_dir):
     rmse_mlp = np.sqrt(np.mean((mlp.estimate(test.f, test.c).time - test.label) ** 2))
     rmse_constant = np.sqrt(np.mean((constant - test.label) ** 2))
     assert rmse_mlp < 0.9 * rmse_constant
+
+
+def test_a_coasting_step_is_no_sample_but_counts_in_the_labels():
+    f, c = np.arange(30, dtype=float).reshape(5, 6), np.zeros((5, 7))
+    f[2] = c[2] = np.nan  # step 2: a dropout the camera coasted through (stop.coast)
+    trace = Trace("v", f, c, np.array([20, 20, 1, 20, 20]), 4, "converged")
+    data = Dataset.of_runs([(0, trace)], 80)
+    assert data.step.tolist() == [0, 1, 3, 4]
+    assert data.label.tolist() == [4, 3, 1, 0]  # the iterations still to go, dropout included
+    assert np.isfinite(data.f).all() and np.isfinite(data.c).all()
 
 
 def synthetic_data(seed: int = 0, runs: int = 100):

@@ -102,9 +102,14 @@ def diamond(cost_a=10.0, cost_b=20.0) -> Scene:
     return scene
 
 
-def navigate(scene, strategy, matches, offset, navigation=None, max_iterations=200, seen=None):
+def navigate(
+    scene, strategy, matches, offset, navigation=None, max_iterations=200, seen=None, coast=0
+):
+    """The navigation through the scripted loop (which does not coast: ``coast`` only makes
+    the losing test tolerate that many losing cycles in a row, as the stop rule's ``coast``)."""
     loop = ScriptedLoop(scene, matches, offset, seen)
-    servo = Servo(loop, strategy, StopRule(max_iterations=max_iterations), navigation=navigation)
+    rule = StopRule(max_iterations=max_iterations, coast=coast)
+    servo = Servo(loop, strategy, rule, navigation=navigation)
     info = RunInfo(Path("."), {}, loop.sim, scene.nav.views, np.eye(4), "g")
     scene.nav.start_features = servo.start(info.start_pose)
     return servo.run(info, scene.nav)
@@ -141,6 +146,35 @@ def test_a_transition_losing_its_features_goes_back_and_replans():
     assert event["matches"] < 5 and event["to_matches"] >= 12
     assert not scene.nav.graph.g.has_edge("s", "a")
     assert ("s", "a") in scene.nav.failed
+
+
+def test_a_dropout_of_a_few_cycles_is_no_failing_transition():
+    """Two cycles of 4 matches (an occlusion) while servoing to a: within the stop rule's
+    coast of 3 the transition goes on; without it, it is losing and the run goes back."""
+
+    def a_blinks(view, k):
+        return 4 if (view == "a" and k in (3, 4)) else 40
+
+    def a_settles_late(view, k):
+        return FAR if (view == "a" and k < 10) else np.zeros(6)
+
+    tolerant = navigate(diamond(), StaticStrategy(), a_blinks, a_settles_late, coast=3)
+    assert tolerant["status"] == "converged", tolerant["reason"]
+    assert tolerant["recoveries"] == [] and tolerant["view_sequence"] == ["s", "a", "g"]
+    strict = navigate(diamond(), StaticStrategy(), a_blinks, a_settles_late, coast=0)
+    assert [e["cause"] for e in strict["recoveries"]] == ["losing"]
+    assert strict["view_sequence"] == ["s", "a", "s", "b", "g"]
+
+    # a losing view that stays so is failing after the coast all the same
+    def a_stays_low(view, k):
+        return 4 if (view == "a" and k >= 3) else 40
+
+    late = navigate(diamond(), StaticStrategy(), a_stays_low, a_settles_late, coast=3)
+    (event,) = late["recoveries"]
+    assert (
+        event["cause"] == "losing"
+        and event["iteration"] - strict["recoveries"][0]["iteration"] == 3
+    )
 
 
 def test_an_exhausted_recovery_budget_ends_lost():

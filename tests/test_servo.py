@@ -13,11 +13,14 @@ from scipy.spatial.transform import Rotation
 from framework.cache import Cache
 from framework.criteria import CriteriaSettings
 from framework.geometry import make_pose
+from framework.loop import Loop, servo_to
+from framework.perturbation import Perturbation
 from framework.rig import Rig
 from framework.runner import RunInfo, Servo
 from framework.schema import validate
 from framework.strategy import Navigation
 from framework.teach_in import teach
+from framework.types import Frame
 from plugins.strategies.fixed import FixedStrategy
 
 LOCAL = ["+experiment=sphere_local", "recording.enabled=false"]
@@ -86,6 +89,42 @@ def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
         f"{goal.id}) at iteration 1"
     )
     assert result["recoveries"] == []
+
+
+class Blackout(Perturbation):
+    """A camera whose images at the given cycles are black (a hand over the lens)."""
+
+    def __init__(self, cycles: set[int]):
+        self.cycles, self.k = cycles, 0
+
+    def reset(self, seed: int) -> None:
+        self.k = 0
+
+    def apply(self, frame: Frame) -> Frame:
+        self.k += 1
+        return Frame(np.zeros_like(frame.image), frame.mask) if self.k in self.cycles else frame
+
+
+@pytest.mark.parametrize("coast", [3, 0])
+def test_two_black_frames_are_coasted_through(cache_dir, coast):
+    cfg = validate(compose_config([f"cache_dir={cache_dir}"]))
+    with Rig.build(cfg) as rig:
+        goal = rig.sim.reference_grid()[30]
+        views = teach(rig, [goal], Cache(cache_dir))
+        wd = rig.sim.working_distance
+        turn = Rotation.from_euler("xyz", [4, -3, 5], degrees=True).as_matrix()
+        rig.sim.set_pose(goal.pose @ make_pose(turn, np.array([0.08, -0.05, 0.04]) * wd))
+        loop = Loop(
+            rig.sim, rig.extractor, rig.matcher, rig.controller, rig.max_points,
+            perturbation=Blackout({3, 4}), coast=coast,
+        )  # fmt: skip
+        arrival = servo_to(loop, views[goal.id], rig.stop, 100, seed=0)
+    assert arrival.matches[2] == 0  # nothing to see in cycle 3 (nor in 4)
+    if coast:  # the last twist kept for two cycles, then servoing on as before
+        assert arrival.status == "converged" and arrival.matches[3] == 0
+        assert arrival.phases[2:4] == ["coast", "coast"] and "coast" not in arrival.phases[4:]
+    else:  # the paper's rule: lost at the first frame without features
+        assert (arrival.status, arrival.iterations) == ("lost", 3)
 
 
 def test_start_on_the_far_side_fails_and_says_where(run_task):
