@@ -430,7 +430,7 @@ def robustness() -> list[str]:
         "(`perturbation=image`); reference views and training runs clean. Converged / tasks",
         "(Wilson 95% interval), with the view lost at the first frame with fewer than",
         "`stop.lost_below` matches (`stop.coast=0`, the default) and with the camera coasting",
-        "on its last twist through up to that many such frames (README, Dropouts).",
+        "on its last twist through up to that many such frames (docs/design.md, Dropouts).",
         "",
         "| level | occluded | noise sigma | measurement | "
         + " | ".join(f"`stop.coast={c}`" for c in coasts)

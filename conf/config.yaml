@@ -29,8 +29,8 @@ overwrite: false
 # offset from the view within these tolerances (x working distance, degrees) for settle_steps
 # cycles; lost: fewer matches than lost_below (never fewer than 3) for more than coast cycles
 # in a row, the camera keeping its last twist meanwhile (0: lost at once, the paper's reading;
-# README, Dropouts); diverged: the offset grew diverge_ratio times over diverge_steps cycles at
-# one view.
+# docs/design.md, Dropouts); diverged: the offset grew diverge_ratio times over diverge_steps
+# cycles at one view.
 stop:
   tolerance_translation: 0.006
   tolerance_rotation_deg: 0.3
