@@ -3,7 +3,7 @@ code 2, as every other bad value (Hydra itself prints a usage block or several l
 exits 1), and nothing is written:
 
 * :func:`check_syntax`: an option Hydra does not have, an override its grammar cannot read,
-  a group appended twice;
+  a sweep without ``-m``, a group appended twice;
 * :func:`check_groups`: an option no config group has (``simulator=nope``, ``controller=a,nope``
   in a sweep, ``experiment=sphere`` without its ``+``, ``hydra/launcher=nope``);
 * :func:`check_dirs`, :func:`check_earlier`: a run, sweep or cache directory that cannot be
@@ -147,9 +147,10 @@ def _overwrite(args: Sequence[str]) -> bool:
 
 def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for an option Hydra does not have, an override Hydra's grammar cannot
-    read (``stop.max_iterations=[1``, a missing ``=``, a trailing comma, ``range(abc)``), or a
-    config group appended twice (``+experiment=a +experiment=b``): Hydra's own messages are a
-    usage block or several lines with a link."""
+    read (``stop.max_iterations=[1``, a missing ``=``, a trailing comma, ``range(abc)``), a
+    sweep (``seed=0,1``, ``seed=range(2)``) without ``-m``, or a config group appended twice
+    (``+experiment=a +experiment=b``): Hydra's own messages are a usage block or several lines
+    with a link."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
@@ -193,12 +194,17 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
                 "and key=value overrides"
             )
         try:
-            parser.parse_override(arg)
+            parsed = parser.parse_override(arg)
         except HydraException as exc:
             why = (str(exc).splitlines() or [""])[0].split(" expecting {")[0]
             return (
                 f"'{arg}': not an override ({why}); allowed: key=value, +key=value, "
                 "~key, and in a sweep key=a,b or key=range(n)"
+            )
+        if parsed.is_sweep_override() and not _is_sweep(args):
+            return (
+                f"'{arg}': a sweep in a single run; allowed: one value, or the sweep with -m "
+                f"(python -m framework run -m ... {arg})"
             )
         key = arg.split("=", 1)[0]
         group = key.lstrip("+")

@@ -191,6 +191,16 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             "error: experiment: chosen twice ('sphere', 'cylinder'); allowed: one option, or "
             "a sweep over several: -m +experiment=sphere,cylinder",
         ),
+        # a sweep without -m (Hydra: "Ambiguous value", "requires --multirun")
+        (
+            ["+experiment=sphere", "strategy=fixed,static"],
+            "error: 'strategy=fixed,static': a sweep in a single run; allowed: one value, or "
+            "the sweep with -m (python -m framework run -m ... strategy=fixed,static)",
+        ),
+        (
+            ["+experiment=sphere", "seed=range(2)"],
+            "error: 'seed=range(2)': a sweep in a single run; allowed: one value, or the sweep",
+        ),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
