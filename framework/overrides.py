@@ -20,6 +20,7 @@ themselves are validated by the schemas once composed (:mod:`framework.schema`).
 
 from __future__ import annotations
 
+import difflib
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -481,7 +482,9 @@ def _missing(cfg, key: str) -> str | None:
                 return f"{key}: no such item; allowed in {where}: 0 to {len(node) - 1}"
             node = node[int(part)]
         elif not OmegaConf.is_dict(node) or part not in node:
-            allowed = ", ".join(sorted(map(str, node))) if OmegaConf.is_dict(node) else "none"
+            names = sorted(map(str, node)) if OmegaConf.is_dict(node) else []
+            near = difflib.get_close_matches(part, names, n=1)
+            allowed = (", ".join(names) or "none") + (f" (nearest: {near[0]})" if near else "")
             return f"{key}: no such setting; allowed{' in ' + where if where else ''}: {allowed}"
         else:
             node = node[part]
@@ -491,19 +494,25 @@ def _missing(cfg, key: str) -> str | None:
 
 def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for the first ``key=value`` override (no ``+``) naming a setting the
-    composed config does not have, e.g. ``controller.gainz=0.3`` (Hydra's own message
-    suggests ``+controller.gainz``, which the schema then refuses). Composes the config, with
-    each option of a swept group in turn, only when there is a dotted override to check."""
+    composed config does not have, e.g. ``controller.gainz=0.3`` or ``overwrit=true`` (Hydra's
+    own message suggests ``+controller.gainz``, which the schema then refuses). Composes the
+    config, with each option of a swept group in turn, only when there is a setting (a dotted
+    key, or a top-level key that is no config group) to check."""
     if _own_config(args):
         return None
     pairs = [a.split("=", 1) for a in args if "=" in a and not a.startswith(("-", "~"))]
-    plain = {k for k, _ in pairs if "." in k and not k.startswith(("+", "hydra."))}
+    dirs = _search_dirs(conf_dir, args)
+    plain = {
+        k
+        for k, _ in pairs
+        if not k.startswith(("+", "hydra"))
+        and ("." in k or ("/" not in k and not any((d / k).is_dir() for d in dirs)))
+    }
     if not plain:
         return None
     # the overrides that shape the config (group choices, appended keys), first values only
     base = [(k, _values(f"{k}={v}") or [v]) for k, v in pairs if k not in plain]
     variants = [[f"{k}={vs[0]}" for k, vs in base]]
-    dirs = _search_dirs(conf_dir, args)
     for j, (key, values) in enumerate(base):
         group = key.lstrip("+")
         if "." in group or not any((d / group).is_dir() for d in dirs):

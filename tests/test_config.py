@@ -201,6 +201,12 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             ["+experiment=sphere", "seed=range(2)"],
             "error: 'seed=range(2)': a sweep in a single run; allowed: one value, or the sweep",
         ),
+        # a top-level key that is none (Hydra suggests +overwrit, which the schema refuses)
+        (
+            ["+experiment=sphere", "overwrit=true"],
+            "error: overwrit: no such setting; allowed: cache_dir, controller,",
+        ),
+        (["+experiment=sphere", "nope=1"], "error: nope: no such setting; allowed: cache_dir,"),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
@@ -406,6 +412,7 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
         ["--cfg", "job", "-p", "stop", "+experiment=sphere"],
         ["+experiment=sphere_local", "job=cost_study", "study.models.1=linear:f"],  # a list item
         ["-m", "+experiment=sphere_local", "criteria.n_min=10,5", "criteria.n_max=8"],  # job 0's
+        ["+experiment=sphere_local", "overwrite=true", "seed=3", "job=scene"],  # top-level keys
     ],
 )
 def test_legitimate_commands_pass_the_checks(args):
