@@ -229,7 +229,9 @@ def hydra_main() -> None:
         sweep = hc.mode == RunMode.MULTIRUN
         try:
             with interrupts_on_termination():
-                result = execute(cfg, out, list(hc.overrides.task))
+                # as given: an override's ${...} is the config's to resolve (and to refuse)
+                given = OmegaConf.to_container(hc.overrides.task, resolve=False)
+                result = execute(cfg, out, given)
         except UserError as exc:
             if sweep:  # this job's result.json says so; the other jobs go on
                 print(f"error: job {hc.job.num}: {exc}", file=sys.stderr)

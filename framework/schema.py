@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import InterpolationResolutionError, OmegaConfBaseException
 
 from framework.criteria import CriteriaSettings
 from framework.errors import ConfigError, check_range
@@ -274,7 +274,13 @@ class Config:
 
 def validate(cfg: DictConfig | dict) -> Config:
     """The typed config, or :class:`ConfigError` naming the offending key."""
-    raw = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
+    try:
+        raw = OmegaConf.to_container(cfg, resolve=True) if isinstance(cfg, DictConfig) else cfg
+    except InterpolationResolutionError as exc:  # ${nope}, ${oc.env:UNSET}
+        raise ConfigError(
+            f"{exc.full_key or '?'}: {str(exc).splitlines()[0]}; allowed: a value, or an "
+            "interpolation of a setting the config has (${oc.env:NAME}: a variable that is set)"
+        ) from None
     raw = {k: v for k, v in raw.items() if k != "hydra"}
     if "plugins" in raw and not isinstance(raw["plugins"], list | tuple):
         name = raw["plugins"]

@@ -54,6 +54,15 @@ def check(overrides: list[str]) -> None:
         ("training.convergence_ratio=1", "training.convergence_ratio: 1; allowed"),
         ("training.starts=everywhere", "training.starts: 'everywhere'; allowed: views, scene"),
         ("task=random_pairs task.pairs=-3", "task.pairs: -3; allowed: an integer >= 0"),
+        (
+            "stop.max_iterations=${nope}",
+            "stop.max_iterations: Interpolation key 'nope' not found; allowed: a value, or an "
+            "interpolation of a setting the config has",
+        ),
+        (
+            "stop.max_iterations=${oc.env:FRAMEWORK_TEST_UNSET}",
+            "stop.max_iterations: KeyError raised while resolving interpolation",
+        ),
         ("extractor.n_features=-1", "extractor.n_features: -1; allowed: an integer >= 0"),
         ("extractor.sigma=0", "extractor.sigma: 0; allowed"),
         (

@@ -110,6 +110,7 @@ def test_unknown_plugin_setting_lists_the_allowed_keys():
         ("+extractor.octaves=9", "extractor.octaves"),
         ("simulator.texture=/no/such.png", "simulator.texture: no such image file"),
         ("plugins=[no_such_module]", "cannot import plugin module 'no_such_module'"),
+        ("stop.max_iterations=${nope}", "stop.max_iterations: Interpolation key 'nope' not"),
     ],
 )
 def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override, expected):
