@@ -9,6 +9,7 @@ anything runs: a wrong type or an unknown key is one clear line.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -291,8 +292,15 @@ def validate(cfg: DictConfig | dict) -> Config:
         merged = OmegaConf.merge(OmegaConf.structured(Config), raw)
         cfg = OmegaConf.to_object(merged)
     except OmegaConfBaseException as exc:
-        key = getattr(exc, "full_key", None) or "?"
-        raise ConfigError(f"{key}: {str(exc).splitlines()[0]}") from None
+        key = getattr(exc, "full_key", None)
+        found = None if key else _not_settings(Config, raw)
+        if found:  # stop=fast: a group of settings given one value (OmegaConf names no key)
+            key, value, names = found
+            raise ConfigError(
+                f"{key}: '{value}' is one value, and {key} is settings, no config group; "
+                f"allowed: {key}.NAME=VALUE, NAME one of {', '.join(names)}"
+            ) from None
+        raise ConfigError(f"{key or '?'}: {str(exc).splitlines()[0]}") from None
     cfg.stop.check()
     cfg.navigation.check()
     cfg.teach.check()
@@ -300,6 +308,24 @@ def validate(cfg: DictConfig | dict) -> Config:
     check_ranges(cfg)
     cfg.shard.check()
     return cfg
+
+
+def _not_settings(schema: Any, raw: Any, prefix: str = "") -> tuple[str, Any, list[str]] | None:
+    """The first key of ``raw`` whose schema is a group of settings (a dataclass) and whose
+    value is not a mapping: (key, value, the group's setting names)."""
+    if not isinstance(raw, dict):
+        return None
+    for f in dataclasses.fields(schema):
+        default = f.default if f.default_factory is dataclasses.MISSING else f.default_factory()
+        if f.name not in raw or not dataclasses.is_dataclass(default):
+            continue
+        key, value = prefix + f.name, raw[f.name]
+        if not isinstance(value, dict):
+            return key, value, sorted(g.name for g in dataclasses.fields(default))
+        found = _not_settings(default, value, f"{key}.")
+        if found:
+            return found
+    return None
 
 
 #: (key, low, high) of every number the core's schema holds; None: no bound; a tuple bound is

@@ -54,6 +54,12 @@ def check(overrides: list[str]) -> None:
         ("training.convergence_ratio=1", "training.convergence_ratio: 1; allowed"),
         ("training.starts=everywhere", "training.starts: 'everywhere'; allowed: views, scene"),
         ("task=random_pairs task.pairs=-3", "task.pairs: -3; allowed: an integer >= 0"),
+        (  # a group of settings given one value: OmegaConf's merge error names no key
+            "stop=fast",
+            "stop: 'fast' is one value, and stop is settings, no config group; allowed: "
+            "stop.NAME=VALUE, NAME one of diverge_ratio,",
+        ),
+        ("navigation.recovery=5", "navigation.recovery: '5' is one value"),
         (
             "stop.max_iterations=${nope}",
             "stop.max_iterations: Interpolation key 'nope' not found; allowed: a value, or an "

@@ -111,6 +111,7 @@ def test_unknown_plugin_setting_lists_the_allowed_keys():
         ("simulator.texture=/no/such.png", "simulator.texture: no such image file"),
         ("plugins=[no_such_module]", "cannot import plugin module 'no_such_module'"),
         ("stop.max_iterations=${nope}", "stop.max_iterations: Interpolation key 'nope' not"),
+        ("stop=fast", "stop: 'fast' is one value, and stop is settings, no config group"),
     ],
 )
 def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override, expected):
