@@ -222,9 +222,9 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
 
 
 def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
-    """The error line for the first override choosing an option no config group has, or
-    ``None`` when every choice exists (values as Hydra reads them: quotes, spaces and sweep
-    functions undone)."""
+    """The error line for the first override choosing an option no config group has (or
+    ``null``), or ``None`` when every choice exists (values as Hydra reads them: quotes,
+    spaces and sweep functions undone)."""
     if _own_config(args):
         return None
     dirs = _search_dirs(conf_dir, args)
@@ -246,7 +246,9 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
                 f"{group}: '{value}' needs a '+': +{group}={value} (allowed: {', '.join(allowed)})"
             )
         for choice in _values(arg) or []:  # None: a sweep only Hydra expands (glob)
-            if choice and choice not in allowed and choice != "null":
+            if choice == "null":  # Hydra's traceback: a group's option must be a name
+                return f"{group}: null; allowed: one of its options, {', '.join(allowed)}"
+            if choice and choice not in allowed:
                 return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
             problem = _option_file(group, str(choice), dirs) if not hydras else None
             if problem:

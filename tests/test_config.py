@@ -209,6 +209,10 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             "error: overwrit: no such setting; allowed: cache_dir, controller,",
         ),
         (["+experiment=sphere", "nope=1"], "error: nope: no such setting; allowed: cache_dir,"),
+        (  # Hydra's traceback
+            ["+experiment=sphere", "controller=null"],
+            "error: controller: null; allowed: one of its options, epipolar, moments",
+        ),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
