@@ -60,7 +60,8 @@ class TaskConfig:
 
     With ``pairs`` > 0 the task is instead pair number ``pair`` of ``pairs`` random
     (start, goal) pairs of distinct reference views drawn from ``pair_seed``
-    (:func:`framework.tasks.random_pair`); ``start`` and ``goal`` are then ignored.
+    (:func:`framework.tasks.random_pair`); ``start`` and ``goal`` are then ignored. A ``pair``
+    other than 0 needs ``pairs``.
     """
 
     goal: str = "lat+30_lon+015"
@@ -397,4 +398,9 @@ def check_ranges(cfg: Config) -> None:
     if cfg.task.pairs and cfg.task.pair >= cfg.task.pairs:
         raise ConfigError(
             f"task.pair: {cfg.task.pair}; allowed: 0 to {cfg.task.pairs - 1} (task.pairs)"
+        )
+    if not cfg.task.pairs and cfg.task.pair:  # no random pairs: the pair would be ignored
+        raise ConfigError(
+            f"task.pair: {cfg.task.pair}; allowed: 0 (task.pairs is 0: the task is task.start "
+            "and task.goal), or task.pairs > task.pair"
         )

@@ -54,6 +54,10 @@ def check(overrides: list[str]) -> None:
         ("training.convergence_ratio=1", "training.convergence_ratio: 1; allowed"),
         ("training.starts=everywhere", "training.starts: 'everywhere'; allowed: views, scene"),
         ("task=random_pairs task.pairs=-3", "task.pairs: -3; allowed: an integer >= 0"),
+        (  # the pair would be ignored: the task is task.start and task.goal
+            "task=random_pairs task.pairs=0 task.pair=5",
+            "task.pair: 5; allowed: 0 (task.pairs is 0: the task is task.start and task.goal)",
+        ),
         (  # a group of settings given one value: OmegaConf's merge error names no key
             "stop=fast",
             "stop: 'fast' is one value, and stop is settings, no config group; allowed: "

@@ -419,6 +419,7 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
         ["+experiment=sphere_local", "job=cost_study", "study.models.1=linear:f"],  # a list item
         ["-m", "+experiment=sphere_local", "criteria.n_min=10,5", "criteria.n_max=8"],  # job 0's
         ["+experiment=sphere_local", "overwrite=true", "seed=3", "job=scene"],  # top-level keys
+        ["+experiment=sphere_local", "task=random_pairs", "task.pair=3"],
     ],
 )
 def test_legitimate_commands_pass_the_checks(args):
