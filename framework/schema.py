@@ -362,7 +362,7 @@ RANGES = (
     ("training.spread_rotation_deg", 0.0, 180.0),
     ("training.max_iterations", 1, None),
     ("training.convergence_ratio", (0.0,), (1.0,)),
-    ("training.validation_fraction", 0.0, (1.0,)),
+    ("training.validation_fraction", (0.0,), (1.0,)),  # early stopping needs held-out runs
     ("training.test_fraction", 0.0, (1.0,)),
 )  # study.ceiling.*: checked with their own messages (framework/training.py)
 
@@ -403,4 +403,11 @@ def check_ranges(cfg: Config) -> None:
         raise ConfigError(
             f"task.pair: {cfg.task.pair}; allowed: 0 (task.pairs is 0: the task is task.start "
             "and task.goal), or task.pairs > task.pair"
+        )
+    held_out = cfg.training.validation_fraction + cfg.training.test_fraction
+    if held_out >= 1.0:  # no training runs left
+        raise ConfigError(
+            f"training.test_fraction: {cfg.training.test_fraction:g}; allowed: less than 1 - "
+            f"training.validation_fraction ({1.0 - cfg.training.validation_fraction:g}), so "
+            "that runs are left to train on"
         )

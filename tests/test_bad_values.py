@@ -58,6 +58,15 @@ def check(overrides: list[str]) -> None:
             "task=random_pairs task.pairs=0 task.pair=5",
             "task.pair: 5; allowed: 0 (task.pairs is 0: the task is task.start and task.goal)",
         ),
+        (
+            "training.validation_fraction=0",
+            "training.validation_fraction: 0; allowed: a finite number > 0 and < 1",
+        ),
+        (  # no runs left to train on
+            "training.validation_fraction=0.6 training.test_fraction=0.4",
+            "training.test_fraction: 0.4; allowed: less than 1 - training.validation_fraction "
+            "(0.4)",
+        ),
         (  # a group of settings given one value: OmegaConf's merge error names no key
             "stop=fast",
             "stop: 'fast' is one value, and stop is settings, no config group; allowed: "
