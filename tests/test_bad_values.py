@@ -67,6 +67,7 @@ def check(overrides: list[str]) -> None:
             "training.test_fraction: 0.4; allowed: less than 1 - training.validation_fraction "
             "(0.4)",
         ),
+        ("simulator.lon_step_deg=0", "simulator.lon_step_deg: 0; allowed: a finite number > 0"),
         (  # a group of settings given one value: OmegaConf's merge error names no key
             "stop=fast",
             "stop: 'fast' is one value, and stop is settings, no config group; allowed: "
@@ -99,6 +100,21 @@ def check(overrides: list[str]) -> None:
 def test_out_of_range_values_are_one_line(override, message):
     with pytest.raises(ConfigError) as err:
         check(override.split())
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [  # a step of 0: every column (row) at one pose, a grid of duplicate views
+        ("simulator.col_step_deg=0", "simulator.col_step_deg: 0; allowed: a finite number > 0"),
+        ("simulator.row_step=0", "simulator.row_step: 0; allowed: a finite number > 0"),
+    ],
+)
+def test_a_cylinder_grid_step_of_0_is_one_line(override, message):
+    with pytest.raises(ConfigError) as err:
+        cfg = validate(compose_config(["+experiment=cylinder_local", override]))
+        load_registry(cfg.plugins).settings("simulator", cfg.simulator)
     assert message in str(err.value)
     assert "\n" not in str(err.value)
 

@@ -211,8 +211,9 @@ def validate(cfg: CylinderConfig) -> None:
     check_range("simulator.texture_width", cfg.texture_width, 64, 16384)
     check_range("simulator.hfov_deg", cfg.hfov_deg, 1.0, 170.0, low_open=True, high_open=True)
     check_range("simulator.damping", cfg.damping, 0.0, None, low_open=True)
-    check_range("simulator.col_step_deg", cfg.col_step_deg, 0.0, 180.0)
-    check_range("simulator.row_step", cfg.row_step, 0.0, None)
+    # a step of 0 puts every column (row) of the grid at one pose: duplicate views
+    check_range("simulator.col_step_deg", cfg.col_step_deg, 0.0, 180.0, low_open=True)
+    check_range("simulator.row_step", cfg.row_step, 0.0, None, low_open=True)
     check_range("simulator.panorama_seed", cfg.panorama_seed, 0, None)
     check_range("simulator.distance", cfg.distance, 0.0, None, low_open=True)
     if not 0 < cfg.distance < radius(cfg):
