@@ -25,6 +25,7 @@ from hydra import compose, initialize_config_dir
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.arguments import directory  # noqa: E402
 from framework.app import CONF_DIR, execute  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text  # noqa: E402
@@ -37,7 +38,7 @@ MODES = {
 }
 
 
-def loop_hz(mode: str, cache_dir: str, out: Path) -> float:
+def loop_hz(mode: str, cache_dir: Path, out: Path) -> float:
     overrides = ["+experiment=sphere", *MODES[mode], f"cache_dir={cache_dir}"]
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
@@ -50,9 +51,9 @@ def loop_hz(mode: str, cache_dir: str, out: Path) -> float:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10, help="runs of each mode")
-    parser.add_argument("--cache-dir", default=str(ROOT / "runs" / "cache"))
+    parser.add_argument("--cache-dir", type=directory, default=ROOT / "runs" / "cache")
     parser.add_argument(
-        "--out", type=Path, default=ROOT / "runs" / "results" / "recording_overhead"
+        "--out", type=directory, default=ROOT / "runs" / "results" / "recording_overhead"
     )
     args = parser.parse_args()
     if args.runs < 1:

@@ -31,6 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.arguments import directory  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, rate_interval  # noqa: E402
 
@@ -139,7 +140,7 @@ def settings(text: str) -> list[int]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "robustness")
+    ap.add_argument("--out", type=directory, default=ROOT / "runs" / "results" / "robustness")
     ap.add_argument("--levels", default="0,1,2,3,4")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--coast", type=settings, default="0,3",

@@ -27,6 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.arguments import directory  # noqa: E402
 from benchmarks.robustness import measure, run  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text  # noqa: E402
@@ -94,7 +95,7 @@ def figure(rows: list[dict], hz: dict[str, float], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "results" / "tracking")
+    ap.add_argument("--out", type=directory, default=ROOT / "runs" / "results" / "tracking")
     ap.add_argument("--seeds", type=int, default=20, help="sphere_local seeds")
     ap.add_argument("--runs", type=int, default=5, help="timed pole-to-pole runs each")
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")

@@ -30,6 +30,13 @@ ROOT = Path(__file__).resolve().parents[1]
          "argument --jobs: 'zero'; allowed: an integer >= 1"),
         ("robustness.py", ["--coast", "0,-1"],
          "argument --coast: '0,-1'; allowed: whole numbers >= 0, comma-separated"),
+        ("robustness.py", ["--out", "/etc/passwd"],
+         "argument --out: '/etc/passwd' is a file; allowed: a directory (created if missing)"),
+        ("tracking.py", ["--out", "/etc/passwd/x"],
+         "argument --out: '/etc/passwd' is a file; allowed: a directory (created if missing)"),
+        ("recording_overhead.py", ["--cache-dir", "/etc/passwd"],
+         "argument --cache-dir: '/etc/passwd' is a file; allowed: a directory (created if "
+         "missing)"),
     ],
 )  # fmt: skip
 def test_a_bad_benchmark_flag_is_argparses_error(script, flags, message):
