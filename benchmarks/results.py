@@ -151,34 +151,40 @@ FEW_BINS = ((5, 9), (10, 14), (15, None))
 
 def few_matches() -> list[str]:
     """Edges of every strength, the view graph's floor of five shared features up: the
-    epipolar controller with and without the PnP rotation where E has too few matches."""
+    epipolar controller with and without the PnP rotation where E has too few matches, and
+    coasting through dropouts (``stop.coast``)."""
     scenes = [x for x in EDGE_SCENES if x[0] in ("sphere", "sphere_etopo", "cylinder")]
-    variants = [("on", "6 (the default)"), ("off", "0 (the near law instead)")]
+    variants = [
+        ("on", "the defaults", []),
+        ("off", "`controller.pnp_min_inliers=0`", ["controller.pnp_min_inliers=0"]),
+        ("coast", "`stop.coast=3`", ["stop.coast=3"]),
+    ]
     bins = [f"{lo}-{hi}" if hi else f"{lo}+" for lo, hi in FEW_BINS]
     out = [
         "### Few matches",
         "",
         f"{FEW_EDGES} edges of every strength (`edge_study.min_shared=5`, the view graph's",
-        "floor), with and without the rotation from PnP on the taught depths where E has too",
-        "few matches (`controller.pnp_min_inliers`): converged / edges (Wilson 95% interval),",
-        "and the rate over the edges sharing so many features.",
+        "floor): with the defaults (the rotation from PnP on the taught depths where E has",
+        "too few matches; a view lost at the first frame with fewer than three matches); with",
+        "the near law instead of PnP (`controller.pnp_min_inliers=0`); and coasting on",
+        "the last twist through up to three such frames (`stop.coast=3`, docs/design.md,",
+        "Dropouts). Converged / edges (Wilson 95% interval), and the rate over the edges",
+        "sharing so many features.",
         "",
-        "| scene | `pnp_min_inliers` | converged / edges | "
-        + " | ".join(f"shared {b}" for b in bins)
-        + " |",
+        "| scene | setting | converged / edges | " + " | ".join(f"shared {b}" for b in bins) + " |",
         "| --- | --- | --- | " + " | ".join("---:" for _ in bins) + " |",
     ]
     commands = []
     for name, label, extra in scenes:
         experiment = "sphere" if name.startswith("sphere") else "cylinder"
-        for key, shown_as in variants:
+        for key, shown_as, setting in variants:
             args = [
                 f"+experiment={experiment}",
                 "job=edge_study",
                 "edge_study.min_shared=5",
                 f"edge_study.edges={FEW_EDGES}",
                 *extra,
-                *([] if key == "on" else ["controller.pnp_min_inliers=0"]),
+                *setting,
             ]
             report = json.loads(
                 (framework(args, f"few_{name}_{key}", False) / "edge_report.json").read_text()
@@ -198,7 +204,7 @@ def few_matches() -> list[str]:
             )
             if key == "on":
                 commands.append(shown(args))
-    return [*out, "", "Commands (`controller.pnp_min_inliers=0` for the other):", "", *commands, ""]
+    return [*out, "", "Commands (with the settings above for the others):", "", *commands, ""]
 
 
 def controller_columns(first: str) -> list[str]:
