@@ -71,7 +71,7 @@ def check(overrides: list[str]) -> None:
         (  # a group of settings given one value: OmegaConf's merge error names no key
             "stop=fast",
             "stop: 'fast' is one value, and stop is settings, no config group; allowed: "
-            "stop.NAME=VALUE, NAME one of diverge_ratio,",
+            "stop.NAME=VALUE, NAME one of coast, diverge_ratio,",
         ),
         ("navigation.recovery=5", "navigation.recovery: '5' is one value"),
         (
