@@ -18,9 +18,11 @@ from framework.dataset import Dataset, draw_starts
 from framework.errors import ConfigError, UserError
 from framework.estimator import Start
 from framework.noise_ceiling import CeilingSettings, Probe, noise_ceiling, probe_labels
+from framework.planning import build_estimator, build_graph
 from framework.registry import load_registry
 from framework.rig import Rig
 from framework.schema import validate
+from framework.strategy import Navigation
 from framework.study import figure_model
 from framework.teach_in import load_view, teach, teach_paths
 from framework.training import Training, training_design
@@ -149,6 +151,41 @@ def test_mlp_beats_a_constant_predictor_on_held_out_runs(small, cache_dir):
     rmse_mlp = np.sqrt(np.mean((mlp.estimate(test.f, test.c).time - test.label) ** 2))
     rmse_constant = np.sqrt(np.mean((constant - test.label) ** 2))
     assert rmse_mlp < 0.9 * rmse_constant
+
+
+def test_at_a_views_pose_the_online_estimate_is_the_edges_estimate(small, cache_dir):
+    """Section III-C.2: the potential reference views' time to convergence is estimated "in
+    the same way as for the initial generation of the graph": a camera at view a's pose costs
+    the candidate b as the view graph costs its edge a -> b, so cost-to-go and online costs
+    are one currency."""
+    cfg, rig, _ = small
+    registry, cache = load_registry(), Cache(cache_dir)
+    grid = rig.sim.reference_grid()
+    cfg.task.goal = grid[len(grid) // 2].id
+    views = teach(rig, grid, cache)
+    estimator = build_estimator(cfg, registry, rig, views, cache)
+    graph = build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+    nav = Navigation(
+        views,
+        cfg.task.goal,
+        rig.extractor.detect(rig.loop.camera()),
+        lambda features, vid: rig.matcher.match(views[vid].features, features),
+        rig.sim.intrinsics,
+        cfg.criteria,
+        graph,
+        estimator,
+        rig.sim.save_state,
+        rig.max_points,
+    )
+    edges = list(graph.estimates)[:: max(len(graph.estimates) // 12, 1)]
+    assert len(edges) >= 6
+    online, costed = [], []
+    for a, b in edges:  # every candidate edge, those the estimator rules out (inf) too
+        rig.sim.set_pose(views[a].pose)
+        (candidate,) = nav.candidates(rig.extractor.detect(rig.loop.camera()), [b])
+        online.append(candidate.cost)
+        costed.append(graph.estimates[a, b][2])
+    np.testing.assert_allclose(online, costed, rtol=1e-6)
 
 
 def test_a_coasting_step_is_no_sample_but_counts_in_the_labels():
