@@ -12,10 +12,11 @@ exits 1), and nothing is written:
 * :func:`check_keys`: a key the composed config does not have;
 * :func:`check_values`: in a sweep, a bad value every job shares.
 
-Values are read as Hydra reads them (quotes, spaces, sweep functions). Commands that bring a
-config of their own (``--config-dir``, a ``pkg://`` search path) are Hydra's to check, and
-commands that only print (``--cfg``, ``--info``) write nothing to check for. The values
-themselves are validated by the schemas once composed (:mod:`framework.schema`).
+Values are read as Hydra reads them (quotes, spaces, sweep functions; a directory's
+``${...}`` resolved against the composed config). Commands that bring a config of their own
+(``--config-dir``, a ``pkg://`` search path) are Hydra's to check, and commands that only
+print (``--cfg``, ``--info``) write nothing to check for. The values themselves are
+validated by the schemas once composed (:mod:`framework.schema`).
 """
 
 from __future__ import annotations
@@ -304,6 +305,9 @@ def check_dirs(args: Sequence[str]) -> str | None:
         key, _, value = arg.lstrip("+").partition("=")
         if key not in ("hydra.run.dir", "hydra.sweep.dir", "cache_dir"):
             continue
+        read = _read(args, arg) if value.strip() else value  # as Hydra reads it
+        literal = read is not None  # no sweep, no interpolation left
+        value = read if literal else value
         if not value.strip():
             return f"{key}: empty; allowed: a directory (created if missing)"
         path = Path(value).expanduser()
@@ -318,7 +322,6 @@ def check_dirs(args: Sequence[str]) -> str | None:
         # one line when it cannot be written, framework.cache)
         if key != "cache_dir" and not os.access(existing, os.W_OK | os.X_OK):
             return f"{key}: cannot write in '{existing}' (read-only or not allowed)"
-        literal = "${" not in value and "," not in value  # no interpolation, no sweep
         if literal and not path.exists():
             problem = _creatable(key, path)
             if problem:
@@ -383,13 +386,35 @@ def _creatable(key: str, path: Path) -> str | None:
     return None
 
 
+def _read(args: Sequence[str], arg: str) -> str | None:
+    """The one value of override ``arg`` as Hydra reads it: quotes undone, a ``${...}``
+    resolved against the config the command composes (None: a sweep, or an interpolation
+    only Hydra's run resolves, ``${hydra:...}``)."""
+    o, values = _parsed(arg), _values(arg)
+    if o is None or o.is_sweep_override() or values is None or len(values) != 1:
+        return None
+    if "${" not in values[0]:
+        return values[0]
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from framework.app import CONF_DIR
+
+    overrides = [a for a in args if not a.startswith("-")]
+    try:
+        with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+            cfg = compose("config", overrides=overrides, return_hydra_config=True)
+        return str(OmegaConf.select(cfg, o.key_or_group, throw_on_resolution_failure=True))
+    except Exception:  # Hydra's to resolve, or to refuse, as before
+        return None
+
+
 def _given(args: Sequence[str], key: str) -> str | None:
-    """The literal value of ``key=...`` on the command line (None: not given, swept or
-    interpolated)."""
+    """The value of ``key=...`` on the command line as Hydra reads it (None: not given,
+    swept, or interpolated beyond what the composed config resolves)."""
     for arg in reversed(args):  # Hydra takes the last
-        k, _, value = arg.lstrip("+").partition("=")
-        if k == key:
-            return value if value and "${" not in value and "," not in value else None
+        if arg.lstrip("+").partition("=")[0] == key:
+            return _read(args, arg) or None
     return None
 
 

@@ -338,6 +338,32 @@ def test_a_run_directory_holding_an_earlier_run_is_refused_unless_overwrite(cli,
     assert check_earlier([f"hydra.run.dir={tmp_path / 'fresh'}"]) is None
 
 
+@pytest.mark.parametrize("form", ['"{run}"', "'{run}'", "{parent}/r${{seed}}"])
+def test_a_quoted_or_interpolated_run_directory_is_read_as_hydra_reads_it(cli, tmp_path, form):
+    """Quotes undone, ``${seed}`` resolved against the composed config: the earlier run there
+    is refused as for the plain path, and a file there is one line (no FileExistsError)."""
+    from framework.overrides import check_dirs
+
+    run = tmp_path / "r3"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "converged"}')
+    value = form.format(run=run, parent=tmp_path)
+    proc = cli("run", "+experiment=sphere_local", "seed=3", f"hydra.run.dir={value}")
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"error: hydra.run.dir: '{run}' holds an earlier run (result.json); allowed: another "
+        "directory, or overwrite=true to replace that run"
+    ]
+    assert sorted(p.name for p in run.iterdir()) == ["result.json"]
+    assert (run / "result.json").read_text() == '{"status": "converged"}'
+    afile = tmp_path / "r4"
+    (run / "result.json").rename(afile)  # a file where the run directory would be
+    value = form.format(run=afile, parent=tmp_path)
+    assert check_dirs(["seed=4", f"hydra.run.dir={value}"]) == (
+        f"hydra.run.dir: '{afile}' is a file; allowed: a directory (created if missing)"
+    )
+
+
 def test_a_sweep_directory_holding_an_earlier_sweep_is_refused_or_replaced(tmp_path):
     """A sweep into an earlier sweep's directory would count the earlier jobs in its summary:
     refused, or with overwrite=true the earlier jobs and report removed (nothing else)."""
