@@ -8,6 +8,7 @@ so a report interrupted half-way leaves the previous one intact.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,13 +49,30 @@ def sweep_baseline(sweep_dir: Path) -> str | None:
     return str(value) if value else None
 
 
+def _separate(folder: Path) -> list[Path]:
+    """The sweeps (Hydra's ``multirun.yaml``) and single runs (``mode: RUN`` in their
+    ``.hydra/hydra.yaml``) below a folder that is neither itself (``runs/multirun/<date>``),
+    outermost only: one report of them all would mix unrelated jobs."""
+    if any((folder / name).exists() for name in ("multirun.yaml", "result.json", ".hydra")):
+        return []
+    found = {p.parent for p in folder.rglob("multirun.yaml")}
+    for saved in folder.rglob(".hydra/hydra.yaml"):
+        try:
+            if re.search(r"^  mode: RUN$", saved.read_text(), re.M):
+                found.add(saved.parent.parent)
+        except (OSError, UnicodeDecodeError):
+            continue
+    return sorted(d for d in found if not any(p in found for p in d.parents))
+
+
 def build_report(
     sweep_dir: Path | str,
     plots: bool = True,
     baseline: str | None = None,
     strict: bool = False,
 ) -> Report:
-    """Summarise the jobs under ``sweep_dir``; :class:`UserError` if there are none. Ratios of
+    """Summarise the jobs under ``sweep_dir``; :class:`UserError` if there are none, or if it
+    is a folder of several separate sweeps and runs (which to report is the user's). Ratios of
     iterations are against ``baseline`` (by default the one the sweep was run with); one that
     is no strategy of the jobs is a warning when they ran several, and with ``strict`` (the
     command line's ``--baseline``) a :class:`UserError` before anything is written."""
@@ -66,6 +84,14 @@ def build_report(
     if next(sweep_dir.rglob("result.json"), None) is None:  # before the heavy imports
         raise UserError(
             f"report: no result.json under '{sweep_dir}' (is it a run or sweep directory?)"
+        )
+    separate = _separate(sweep_dir)
+    if len(separate) > 1:
+        names = ", ".join(str(p.relative_to(sweep_dir)) for p in separate[:6])
+        more = ", ..." if len(separate) > 6 else ""
+        raise UserError(
+            f"report: '{sweep_dir}' holds {len(separate)} separate sweeps and runs ({names}"
+            f"{more}); allowed: one of them, e.g. python -m framework report {separate[0]}"
         )
     from framework.summary import CSV_COLUMNS, csv_text, find_jobs, markdown, method_statistics
 

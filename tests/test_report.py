@@ -301,6 +301,32 @@ def test_cli_report_of_an_empty_directory_is_one_line_and_exit_2(cli, tmp_path):
     assert "Traceback" not in proc.stderr + proc.stdout
 
 
+def test_a_folder_of_separate_sweeps_and_runs_is_one_line_and_nothing_written(cli, tmp_path):
+    """``runs/multirun/<date>``, or ``runs/`` itself: one summary of unrelated sweeps and runs
+    would mix their jobs. Refused, naming them; a folder holding one sweep is its report."""
+    day = tmp_path / "day"
+    make_sweep(day / "10-00-00")
+    make_sweep(day / "11-00-00")
+    run = day / "single" / "12-00-00"
+    write_job(run, "static", 0, globe_views())
+    (run / ".hydra").mkdir()
+    (run / ".hydra" / "hydra.yaml").write_text("hydra:\n  mode: RUN\n")
+    before = sorted(p.relative_to(day) for p in day.rglob("*"))
+    proc = cli("report", "--no-plots", str(day))
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"error: report: '{day}' holds 3 separate sweeps and runs (10-00-00, 11-00-00, "
+        f"single/12-00-00); allowed: one of them, e.g. python -m framework report "
+        f"{day / '10-00-00'}"
+    ]
+    assert sorted(p.relative_to(day) for p in day.rglob("*")) == before
+    (run / ".hydra" / "hydra.yaml").write_text("hydra:\n  mode: MULTIRUN\n")  # a job of DIR
+    with pytest.raises(UserError, match="holds 2 separate sweeps and runs"):
+        build_report(day, plots=False)
+    assert build_report(day / "10-00-00", plots=False).jobs == 9
+    assert build_report(day / "single", plots=False).jobs == 1
+
+
 @pytest.mark.parametrize(
     ("args", "expected"),
     [
