@@ -7,13 +7,17 @@ validates, dispatches and writes the result.
 Everything a config names is checked before anything runs (schemas, plugin names and their
 settings, the task's view ids); only then is the scene built, the reference views taught
 (cached) and the loop started. ``result.json`` is written atomically at the end, and also when
-the run fails, so a sweep always has one per job.
+the run fails, so a sweep always has one per job. While it runs, the directory is the run's
+alone (:data:`RUNNING`): a second run there is refused, the first's result and log untouched.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import os
+import socket
 import sys
 import time
 import traceback
@@ -33,6 +37,10 @@ CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 log = logging.getLogger(__name__)
 
 
+#: in a run directory while its run is under way: the run's pid and host
+RUNNING = ".running"
+
+
 def execute(
     raw: DictConfig | dict,
     output_dir: Path,
@@ -42,6 +50,87 @@ def execute(
     """Run one task and write ``result.json``, ``views.json`` and ``run.rrd`` to
     ``output_dir``. Returns the result."""
     output_dir = Path(output_dir)
+    overwrite = raw.get("overwrite", False) if isinstance(raw, DictConfig | dict) else False
+    _claim(output_dir, str(overwrite).lower() in ("true", "yes", "on", "1"))
+    try:
+        return _execute(raw, output_dir, overrides, registry)
+    finally:  # also on an error or an interrupt; a run killed outright leaves its marker
+        with contextlib.suppress(OSError):
+            (output_dir / RUNNING).unlink()
+
+
+def _claim(output_dir: Path, overwrite: bool) -> None:
+    """``output_dir`` for this run alone: its marker (:data:`RUNNING`), created atomically,
+    refuses a second run there (two runs started within the same second share
+    ``runs/<date>/<time>``); the marker of a run that is gone (killed) is taken over. An
+    earlier run's ``result.json`` there is refused too, unless ``overwrite``: the directory
+    may be one only Hydra resolves, or its run may have ended since the command line was
+    checked. Nothing in the directory is touched when refused."""
+    marker = output_dir / RUNNING
+    try:
+        output_dir.mkdir(parents=True, exist_ok=True)
+        for _ in range(2):
+            try:
+                fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                owner = _live_owner(marker)
+                if owner:
+                    raise UserError(
+                        f"hydra.run.dir: another run ({owner}) is writing to {output_dir}; "
+                        "allowed: another hydra.run.dir, or wait until it ends"
+                    ) from None
+                marker.unlink(missing_ok=True)  # its run was killed
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(f"{os.getpid()} {socket.gethostname()}\n")
+            break
+    except OSError as exc:
+        raise UserError(
+            f"hydra.run.dir: cannot write the run directory {output_dir} ({exc.strerror}: "
+            f"{exc.filename}); allowed: a writable directory"
+        ) from None
+    if not overwrite and (output_dir / "result.json").is_file():
+        marker.unlink(missing_ok=True)
+        raise UserError(
+            f"hydra.run.dir: '{output_dir}' holds an earlier run (result.json); allowed: "
+            "another directory, or overwrite=true to replace that run"
+        )
+
+
+def _live_owner(marker: Path) -> str | None:
+    """``pid N`` (``on HOST``) of the run whose marker this is while it lives; None when it
+    is gone (its pid no longer runs here, or the marker is empty and seconds old: killed as
+    it began). Another host's run is taken to live: its pid cannot be asked."""
+    try:
+        pid, host = marker.read_text().split()
+        pid = int(pid)
+    except ValueError:  # empty: being written this instant, or left so by a killed run
+        try:
+            return "just starting" if time.time() - marker.stat().st_mtime < 5 else None
+        except OSError:
+            return None
+    except OSError:
+        return None
+    if host != socket.gethostname():
+        return f"pid {pid} on {host}"
+    if pid == os.getpid():
+        return None
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return None
+    except PermissionError:  # another user's
+        pass
+    return f"pid {pid}"
+
+
+def _execute(
+    raw: DictConfig | dict,
+    output_dir: Path,
+    overrides: list[str] | None,
+    registry: Registry | None,
+) -> dict[str, Any]:
+    """:func:`execute` once the directory is the run's."""
     started = time.time()
     header: dict[str, Any] = {"overrides": list(overrides or [])}
     _mark_running(output_dir, header, started)

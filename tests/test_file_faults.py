@@ -7,6 +7,7 @@ from __future__ import annotations
 import errno
 import json
 import logging
+import socket
 
 import pytest
 
@@ -73,3 +74,50 @@ def test_a_cache_dir_that_is_a_file_leaves_an_error_result_not_a_running_one(tmp
     result = json.loads((tmp_path / "run" / "result.json").read_text())
     assert result["status"] == "error" and "is a file" in result["reason"]
     assert cache.read_text() == "mine"
+
+
+def test_a_run_directory_another_run_is_writing_to_is_refused_and_left_as_it_was(
+    run_task, tmp_path
+):
+    """Two runs started within the same second share ``runs/<date>/<time>``: the second finds
+    the first's marker (its pid alive) and is one line, the first's files untouched."""
+    import subprocess
+    import sys
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "running"}')
+    alive = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (run / app.RUNNING).write_text(f"{alive.pid} {socket.gethostname()}\n")
+        with pytest.raises(UserError) as caught:
+            run_task([*LOCAL, "overwrite=true"])  # overwrite replaces a run, not a running one
+    finally:
+        alive.kill()
+        alive.wait()
+    assert str(caught.value) == (
+        f"hydra.run.dir: another run (pid {alive.pid}) is writing to {run}; allowed: another "
+        "hydra.run.dir, or wait until it ends"
+    )
+    assert sorted(p.name for p in run.iterdir()) == [app.RUNNING, "result.json"]
+    assert (run / "result.json").read_text() == '{"status": "running"}'
+    # that run is gone now (killed outright: its marker stays), and its marker no obstacle
+    result, _ = run_task([*LOCAL, "overwrite=true"])
+    assert result["status"] == "converged"
+    assert not (run / app.RUNNING).exists()
+
+
+def test_an_earlier_result_the_command_line_could_not_see_is_refused(run_task, tmp_path):
+    """A run directory only Hydra resolves, or the same second's run that has ended since:
+    its result.json is refused unless overwrite=true, and stays as it was."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "converged"}')
+    with pytest.raises(UserError) as caught:
+        run_task(LOCAL)
+    assert str(caught.value) == (
+        f"hydra.run.dir: '{run}' holds an earlier run (result.json); allowed: another "
+        "directory, or overwrite=true to replace that run"
+    )
+    assert sorted(p.name for p in run.iterdir()) == ["result.json"]
+    assert (run / "result.json").read_text() == '{"status": "converged"}'

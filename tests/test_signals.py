@@ -105,6 +105,35 @@ def test_a_killed_run_leaves_its_directory_marked_running(cache_dir, tmp_path):
     assert json.loads((run_dir / "result.json").read_text())["status"] == "running"
 
 
+def test_a_second_run_into_a_running_directory_is_one_line_and_the_first_goes_on(
+    cache_dir, tmp_path
+):
+    """Two runs into one directory (``runs/<date>/<time>`` of the same second; here
+    overwrite=true, which replaces an ended run, never a running one): the second is one line
+    and exit 2, the first's result and log as they were; its marker goes when it ends."""
+    run_dir = tmp_path / "run"
+    first = start_run(cache_dir, run_dir)
+    wait_servoing(first, run_dir)
+    result, log = (run_dir / "result.json").read_bytes(), (run_dir / "run.log").read_text()
+    second = subprocess.run(
+        [sys.executable, "-m", "framework", "run", "+experiment=sphere_local",
+         f"cache_dir={cache_dir}", f"hydra.run.dir={run_dir}", "overwrite=true"],
+        cwd=ROOT, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert second.returncode == 2
+    assert second.stderr.splitlines() == [
+        f"error: hydra.run.dir: another run (pid {first.pid}) is writing to {run_dir}; "
+        "allowed: another hydra.run.dir, or wait until it ends"
+    ]
+    assert (run_dir / "result.json").read_bytes() == result
+    assert (run_dir / "run.log").read_text().startswith(log)
+    first.send_signal(signal.SIGINT)
+    out, err = first.communicate(timeout=60)
+    assert first.returncode == 130, err
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "interrupted"
+    assert not (run_dir / ".running").exists()
+
+
 def test_the_report_lists_a_job_without_result_as_missing(tmp_path):
     from framework.summary import find_jobs, method_statistics
 
