@@ -173,7 +173,10 @@ def compose_config_with_hydra(overrides: list[str]):
 
 
 def test_single_run_user_error_still_exits_2(cli, cache_dir, tmp_path):
-    proc = cli("run", *TINY, "task.goal=atlantis", f"hydra.run.dir={tmp_path / 'r'}")
+    proc = cli(
+        "run", *TINY, "task.goal=atlantis", f"cache_dir={cache_dir}",
+        f"hydra.run.dir={tmp_path / 'r'}",
+    )  # fmt: skip
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert not (tmp_path / "r" / "summary.md").exists()  # a single run writes no sweep report
     assert compose_config(["task=random_pairs"]).task.pairs == 20
