@@ -38,6 +38,7 @@ stop:
   max_iterations: 300
   lost_below: 3
   coast: 0
+  coast_motion: last   # the last twist while coasting; hold: stand still
   diverge_ratio: 4.0
   diverge_steps: 5
 

@@ -401,7 +401,7 @@ def dataset_key(rig: Rig, view_paths: dict[str, Path], design: TrainingDesign) -
     controller, the parts of the stop rule a transition uses, the training design."""
     stop = rig.stop  # the tolerances set the noise floor; lost_below and coast end a lost run
     used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
-    used += (stop.coast,) if stop.coast else ()  # without coasting: the keys as before it
+    used += (stop.coast, stop.coast_motion) if stop.coast else ()  # none: the keys as before
     return digest(
         FORMAT, rig.view_key(), rig.controller_key(), used, design_key(design), sorted(view_paths)
     )

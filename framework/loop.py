@@ -2,8 +2,9 @@
 
 render -> extract -> match against the target view -> f(I) (eq. 1-3) -> controller -> twist.
 A frame with fewer than the loop's ``least_matches`` is a dropout: for up to ``coast``
-consecutive frames the camera keeps the last twist (the cycle is *coasting*, and its error and
-offset are the last observed ones); only after that is the view lost. A random occlusion or a
+consecutive frames the camera keeps the last twist, or stands still (``coast_motion="hold"``;
+the cycle is *coasting*, and its error and offset are the last observed ones); only after that
+is the view lost. A random occlusion or a
 marginal match that hides the features for a frame or two does not end the transition (beyond
 the paper, which does not say; ``stop.coast=0``: lost at the first such frame).
 Navigation runs (:mod:`framework.runner`), training transitions and the oracle
@@ -65,6 +66,7 @@ class Loop:
         least_matches: int = 3,
         perturbation: Perturbation | None = None,
         coast: int = 0,
+        coast_motion: str = "last",
     ):
         self.sim, self.extractor, self.matcher = sim, extractor, matcher
         self.controller = controller
@@ -72,6 +74,8 @@ class Loop:
         self.least_matches = max(int(least_matches), 3)
         #: dropout frames the camera coasts through on its last twist before the view is lost
         self.coast = max(int(coast), 0)
+        #: ``last``: the camera keeps its last twist while coasting; ``hold``: it stands still
+        self.coast_motion = coast_motion
         #: what the camera does to each rendered frame (None: nothing; the live loop's)
         self.perturbation = perturbation
         self._target: str | None = None
@@ -122,7 +126,8 @@ class Loop:
         elif self._held is not None and self._dropouts < self.coast:
             self._dropouts += 1
             error, last = self._held
-            command, coasting = Command(last.twist, last.offset, False, "coast"), True
+            twist = last.twist if self.coast_motion == "last" else np.zeros_like(last.twist)
+            command, coasting = Command(twist, last.offset, False, "coast"), True
         t4 = time.perf_counter()
         ms = {
             "render": (t1 - t0) * 1e3,

@@ -61,11 +61,11 @@ class Rig:
         stop = cfg.stop
         loop = Loop(
             sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches,
-            coast=stop.coast,
+            coast=stop.coast, coast_motion=stop.coast_motion,
         )  # fmt: skip
         live = Loop(
             sim, extractor, matcher, controller, cfg.moments.max_points, stop.least_matches,
-            perturbation, stop.coast,
+            perturbation, stop.coast, stop.coast_motion,
         )  # fmt: skip
         # the validated settings, defaults filled in: the same law has the same key however
         # its config was written; and the code of the law, so an edited controller learns anew

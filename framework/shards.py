@@ -145,7 +145,7 @@ def edges_key(rig: Rig, estimator: Estimator, overlaps: Overlaps) -> str | None:
         return None
     stop = rig.stop  # as in the training runs: the noise floor and when a transition is lost
     used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
-    used += (stop.coast,) if stop.coast else ()  # without coasting: the keys as before it
+    used += (stop.coast, stop.coast_motion) if stop.coast else ()  # none: the keys as before
     edges = overlaps.edges.tolist()
     return digest(
         "edges", rig.view_key(), rig.controller_key(), used, settings, overlaps.ids, edges

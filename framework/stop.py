@@ -17,6 +17,9 @@ import numpy as np
 
 from framework.errors import ConfigError
 
+#: what a coasting camera does (:mod:`framework.loop`)
+COAST_MOTIONS = ("last", "hold")
+
 
 @dataclass
 class StopRule:
@@ -34,6 +37,8 @@ class StopRule:
     #: meanwhile (:mod:`framework.loop`; a navigation's losing test waits as long,
     #: :mod:`framework.recovery`); 0: lost at once
     coast: int = 0
+    #: what the camera does meanwhile: ``last``, the last twist; ``hold``, stand still
+    coast_motion: str = "last"
     #: diverged: the offset stays above ``diverge_ratio`` x its baseline at the current view
     #: for ``diverge_steps`` consecutive cycles; the baseline is the largest offset of the
     #: first ``diverge_steps`` cycles there (new features entering a dynamic set make the
@@ -56,6 +61,10 @@ class StopRule:
             value = getattr(self, name)
             if value < 1:
                 raise ConfigError(f"stop.{name}: {value}; allowed: 1 or more")
+        if self.coast_motion not in COAST_MOTIONS:
+            raise ConfigError(
+                f"stop.coast_motion: '{self.coast_motion}'; allowed: {', '.join(COAST_MOTIONS)}"
+            )
         for name in ("lost_below", "coast"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"stop.{name}: {getattr(self, name)}; allowed: 0 or more")

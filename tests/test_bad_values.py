@@ -68,10 +68,12 @@ def check(overrides: list[str]) -> None:
             "(0.4)",
         ),
         ("simulator.lon_step_deg=0", "simulator.lon_step_deg: 0; allowed: a finite number > 0"),
+        ("stop.coast=-1", "stop.coast: -1; allowed: 0 or more"),
+        ("stop.coast_motion=drift", "stop.coast_motion: 'drift'; allowed: last, hold"),
         (  # a group of settings given one value: OmegaConf's merge error names no key
             "stop=fast",
             "stop: 'fast' is one value, and stop is settings, no config group; allowed: "
-            "stop.NAME=VALUE, NAME one of coast, diverge_ratio,",
+            "stop.NAME=VALUE, NAME one of coast, coast_motion, diverge_ratio,",
         ),
         ("navigation.recovery=5", "navigation.recovery: '5' is one value"),
         (

@@ -92,21 +92,23 @@ def test_camera_that_sees_no_feature_is_lost_at_once(cache_dir, tmp_path):
 
 
 class Blackout(Perturbation):
-    """A camera whose images at the given cycles are black (a hand over the lens)."""
+    """A camera whose images at the given cycles are black (a hand over the lens); it notes
+    where the camera was at each image."""
 
-    def __init__(self, cycles: set[int]):
-        self.cycles, self.k = cycles, 0
+    def __init__(self, cycles: set[int], sim):
+        self.cycles, self.sim, self.k, self.poses = cycles, sim, 0, []
 
     def reset(self, seed: int) -> None:
-        self.k = 0
+        self.k, self.poses = 0, []
 
     def apply(self, frame: Frame) -> Frame:
         self.k += 1
+        self.poses.append(self.sim.get_pose().copy())
         return Frame(np.zeros_like(frame.image), frame.mask) if self.k in self.cycles else frame
 
 
-@pytest.mark.parametrize("coast", [3, 0])
-def test_two_black_frames_are_coasted_through(cache_dir, coast):
+@pytest.mark.parametrize(("coast", "motion"), [(3, "last"), (3, "hold"), (0, "last")])
+def test_two_black_frames_are_coasted_through(cache_dir, coast, motion):
     cfg = validate(compose_config([f"cache_dir={cache_dir}"]))
     with Rig.build(cfg) as rig:
         goal = rig.sim.reference_grid()[30]
@@ -114,15 +116,20 @@ def test_two_black_frames_are_coasted_through(cache_dir, coast):
         wd = rig.sim.working_distance
         turn = Rotation.from_euler("xyz", [4, -3, 5], degrees=True).as_matrix()
         rig.sim.set_pose(goal.pose @ make_pose(turn, np.array([0.08, -0.05, 0.04]) * wd))
+        blackout = Blackout({3, 4}, rig.sim)
         loop = Loop(
             rig.sim, rig.extractor, rig.matcher, rig.controller, rig.max_points,
-            perturbation=Blackout({3, 4}), coast=coast,
+            perturbation=blackout, coast=coast, coast_motion=motion,
         )  # fmt: skip
         arrival = servo_to(loop, views[goal.id], rig.stop, 100, seed=0)
     assert arrival.matches[2] == 0  # nothing to see in cycle 3 (nor in 4)
-    if coast:  # the last twist kept for two cycles, then servoing on as before
+    if coast:  # two cycles coasted through, then servoing on as before
         assert arrival.status == "converged" and arrival.matches[3] == 0
         assert arrival.phases[2:4] == ["coast", "coast"] and "coast" not in arrival.phases[4:]
+        # the last twist carries the camera on; holding, it stands where it lost the view
+        p = blackout.poses  # p[k]: where image k + 1 was taken
+        moved = [not np.allclose(p[2], p[3]), not np.allclose(p[3], p[4])]
+        assert moved == ([True, True] if motion == "last" else [False, False])
     else:  # the paper's rule: lost at the first frame without features
         assert (arrival.status, arrival.iterations) == ("lost", 3)
 
