@@ -38,6 +38,22 @@ def numbers(low: float, high: float) -> Callable[[str], list[float]]:
     return parse
 
 
+def whole_numbers(low: int) -> Callable[[str], list[int]]:
+    """Comma-separated whole numbers of at least ``low``, at least one."""
+
+    def parse(text: str) -> list[int]:
+        allowed = f"'{text}'; allowed: whole numbers >= {low}, comma-separated"
+        try:
+            values = [int(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(allowed) from None
+        if not values or min(values) < low:
+            raise argparse.ArgumentTypeError(allowed)
+        return values
+
+    return parse
+
+
 def directory(text: str) -> Path:
     """A directory, created if missing: what the framework's own command line accepts for
     ``cache_dir`` (:func:`framework.overrides.check_dirs`: not a file nor under one, not

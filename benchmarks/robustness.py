@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import directory  # noqa: E402
+from benchmarks.arguments import directory, whole_numbers  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, rate_interval  # noqa: E402
 
@@ -126,24 +126,12 @@ def figure(rows: list[dict], path: Path) -> None:
     atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
 
 
-def settings(text: str) -> list[int]:
-    """``--coast``: whole numbers >= 0, comma-separated, at least one."""
-    allowed = f"'{text}'; allowed: whole numbers >= 0, comma-separated"
-    try:
-        values = [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(allowed) from None
-    if not values or min(values) < 0:
-        raise argparse.ArgumentTypeError(allowed)
-    return values
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=directory, default=ROOT / "runs" / "results" / "robustness")
     ap.add_argument("--levels", default="0,1,2,3,4")
     ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--coast", type=settings, default="0,3",
+    ap.add_argument("--coast", type=whole_numbers(0), default="0,3",
                     help="stop.coast settings, comma-separated")  # fmt: skip
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
     args = ap.parse_args(argv)

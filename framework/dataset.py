@@ -399,9 +399,7 @@ def _one_run(rig: Rig, job: tuple[dict, TransitionSettings, dict[str, str]]) -> 
 def dataset_key(rig: Rig, view_paths: dict[str, Path], design: TrainingDesign) -> str:
     """Every setting that changes the dataset: the views (scene, extractor, matcher), the
     controller, the parts of the stop rule a transition uses, the training design."""
-    stop = rig.stop  # the tolerances set the noise floor; lost_below and coast end a lost run
-    used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
-    used += (stop.coast, stop.coast_motion) if stop.coast else ()  # none: the keys as before
+    used = rig.stop.transition_key()
     return digest(
         FORMAT, rig.view_key(), rig.controller_key(), used, design_key(design), sorted(view_paths)
     )

@@ -4,9 +4,9 @@ render -> extract -> match against the target view -> f(I) (eq. 1-3) -> controll
 A frame with fewer than the loop's ``least_matches`` is a dropout: for up to ``coast``
 consecutive frames the camera keeps the last twist, or stands still (``coast_motion="hold"``;
 the cycle is *coasting*, and its error and offset are the last observed ones); only after that
-is the view lost. A random occlusion or a
-marginal match that hides the features for a frame or two does not end the transition (beyond
-the paper, which does not say; ``stop.coast=0``: lost at the first such frame).
+is the view lost. A random occlusion or a marginal match that hides the features for a frame or
+two does not end the transition (beyond the paper, which does not say; ``stop.coast=0``: lost
+at the first such frame).
 Navigation runs (:mod:`framework.runner`), training transitions and the oracle
 (:mod:`framework.transition`), the noise ceiling and the edge study all step through
 :meth:`Loop.observe` and :meth:`Loop.act`, so a controller, a perturbation or the loss rule

@@ -143,9 +143,7 @@ def edges_key(rig: Rig, estimator: Estimator, overlaps: Overlaps) -> str | None:
     settings = estimator.shard_key()
     if settings is None:
         return None
-    stop = rig.stop  # as in the training runs: the noise floor and when a transition is lost
-    used = (stop.tolerance_translation, stop.tolerance_rotation_deg, stop.lost_below)
-    used += (stop.coast, stop.coast_motion) if stop.coast else ()  # none: the keys as before
+    used = rig.stop.transition_key()  # as in the training runs
     edges = overlaps.edges.tolist()
     return digest(
         "edges", rig.view_key(), rig.controller_key(), used, settings, overlaps.ids, edges

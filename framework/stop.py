@@ -69,6 +69,13 @@ class StopRule:
             if getattr(self, name) < 0:
                 raise ConfigError(f"stop.{name}: {getattr(self, name)}; allowed: 0 or more")
 
+    def transition_key(self) -> tuple:
+        """The settings a single transition's outcome depends on (the cache keys of training
+        runs and of simulated edge costs): the tolerances set the noise floor, ``lost_below``
+        and the coasting end a lost run (without coasting: the keys as before it)."""
+        used = (self.tolerance_translation, self.tolerance_rotation_deg, self.lost_below)
+        return used + ((self.coast, self.coast_motion) if self.coast else ())
+
     @property
     def least_matches(self) -> int:
         """The fewest matches a cycle can servo on."""
