@@ -157,7 +157,8 @@ def few_matches() -> list[str]:
     variants = [
         ("on", "the defaults", []),
         ("off", "`controller.pnp_min_inliers=0`", ["controller.pnp_min_inliers=0"]),
-        ("coast", "`stop.coast=3`", ["stop.coast=3"]),
+        ("strict", "`stop.coast=0`", ["stop.coast=0"]),
+        ("last", "`stop.coast_motion=last`", ["stop.coast_motion=last"]),
     ]
     bins = [f"{lo}-{hi}" if hi else f"{lo}+" for lo, hi in FEW_BINS]
     out = [
@@ -165,11 +166,12 @@ def few_matches() -> list[str]:
         "",
         f"{FEW_EDGES} edges of every strength (`edge_study.min_shared=5`, the view graph's",
         "floor): with the defaults (the rotation from PnP on the taught depths where E has",
-        "too few matches; a view lost at the first frame with fewer than three matches); with",
-        "the near law instead of PnP (`controller.pnp_min_inliers=0`); and coasting on",
-        "the last twist through up to three such frames (`stop.coast=3`, docs/design.md,",
-        "Dropouts). Converged / edges (Wilson 95% interval), and the rate over the edges",
-        "sharing so many features.",
+        "too few matches; the camera standing still through up to three frames with fewer",
+        "than three matches before the view is lost); with the near law instead of PnP",
+        "(`controller.pnp_min_inliers=0`); with the view lost at the first such frame",
+        "(`stop.coast=0`, the paper's reading); and keeping the last twist through those",
+        "frames (`stop.coast_motion=last`; docs/design.md, Dropouts). Converged / edges",
+        "(Wilson 95% interval), and the rate over the edges sharing so many features.",
         "",
         "| scene | setting | converged / edges | " + " | ".join(f"shared {b}" for b in bins) + " |",
         "| --- | --- | --- | " + " | ".join("---:" for _ in bins) + " |",
@@ -435,8 +437,9 @@ def robustness() -> list[str]:
         "image and with Gaussian noise of 5/3 x level grey levels, drawn anew every frame",
         "(`perturbation=image`); reference views and training runs clean. Converged / tasks",
         "(Wilson 95% interval), with the view lost at the first frame with fewer than",
-        "`stop.lost_below` matches (`stop.coast=0`, the default) and with the camera coasting",
-        "on its last twist through up to that many such frames (docs/design.md, Dropouts).",
+        "`stop.lost_below` matches (`stop.coast=0`, the paper's reading) and with the camera",
+        "standing still through up to that many such frames (`stop.coast=3`, the default;",
+        "docs/design.md, Dropouts).",
         "",
         "| level | occluded | noise sigma | measurement | "
         + " | ".join(f"`stop.coast={c}`" for c in coasts)

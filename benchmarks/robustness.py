@@ -10,10 +10,10 @@ reference views and the training runs stay clean. Per level, as a user would run
 * ``sphere`` pole to pole with ``cost_optimal``.
 
 Each with every ``--coast`` setting of the stop rule (``stop.coast``: frames with too few
-matches the camera coasts through on its last twist before the view is lost; 0, the default,
-loses it at the first). ``OUT/robustness.csv`` has one row per level, setting and measurement
-(converged / tasks with the Wilson 95 % interval); ``OUT/robustness.png`` draws the rates
-against the level.
+matches the camera stands still through before the view is lost, 3 by default; 0, the
+paper's reading, loses it at the first). ``OUT/robustness.csv`` has one row per level,
+setting and measurement (converged / tasks with the Wilson 95 % interval);
+``OUT/robustness.png`` draws the rates against the level.
 
     .venv/bin/python benchmarks/robustness.py                 # levels 0-4, about 15 min
     .venv/bin/python benchmarks/robustness.py --levels 0,3 --seeds 10 --coast 0
@@ -74,9 +74,8 @@ def row(level: float, coast: int, what: str, converged: int, tasks: int, args: l
 
 
 def measure(level: float, coast: int, out: Path, seeds: int, extra: list[str]) -> list[dict]:
-    p = [*perturbation(level), *([f"stop.coast={coast}"] if coast else [])]
-    p += ["recording.enabled=false", *extra]
-    here = out / f"level{level:g}" / (f"coast{coast}" if coast else "")
+    p = [*perturbation(level), f"stop.coast={coast}", "recording.enabled=false", *extra]
+    here = out / f"level{level:g}" / f"coast{coast}"
     rows = []
     local = ["+experiment=sphere_local", f"seed=range({seeds})", "hydra/launcher=joblib",
              "workers=1", "hydra.callbacks.sweep_report.plots=false", *p]  # fmt: skip

@@ -28,7 +28,7 @@ overwrite: false
 # When a servo run ends (framework/stop.py). Arrival: the controller's estimate of the camera
 # offset from the view within these tolerances (x working distance, degrees) for settle_steps
 # cycles; lost: fewer matches than lost_below (never fewer than 3) for more than coast cycles
-# in a row, the camera keeping its last twist meanwhile (0: lost at once, the paper's reading;
+# in a row, the camera standing still meanwhile (coast=0: lost at once, the paper's reading;
 # docs/design.md, Dropouts); diverged: the offset grew diverge_ratio times over diverge_steps
 # cycles at one view.
 stop:
@@ -37,8 +37,8 @@ stop:
   settle_steps: 3
   max_iterations: 300
   lost_below: 3
-  coast: 0
-  coast_motion: last   # the last twist while coasting; hold: stand still
+  coast: 3
+  coast_motion: hold   # stand still while coasting; last: keep the last twist
   diverge_ratio: 4.0
   diverge_steps: 5
 

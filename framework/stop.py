@@ -18,7 +18,7 @@ import numpy as np
 from framework.errors import ConfigError
 
 #: what a coasting camera does (:mod:`framework.loop`)
-COAST_MOTIONS = ("last", "hold")
+COAST_MOTIONS = ("hold", "last")
 
 
 @dataclass
@@ -33,12 +33,12 @@ class StopRule:
     max_iterations: int = 300
     #: lost: fewer matches than this with the current view (never fewer than 3) ...
     lost_below: int = 3
-    #: ... for more than this many consecutive cycles, the camera keeping its last twist
-    #: meanwhile (:mod:`framework.loop`; a navigation's losing test waits as long,
-    #: :mod:`framework.recovery`); 0: lost at once
-    coast: int = 0
-    #: what the camera does meanwhile: ``last``, the last twist; ``hold``, stand still
-    coast_motion: str = "last"
+    #: ... for more than this many consecutive cycles, the camera standing still meanwhile
+    #: (:mod:`framework.loop`; a navigation's losing test waits as long,
+    #: :mod:`framework.recovery`); 0: lost at once, the paper's reading
+    coast: int = 3
+    #: what the camera does meanwhile: ``hold``, stand still; ``last``, the last twist
+    coast_motion: str = "hold"
     #: diverged: the offset stays above ``diverge_ratio`` x its baseline at the current view
     #: for ``diverge_steps`` consecutive cycles; the baseline is the largest offset of the
     #: first ``diverge_steps`` cycles there (new features entering a dynamic set make the

@@ -69,7 +69,7 @@ def check(overrides: list[str]) -> None:
         ),
         ("simulator.lon_step_deg=0", "simulator.lon_step_deg: 0; allowed: a finite number > 0"),
         ("stop.coast=-1", "stop.coast: -1; allowed: 0 or more"),
-        ("stop.coast_motion=drift", "stop.coast_motion: 'drift'; allowed: last, hold"),
+        ("stop.coast_motion=drift", "stop.coast_motion: 'drift'; allowed: hold, last"),
         (  # a group of settings given one value: OmegaConf's merge error names no key
             "stop=fast",
             "stop: 'fast' is one value, and stop is settings, no config group; allowed: "

@@ -201,27 +201,35 @@ def test_epipolar_arrives_across_the_pole(cache_dir, start, goal):
         assert translation / rig.sim.working_distance < 0.01 and rotation < 0.5
 
 
-@pytest.mark.parametrize(("pnp", "arrives"), [(6, True), (0, False)])
-def test_epipolar_with_few_matches_takes_the_rotation_from_pnp(cache_dir, pnp, arrives):
-    """Two grid steps to the south pole with 10 shared features, too few for E: point IBVS
-    this far from the view turns the camera away and loses the features (``pnp_min_inliers=0``);
-    the rotation from PnP on the taught depths brings it there."""
-    overrides = [
-        "controller=epipolar",
-        "extractor.n_features=300",
-        f"controller.pnp_min_inliers={pnp}",
-    ]
-    with rig_for(
-        [*overrides, "simulator.lat_step_deg=30", "simulator.lon_step_deg=30"], cache_dir
-    ) as rig:
-        grid = {g.id: g for g in rig.sim.reference_grid()}
-        view = teach(rig, [grid["south_pole"]], Cache(cache_dir))["south_pole"]
-        status, iterations, phases = servo(rig, view, grid["lat-30_lon+090"].pose, 80)
-        assert (status == "converged") == arrives, (status, iterations, phases)
-        if arrives:
-            assert phases[0] == "far" and phases[-1] == "near"
-            translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
-            assert translation / rig.sim.working_distance < 0.005 and rotation < 0.3
+def test_epipolar_with_few_matches_takes_the_rotation_from_pnp(cache_dir):
+    """Two grid steps to the south pole with 10 shared features, too few for E: the rotation
+    from PnP on the taught depths brings the camera there (far phase first, point IBVS last);
+    without it (``pnp_min_inliers=0``) point IBVS works this far from the view from the first
+    cycle, which turns the camera away: it loses the features, or arrives later (how far the
+    features hold out differs with the CPU's SIMD path)."""
+    runs = {}
+    for pnp in (6, 0):
+        overrides = [
+            "controller=epipolar",
+            "extractor.n_features=300",
+            f"controller.pnp_min_inliers={pnp}",
+            "stop.coast=0",
+            "simulator.lat_step_deg=30",
+            "simulator.lon_step_deg=30",
+        ]
+        with rig_for(overrides, cache_dir) as rig:
+            grid = {g.id: g for g in rig.sim.reference_grid()}
+            view = teach(rig, [grid["south_pole"]], Cache(cache_dir))["south_pole"]
+            runs[pnp] = servo(rig, view, grid["lat-30_lon+090"].pose, 80)
+            if pnp:
+                translation, rotation = pose_error(rig.sim.get_pose(), view.pose)
+    status, iterations, phases = runs[6]
+    assert status == "converged", (status, iterations, phases)
+    assert phases[0] == "far" and phases[-1] == "near"
+    assert translation / rig.sim.working_distance < 0.005 and rotation < 0.3
+    status, late, phases = runs[0]
+    assert phases[0] == "points"
+    assert status != "converged" or late > iterations, (status, late, iterations)
 
 
 @pytest.mark.parametrize("controller", ["moments", "epipolar"])

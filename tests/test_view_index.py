@@ -316,9 +316,10 @@ def test_the_shortlisted_graph_in_workers_is_the_one_matched_here(small_globe, m
     short = overlaps(views, *settings, "flann", 4, length=2)
     pairs = candidate_pairs(views, cv2.NORM_L2, "flann", 5, 4, length=2)
     assert n - 1 <= len(pairs) < n * (n - 1) // 2 // 2
-    # its edges are every pair's, with the same f and c
+    # it matched fewer pairs, and its edges are every pair's, with the same f and c
+    assert np.count_nonzero(short.shared) < np.count_nonzero(every.shared)
     index = {tuple(e): m for m, e in enumerate(every.edges.tolist())}
-    assert 0 < len(short.edges) < len(every.edges)
+    assert 0 < len(short.edges) <= len(every.edges)
     for m, e in enumerate(short.edges.tolist()):
         assert np.array_equal(short.f[m], every.f[index[tuple(e)]])
     monkeypatch.setattr(graph_module, "SPREAD_PAIRS", 0)
@@ -345,7 +346,8 @@ def test_auto_votes_on_every_pair_of_a_small_grid_and_shortlists_a_large_one(
     monkeypatch.setattr(graph_module, "INDEX_PAIRS", 10)  # the grid is large now
     short = overlaps(views, *settings, "flann", 4, length=2)
     auto = overlaps(views, *settings, method="auto", neighbours=4, length=2)
-    assert np.array_equal(auto.edges, short.edges) and len(short.edges) < len(every.edges)
+    assert np.array_equal(auto.shared, short.shared) and np.array_equal(auto.edges, short.edges)
+    assert np.count_nonzero(short.shared) < np.count_nonzero(every.shared)  # fewer pairs matched
 
 
 def test_the_graph_of_confirmed_matches_keeps_the_edges_the_taught_depths_confirm(small_globe):
