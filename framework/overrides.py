@@ -2,6 +2,8 @@
 code 2, as every other bad value (Hydra itself prints a usage block or several lines and
 exits 1), and nothing is written:
 
+* :func:`check_config_flags`: a ``--config-dir`` that is no directory, a ``--config-name``
+  that is no config;
 * :func:`check_syntax`: an option Hydra does not have, an override its grammar cannot read,
   a sweep without ``-m``, a group appended twice;
 * :func:`check_groups`: an option no config group has (``simulator=nope``, ``controller=a,nope``
@@ -9,12 +11,14 @@ exits 1), and nothing is written:
 * :func:`check_dirs`, :func:`check_earlier`: a run, sweep or cache directory that cannot be
   used, or a run (sweep) directory holding an earlier one (``overwrite=true`` replaces it,
   :func:`clear_earlier`);
+* :func:`check_hydra`: a setting of Hydra's own (``hydra.*``) it does not have, or a value
+  not of its type;
 * :func:`check_keys`: a key the composed config does not have;
 * :func:`check_values`: in a sweep, a bad value every job shares.
 
 Values are read as Hydra reads them (quotes, spaces, sweep functions; a directory's
-``${...}`` resolved against the composed config). Commands that bring a config of their own
-(``--config-dir``, a ``pkg://`` search path) are Hydra's to check, and commands that only
+``${...}`` resolved against the composed config). The groups and keys of commands that
+bring a config of their own (``--config-dir``, a ``pkg://`` search path) are Hydra's to check, and commands that only
 print (``--cfg``, ``--info``) write nothing to check for. The values themselves are
 validated by the schemas once composed (:mod:`framework.schema`).
 """
@@ -619,3 +623,116 @@ def check_values(conf_dir: Path, args: Sequence[str]) -> str | None:
     if len(keys) > 1 or key in swept or key.split(".", 1)[0] in swept:
         return None
     return f"{problems[0]} (shared by every job of the sweep)"
+
+
+def _flag_values(args: Sequence[str], names: Sequence[str]) -> list[str]:
+    """The values given to the flags ``names`` (``--config-dir D``, ``-cd D``,
+    ``--config-dir=D``)."""
+    out = []
+    for k, arg in enumerate(args):
+        name, eq, value = arg.partition("=")
+        if _flag(name) not in names:
+            continue
+        if eq:
+            out.append(value)
+        elif k + 1 < len(args):
+            out.append(args[k + 1])
+        else:
+            out.append("")
+    return out
+
+
+def check_config_flags(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for a ``--config-dir`` that is no directory, or a ``--config-name``
+    that no primary config of conf/ (or of a ``--config-dir``) is (Hydra's messages: several
+    lines with the search path; a ``--config-path`` of the command's own is Hydra's to read)."""
+    dirs = [Path(conf_dir)]
+    for value in _flag_values(args, ("--config-dir", "-cd")):
+        path = Path(value).expanduser()
+        if not value or not path.is_dir():
+            what = "empty" if not value else f"'{value}': no such directory"
+            return f"run: --config-dir {what}; allowed: a directory of configs (added to conf/'s)"
+        dirs.append(path)
+    if _flag_values(args, ("--config-path", "-cp")):
+        return None
+    for value in _flag_values(args, ("--config-name", "-cn")):
+        names = sorted({p.stem for d in dirs for p in d.glob("*.yaml")})
+        if value.removesuffix(".yaml") not in names:
+            return (
+                f"run: --config-name '{value}': no such config; allowed: {', '.join(names)} "
+                "(the primary configs of conf/ and of any --config-dir)"
+            )
+    return None
+
+
+#: what a value of Hydra's own settings must be, by the type OmegaConf checks it against
+_HYDRA_TYPES = {bool: "true or false", int: "an integer", float: "a number", str: "a string"}
+
+
+def _hydra_allowed(cfg, key: str) -> str:
+    """What ``key`` (a setting of Hydra's config) allows, from its node's type."""
+    from enum import Enum
+
+    from omegaconf import OmegaConf
+
+    parent, _, name = key.rpartition(".")
+    try:
+        node = OmegaConf.select(cfg, parent)._get_node(name)
+        kind, optional = node._metadata.ref_type, node._metadata.optional
+    except Exception:
+        return ""
+    if isinstance(kind, type) and issubclass(kind, Enum):
+        allowed = ", ".join(m.name for m in kind)
+    else:
+        allowed = _HYDRA_TYPES.get(kind, "")
+    return f"{allowed}, or null" if allowed and optional else allowed
+
+
+def check_hydra(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for the first override of one of Hydra's own settings (``hydra.*``,
+    no ``+``) that Hydra's config does not have (``hydra.run.dirx``, a launcher's setting
+    another launcher has) or whose value is not of its type (``hydra.job.chdir=maybe``,
+    ``hydra.mode=RUNX``): Hydra's messages are several lines."""
+    if _own_config(args):
+        return None
+    own = [
+        a
+        for a in args
+        if "=" in a
+        and a.split("=", 1)[0].startswith("hydra.")
+        and not a.split("=", 1)[0].startswith("hydra.searchpath")
+    ]
+    if not own:
+        return None
+    rest = [a for a in args if not a.startswith(("-", "~")) and a not in own]
+    shaping = []
+    for arg in rest:  # the first value of a swept override shapes the config as its jobs
+        values = _values(arg)
+        key = arg.split("=", 1)[0]
+        shaping.append(f"{key}={values[0]}" if values else arg)
+    from hydra import compose, initialize_config_dir
+
+    def composed(extra: list[str]):
+        with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
+            return compose("config", overrides=[*shaping, *extra], return_hydra_config=True)
+
+    try:
+        cfg = composed([])
+    except Exception:  # anything else wrong is for the other checks, or Hydra, to say
+        return None
+    for arg in own:
+        key = arg.split("=", 1)[0]
+        problem = _missing(cfg, key)
+        if problem:
+            return problem
+        values = _values(arg)
+        value = values[0] if values else arg.split("=", 1)[1]
+        try:
+            composed([f"{key}={value}"])
+        except Exception as exc:
+            allowed = _hydra_allowed(cfg, key)
+            if allowed:
+                return f"{key}: '{value}'; allowed: {allowed}"
+            cause = exc.__cause__ if exc.__cause__ is not None else exc
+            return f"{key}: '{value}': {(str(cause).splitlines() or [''])[0]}"
+    return None

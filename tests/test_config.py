@@ -213,6 +213,35 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             ["+experiment=sphere", "controller=null"],
             "error: controller: null; allowed: one of its options, epipolar, moments",
         ),
+        # Hydra's own flags and settings (its messages: several lines with the search path)
+        (
+            ["--config-name", "nope", "+experiment=sphere"],
+            "error: run: --config-name 'nope': no such config; allowed: config (the primary",
+        ),
+        (
+            ["--config-dir=/no/such/dir", "+experiment=sphere"],
+            "error: run: --config-dir '/no/such/dir': no such directory; allowed: a directory",
+        ),
+        (
+            ["+experiment=sphere", "hydra.run.dirx=y"],
+            "error: hydra.run.dirx: no such setting; allowed in hydra.run: dir (nearest: dir)",
+        ),
+        (
+            ["+experiment=sphere", "hydra.job.chdir=maybe"],
+            "error: hydra.job.chdir: 'maybe'; allowed: true or false, or null",
+        ),
+        (
+            ["-m", "+experiment=sphere", "hydra/launcher=joblib", "hydra.launcher.n_jobz=2"],
+            "error: hydra.launcher.n_jobz: no such setting; allowed in hydra.launcher: _target_,",
+        ),
+        (
+            ["-m", "+experiment=sphere", "hydra/launcher=joblib", "hydra.launcher.n_jobs=two"],
+            "error: hydra.launcher.n_jobs: 'two'; allowed: an integer",
+        ),
+        (
+            ["+experiment=sphere", "hydra.mode=RUNX"],
+            "error: hydra.mode: 'RUNX'; allowed: RUN, MULTIRUN, or null",
+        ),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
@@ -446,12 +475,24 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
         ["-m", "+experiment=sphere_local", "criteria.n_min=10,5", "criteria.n_max=8"],  # job 0's
         ["+experiment=sphere_local", "overwrite=true", "seed=3", "job=scene"],  # top-level keys
         ["+experiment=sphere_local", "task=random_pairs", "task.pair=3"],
+        ["--config-name", "config", "+experiment=sphere_local"],  # Hydra's own settings
+        ["-m", "+experiment=sphere_local", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
+        ["+experiment=sphere_local", "hydra.job.chdir=false", "hydra.verbose=true"],
+        ["+experiment=sphere_local", "hydra.run.dir=runs/x", "+hydra.job.extra=1"],
     ],
 )
 def test_legitimate_commands_pass_the_checks(args):
-    from framework.overrides import check_groups, check_keys, check_syntax, check_values
+    from framework.overrides import (
+        check_config_flags,
+        check_groups,
+        check_hydra,
+        check_keys,
+        check_syntax,
+        check_values,
+    )
 
-    for check in (check_syntax, check_groups, check_keys, check_values):
+    checks = (check_config_flags, check_syntax, check_groups, check_hydra, check_keys, check_values)
+    for check in checks:
         assert check(CONF_DIR, args) is None, check.__name__
 
 
