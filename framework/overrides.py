@@ -18,9 +18,9 @@ exits 1), and nothing is written:
 
 Values are read as Hydra reads them (quotes, spaces, sweep functions; a directory's
 ``${...}`` resolved against the composed config). The groups and keys of commands that
-bring a config of their own (``--config-dir``, a ``pkg://`` search path) are Hydra's to check, and commands that only
-print (``--cfg``, ``--info``) write nothing to check for. The values themselves are
-validated by the schemas once composed (:mod:`framework.schema`).
+bring a config of their own (``--config-dir``, a ``pkg://`` search path) are Hydra's to
+check, and commands that only print (``--cfg``, ``--info``) write nothing to check for.
+The values themselves are validated by the schemas once composed (:mod:`framework.schema`).
 """
 
 from __future__ import annotations
