@@ -461,6 +461,7 @@ class RerunRecorder:
         text = (
             f"recovery: {event['cause']} at {event['failed']} ({event['matches']} matches); "
             f"back to {event['to']} ({event['to_matches']} matches)"
+            + (f" after retracing {event['retraced']} cycles" if event.get("retraced") else "")
         )
         entry = rr.TextLog(text, level=rr.TextLogLevel.WARN)
         self._submit(self._log_event, int(iteration), entry, self._plan(run, event["to"]))

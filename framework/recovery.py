@@ -20,6 +20,14 @@ Recovery makes the run survive such a transition, whatever the strategy:
 * **Where to.** Back to the most recent view of the run's route that still shares
   ``min_matches`` features with the current image; when none does, the view (of all) sharing
   the most, if it shares enough to servo on (the candidates' least, n_min).
+* **Retracing.** When no view shares ``min_matches`` features to go back to, the camera
+  retraces its own motion (as a robot knows it: the twists it applied, undone one control
+  period each, last first) for up to ``retrace`` cycles, until one does; once the retrace is
+  spent, any view sharing the candidates' least will do, and only with none is the run lost.
+  A view found on a handful of matches where the camera lost its way is seldom one it can
+  servo to: the paper's law, lost over the equator pole to pole, went back and forth between
+  two such views until its recoveries ran out. Each retracing cycle counts as an iteration;
+  the recovery's event says how many it took.
 * **What it learns.** The transition that failed (the view it was servoed to, from the view
   before it) is marked failed for the rest of the run: no strategy is offered it again as a
   candidate from that view, and the view graph loses that edge (Dijkstra re-plans).
@@ -58,9 +66,13 @@ class RecoveryRule:
     #: stalled: this many cycles without a view the route had not visited
     #: (0: never)
     stall: int = 200
+    #: no view to go back to: retrace up to this many of the last cycles' motions, in reverse,
+    #: until one matches (0: the run is lost at once)
+    retrace: int = 30
 
     def check(self) -> None:
-        for name, least in (("budget", 0), ("below", 0), ("min_matches", 3), ("stall", 0)):
+        checked = (("budget", 0), ("below", 0), ("min_matches", 3), ("stall", 0), ("retrace", 0))
+        for name, least in checked:
             if getattr(self, name) < least:
                 raise ConfigError(
                     f"navigation.recovery.{name}: {getattr(self, name)}; allowed: {least} or more"
@@ -75,7 +87,8 @@ class RecoveryRule:
 class Event:
     """One recovery: at ``iteration`` the transition to ``failed`` (from ``origin``, empty for
     the start) failed for ``cause`` (losing, lost, diverged) with ``matches`` matches left;
-    the run went back to ``to``, which shared ``to_matches`` features with the image."""
+    the run went back to ``to``, which shared ``to_matches`` features with the image after the
+    camera had retraced its last ``retraced`` cycles' motions (0: at once)."""
 
     iteration: int
     failed: str
@@ -84,6 +97,7 @@ class Event:
     matches: int
     to: str
     to_matches: int
+    retraced: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)

@@ -10,6 +10,7 @@ does not know them.
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import partial
@@ -101,6 +102,10 @@ class _Run:
     match_counts: list[int] = field(default_factory=list)
     phases: dict[str, int] = field(default_factory=dict)
     learned: list[dict[str, Any]] = field(default_factory=list)
+    #: the twists the camera applied, the latest last (as many as it may retrace)
+    applied: deque = field(default_factory=deque)
+    #: retracing them (no view to go back to): the failure's cause, its matches, cycles done
+    retracing: tuple[str, int, int] | None = None
 
     def go(self, view: str, origin: str, progress: bool) -> None:
         """Servo to ``view`` from this cycle on (a switch, or a recovery's way back)."""
@@ -181,6 +186,7 @@ class Servo:
         run = _Run(
             monitor, Recovery(self.navigation.recovery, nav.least_matches(), self.stop.coast)
         )
+        run.applied = deque(maxlen=self.navigation.recovery.retrace)
         try:
             run.current = self.strategy.start(nav)
         except RuntimeError as exc:
@@ -206,6 +212,8 @@ class Servo:
     def _cycle(self, run: _Run, info: RunInfo, nav: Navigation) -> bool:
         """One control cycle: observe, test arrival, let the strategy choose, recover from a
         failing transition, learn an arrived one's cost, switch, act. True: the run ends."""
+        if run.retracing is not None:
+            return self._retrace(run, info, nav)
         cycle = self.loop.observe(info.views[run.current])
         run.match_counts.append(len(cycle.matched))
         chosen, record = run.current, None
@@ -263,11 +271,14 @@ class Servo:
             self._emit("on_switch", run=info, step=record, previous=run.current, chosen=chosen)
             run.go(chosen, origin=run.current, progress=chosen not in run.sequence)
         self.loop.act(cycle)
+        if cycle.command is not None and np.any(cycle.command.twist):
+            run.applied.append(np.array(cycle.command.twist, dtype=float))
         return False
 
     def _recover(self, run: _Run, info: RunInfo, nav: Navigation, cause: str, cycle) -> bool:
         """The transition fails (``cause``): back to a view that still matches, the transition
-        marked failed and the graph re-planned; or, with none left, the run's end (True)."""
+        marked failed and the graph re-planned; with none, the camera retraces its motion
+        (:meth:`_retrace`); with no recovery left, the run's end (True)."""
         back = None
         if run.recovery.left > 0:
             back = run.recovery.fallback(
@@ -276,13 +287,48 @@ class Servo:
                 partial(_count, nav, cycle.features),
                 list(info.views),
             )
+        strong = back is not None and back[1] >= self.navigation.recovery.min_matches
+        if not strong and run.recovery.left > 0 and run.applied:
+            run.retracing = (cause, len(cycle.matched), 0)  # a view that matches well first
+            return False
         if back is None:
             run.status, run.reason = self._failure(
-                cause, run.recovery, run.current, cycle.matched, run.monitor
+                cause, run.recovery, run.current, len(cycle.matched), run.monitor
             )
             run.reason = f"{run.reason} at iteration {run.iteration}"
             return True
         event = Event(run.iteration, run.current, run.origin, cause, len(cycle.matched), *back)
+        return self._back(run, info, nav, event)
+
+    def _retrace(self, run: _Run, info: RunInfo, nav: Navigation) -> bool:
+        """One cycle of retracing: undo the latest applied twist for one control period, then
+        look for a view to go back to (all features detected anew) that shares the recovery's
+        ``min_matches``; once the retrace is spent, any view that matches at all; the run is
+        lost when none does (True)."""
+        cause, matches, done = run.retracing
+        self.loop.sim.apply_twist(-run.applied.pop())
+        done += 1
+        features = self.loop.extractor.detect(self.loop.camera())
+        back = run.recovery.fallback(
+            run.sequence, run.current, partial(_count, nav, features), list(info.views)
+        )
+        weak = back is not None and back[1] < self.navigation.recovery.min_matches
+        if back is None or (weak and run.applied):
+            if run.applied:
+                run.retracing = (cause, matches, done)
+                return False
+            run.status, run.reason = self._failure(
+                cause, run.recovery, run.current, matches, run.monitor
+            )
+            run.reason += f", after retracing {done} cycles, at iteration {run.iteration}"
+            return True
+        run.retracing = None
+        self.loop.extractor.restart()  # the features followed before the retrace are gone
+        event = Event(run.iteration, run.current, run.origin, cause, matches, *back, done)
+        return self._back(run, info, nav, event)
+
+    def _back(self, run: _Run, info: RunInfo, nav: Navigation, event: Event) -> bool:
+        """Go back to the recovery's view: the failed transition marked, the graph re-planned."""
         run.recovery.events.append(event)
         nav.fail(run.origin, run.current)
         self.strategy.recovered(event.to)
@@ -291,7 +337,7 @@ class Servo:
         return False
 
     def _failure(
-        self, cause: str, recovery: Recovery, current: str, matched: MatchedSet, monitor: Monitor
+        self, cause: str, recovery: Recovery, current: str, matches: int, monitor: Monitor
     ) -> tuple[str, str]:
         """The status and reason of a run whose transition failed with no recovery left."""
         spent = (
@@ -312,10 +358,10 @@ class Servo:
         if recovery.left > 0:  # recovery was possible, but no view matches any more
             return "lost", (
                 f"no reference view shares {recovery.least} features with the image any more "
-                f"({len(matched)} matches with view {current})"
+                f"({matches} matches with view {current})"
             )
         return "lost", (
-            f"{len(matched)} matches with view {current} (fewer than "
+            f"{matches} matches with view {current} (fewer than "
             f"{self.loop.least_matches if cause == 'lost' else self.navigation.recovery.below})"
             f"{spent}"
         )

@@ -55,7 +55,11 @@ class ScriptedLoop:
 
     def __init__(self, scene: Scene, matches, offset, seen=None):
         self.sim, self.scene = ScriptedSim(), scene
-        self.extractor = type("E", (), {"detect": staticmethod(lambda frame: Features.empty())})
+        self.extractor = type(
+            "E",
+            (),
+            {"detect": staticmethod(lambda frame: Features.empty()), "restart": lambda self: None},
+        )()
         self.matches, self.offset = matches, offset
         #: matches of the other views while servoing to one: its graph neighbours share 40
         self.seen = seen or (
@@ -231,6 +235,74 @@ def test_lost_only_when_no_view_matches_any_more():
     assert result["reason"].startswith("no reference view shares 5 features")
 
 
+class DrivingSim(ScriptedSim):
+    """A camera on a line: a twist moves it ``twist[0]`` along x in one control period."""
+
+    def apply_twist(self, twist):
+        self.pose = self.pose.copy()
+        self.pose[0, 3] += float(twist[0])
+
+
+class DrivingLoop(ScriptedLoop):
+    """Servoing to ``a`` drives the camera one step along x a cycle (to every other view it
+    stands still); view a is seen up to x = 3, the others up to x = 2, no view beyond (and at
+    the start, s only)."""
+
+    def __init__(self, scene):
+        super().__init__(scene, self.visible, lambda v, k: FAR if v == "a" else np.zeros(6))
+        self.seen = lambda target, view: self.visible(view)
+        self.sim = DrivingSim()
+        self.started = False
+
+    def visible(self, view, k=0):
+        return 40 if self.sim.pose[0, 3] <= (3 if view == "a" else 2) else 0
+
+    def camera(self):  # what the navigation sees of every view from here
+        for view in self.scene.counts if self.started else ():
+            self.scene.counts[view] = self.visible(view)
+        return self.sim.render()
+
+    def observe(self, view):
+        self.started = True
+        cycle = super().observe(view)
+        if cycle.command is not None and view.id == "a":
+            cycle.command = Command(np.array([1.0, 0, 0, 0, 0, 0]), cycle.command.offset)
+        return cycle
+
+    def act(self, cycle):
+        if cycle.command is not None:
+            self.sim.apply_twist(cycle.command.twist)
+
+
+@pytest.mark.parametrize("retrace", [30, 0])
+def test_with_no_view_left_the_camera_retraces_its_motion_until_one_matches(retrace):
+    """Servoing to a (s -> a -> g planned) drives the camera to x = 4, where no view matches:
+    it retraces two cycles of its own motion to x = 2, where s matches again, goes back to s
+    and re-plans round through b; without retracing the run is lost there."""
+    scene = diamond()
+    loop = DrivingLoop(scene)
+    navigation = NavigationConfig(recovery=RecoveryRule(retrace=retrace))
+    servo = Servo(loop, StaticStrategy(), StopRule(max_iterations=200), navigation=navigation)
+    info = RunInfo(Path("."), {}, loop.sim, scene.nav.views, np.eye(4), "g")
+    scene.nav.start_features = servo.start(info.start_pose)
+    result = servo.run(info, scene.nav)
+    if not retrace:
+        assert result["status"] == "lost" and result["recoveries"] == []
+        assert result["reason"].startswith("no reference view shares 5 features")
+        return
+    assert result["status"] == "converged", result["reason"]
+    assert result["view_sequence"] == ["s", "a", "s", "b", "g"]
+    (event,) = result["recoveries"]
+    assert (event["failed"], event["cause"], event["to"], event["retraced"]) == (
+        "a",
+        "lost",
+        "s",
+        2,
+    )
+    assert loop.sim.pose[0, 3] == 2.0  # where s was seen again, no further
+    assert ("s", "a") in scene.nav.failed
+
+
 def test_costs_learned_on_the_way_replace_the_estimate_and_replan():
     scene = diamond(cost_a=10.0, cost_b=20.0)
 
@@ -286,6 +358,7 @@ def test_cost_optimal_is_not_offered_the_failed_transition_again():
         ("navigation.recovery.budget=-1", "navigation.recovery.budget: -1; allowed: 0 or more"),
         ("navigation.recovery.fraction=2", "navigation.recovery.fraction: 2; allowed: between"),
         ("navigation.recovery.min_matches=1", "navigation.recovery.min_matches: 1; allowed: 3"),
+        ("navigation.recovery.retrace=-2", "navigation.recovery.retrace: -2; allowed: 0 or more"),
         ("navigation.min_success=nan", "navigation.min_success: nan; allowed: between 0 and 1"),
     ],
 )
