@@ -513,6 +513,12 @@ class ViewGraph:
     def reachable(self, view: str) -> bool:
         return view in self.cost_to_go
 
+    def reachable_without(self, a: str, b: str) -> bool:
+        """Whether the goal stays reachable from ``a`` without the edge ``a -> b``."""
+        if a not in self.g or self.goal not in self.g:
+            return False
+        return nx.has_path(nx.restricted_view(self.g, [], [(a, b)]), a, self.goal)
+
     def path(self, view: str) -> list[str]:
         """The cheapest path from ``view`` to the goal (both included)."""
         if view not in self._paths:

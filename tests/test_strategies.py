@@ -82,6 +82,24 @@ def test_cost_optimal_settled_takes_the_planned_edge_the_online_estimate_filters
     assert again.select(scene.observe(13, "a", settled=True)) == "s"
 
 
+def test_cost_optimal_settled_replans_round_an_edge_its_own_image_cannot_start():
+    """Settled at a, whose plan goes on to g over an edge the image shares too few features
+    with (4): the best of the rest would be s, further from the goal, and from s the plan
+    leads back to a (on the relief-map globe such a cycle took 1099 cycles). The edge a -> g
+    leaves the run's graph instead, the plan goes round through b, and b is taken."""
+    ids = ["s", "a", "b", "g"]
+    costs = {("s", "a"): 10.0, ("a", "g"): 10.0, ("a", "b"): 15.0, ("b", "g"): 15.0}
+    graph = chain_graph(ids, costs, "g")
+    scene = Scene(ids, [(0, 0, 0), (1, 0, 0), (1, 1, 0), (2, 0, 0)], graph, "g")
+    scene.counts.update(s=40, a=200, b=30, g=4)
+    scene.estimator.costs.update(s=10.0, a=0.5, b=60.0, g=10.0)  # online, s scores better
+    strategy = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0))
+    assert strategy.start(scene.nav) == "a"
+    assert graph.path("a") == ["a", "g"]
+    assert strategy.select(scene.observe(12, "a", settled=True)) == "b"
+    assert ("a", "g") in scene.nav.failed and graph.path("a") == ["a", "b", "g"]
+
+
 def test_cost_optimal_never_switches_back_to_more_cost_to_go():
     """Just after the switch s -> a the camera is still near s: online, s looks cheap and a
     dear, more than the edge s -> a the plan costed. Scored, s wins (even with its cost-to-go

@@ -40,6 +40,14 @@ forth again: a limit cycle of 700 cycles on a globe pair). Only views the image 
 ``min_matches`` features with qualify; a transition that then fails is the recovery's
 (:mod:`framework.recovery`). Where no view ahead qualifies (a dead end) the best of the rest is
 taken; a dead end that leads nowhere is the recovery's stall rule's.
+
+A settled view whose plan's next view it shares too few features with (a five-shared edge
+two grid steps long, say, which the online match of a camera a little off the view misses)
+would be such a dead end, and the best of the rest is a view further from the goal: from there
+the progress rule let the camera back to the settled view, and it settled, and left again, a
+limit cycle of 1099 cycles on a pair of the relief-map globe. So that edge, which cannot start
+from where the camera is, leaves the run's graph (as a failed transition does) and the plan is
+made anew before any dead end is declared.
 """
 
 from __future__ import annotations
@@ -83,6 +91,8 @@ class CostOptimalConfig:
 
 
 WEIGHTINGS = ("relative", "hops", "none")
+#: a settled view's plan is made anew at most this many times in one cycle (:meth:`_onward`)
+REPLANS = 8
 
 
 def score(nav: Navigation, cand: Candidate, weighting: str, current: str | None = None) -> float:
@@ -120,10 +130,7 @@ class CostOptimalStrategy(Strategy):
             if self.cfg.progress:  # a switch makes progress: to less cost-to-go
                 ahead = [c for c in ahead if _nearer(graph, c.view, current)]
             if leave:  # settled: the current view is no candidate, the plan's next one is
-                ahead = [c for c in ahead if np.isfinite(c.cost)]
-                ahead += self._planned(features, current, ahead)
-                if not ahead:  # a dead end: the best of the rest
-                    ahead = [c for c in found if c.view != current]
+                ahead = self._onward(features, current, found)
             else:
                 ahead += [c for c in found if c.view == current]
             found = ahead
@@ -145,6 +152,30 @@ class CostOptimalStrategy(Strategy):
         )
         best_score, best = scored[0]
         return best.view, best_score, len(scored)
+
+    def _onward(self, features, current: str, found: list[Candidate]) -> list[Candidate]:
+        """Settled at ``current``: the candidates nearer the goal, and the plan's next view.
+        Where none qualifies because the plan's next view shares fewer than ``min_matches``
+        features with the image (the view's own, nearly), that edge cannot start: it leaves
+        the run's graph (:meth:`Navigation.fail`) and the plan is made anew, until a view is
+        ahead; where it is the only way to the goal from here, the best of the rest."""
+        graph = self.nav.graph
+        for _ in range(REPLANS):
+            if not graph.reachable(current) or graph.hops(current) < 1:
+                break
+            ahead = [
+                c
+                for c in found
+                if c.view != current and graph.reachable(c.view) and np.isfinite(c.cost)
+            ]
+            if self.cfg.progress:
+                ahead = [c for c in ahead if _nearer(graph, c.view, current)]
+            ahead += self._planned(features, current, ahead)
+            after = graph.path(current)[1]
+            if ahead or not graph.reachable_without(current, after):
+                return ahead or [c for c in found if c.view != current]
+            self.nav.fail(current, after)
+        return [c for c in found if c.view != current]
 
     def _planned(self, features, current: str, found: list[Candidate]) -> list[Candidate]:
         """The plan's next view from ``current``, costed by its edge, when the online
