@@ -73,9 +73,13 @@ def row(level: float, coast: int, what: str, converged: int, tasks: int, args: l
     }  # fmt: skip
 
 
-def measure(level: float, coast: int, out: Path, seeds: int, extra: list[str]) -> list[dict]:
-    p = [*perturbation(level), f"stop.coast={coast}", "recording.enabled=false", *extra]
-    here = out / f"level{level:g}" / f"coast{coast}"
+def measure(
+    level: float, coast: int | None, out: Path, seeds: int, extra: list[str]
+) -> list[dict]:
+    """The three measurements at one level, with ``stop.coast=coast`` (None: the default)."""
+    setting = [] if coast is None else [f"stop.coast={coast}"]
+    p = [*perturbation(level), *setting, "recording.enabled=false", *extra]
+    here = out / f"level{level:g}" / ("" if coast is None else f"coast{coast}")
     rows = []
     local = ["+experiment=sphere_local", f"seed=range({seeds})", "hydra/launcher=joblib",
              "workers=1", "hydra.callbacks.sweep_report.plots=false", *p]  # fmt: skip

@@ -38,10 +38,10 @@ COLUMNS = ("extractor", "measurement", "converged", "tasks", "rate", "ci_low", "
 
 
 def rates(extractor: str, out: Path, seeds: int, extra: list[str]) -> list[dict]:
-    rows = measure(0.0, out / extractor, seeds, [f"extractor={extractor}", *extra])
+    rows = measure(0.0, None, out / extractor, seeds, [f"extractor={extractor}", *extra])
     pole = json.loads((out / extractor / "level0" / "pole" / "result.json").read_text())
     for r in rows:
-        del r["level"], r["occlusion"], r["noise_sigma"]
+        del r["level"], r["occlusion"], r["noise_sigma"], r["coast"]
         r.update(extractor=extractor, iterations="", loop_hz="", ceiling_hz="")
         if r["measurement"] == "pole to pole":
             r["iterations"] = pole["iterations"]
