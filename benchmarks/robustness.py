@@ -73,9 +73,7 @@ def row(level: float, coast: int, what: str, converged: int, tasks: int, args: l
     }  # fmt: skip
 
 
-def measure(
-    level: float, coast: int | None, out: Path, seeds: int, extra: list[str]
-) -> list[dict]:
+def measure(level: float, coast: int | None, out: Path, seeds: int, extra: list[str]) -> list[dict]:
     """The three measurements at one level, with ``stop.coast=coast`` (None: the default)."""
     setting = [] if coast is None else [f"stop.coast={coast}"]
     p = [*perturbation(level), *setting, "recording.enabled=false", *extra]
