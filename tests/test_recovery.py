@@ -107,11 +107,20 @@ def diamond(cost_a=10.0, cost_b=20.0) -> Scene:
 
 
 def navigate(
-    scene, strategy, matches, offset, navigation=None, max_iterations=200, seen=None, coast=0
+    scene,
+    strategy,
+    matches=None,
+    offset=None,
+    navigation=None,
+    max_iterations=200,
+    seen=None,
+    coast=0,
+    loop=None,
 ):
     """The navigation through the scripted loop (which does not coast: ``coast`` only makes
-    the losing test tolerate that many losing cycles in a row, as the stop rule's ``coast``)."""
-    loop = ScriptedLoop(scene, matches, offset, seen)
+    the losing test tolerate that many losing cycles in a row, as the stop rule's ``coast``),
+    or through ``loop``."""
+    loop = loop or ScriptedLoop(scene, matches, offset, seen)
     rule = StopRule(max_iterations=max_iterations, coast=coast)
     servo = Servo(loop, strategy, rule, navigation=navigation)
     info = RunInfo(Path("."), {}, loop.sim, scene.nav.views, np.eye(4), "g")
@@ -282,10 +291,7 @@ def test_with_no_view_left_the_camera_retraces_its_motion_until_one_matches(retr
     scene = diamond()
     loop = DrivingLoop(scene)
     navigation = NavigationConfig(recovery=RecoveryRule(retrace=retrace))
-    servo = Servo(loop, StaticStrategy(), StopRule(max_iterations=200), navigation=navigation)
-    info = RunInfo(Path("."), {}, loop.sim, scene.nav.views, np.eye(4), "g")
-    scene.nav.start_features = servo.start(info.start_pose)
-    result = servo.run(info, scene.nav)
+    result = navigate(scene, StaticStrategy(), navigation=navigation, loop=loop)
     if not retrace:
         assert result["status"] == "lost" and result["recoveries"] == []
         assert result["reason"].startswith("no reference view shares 5 features")
@@ -293,12 +299,7 @@ def test_with_no_view_left_the_camera_retraces_its_motion_until_one_matches(retr
     assert result["status"] == "converged", result["reason"]
     assert result["view_sequence"] == ["s", "a", "s", "b", "g"]
     (event,) = result["recoveries"]
-    assert (event["failed"], event["cause"], event["to"], event["retraced"]) == (
-        "a",
-        "lost",
-        "s",
-        2,
-    )
+    assert [event[k] for k in ("failed", "cause", "to", "retraced")] == ["a", "lost", "s", 2]
     assert loop.sim.pose[0, 3] == 2.0  # where s was seen again, no further
     assert ("s", "a") in scene.nav.failed
 
