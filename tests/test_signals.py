@@ -17,7 +17,10 @@ import pytest
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
-SLOW = ["+experiment=sphere_local", "controller.gain=0.02", "stop.max_iterations=100000"]
+#: a run that goes on until it is stopped: it never arrives (tolerance 0) nor stalls, on any
+#: machine (a slow gain alone arrived within seconds on a fast one)
+SLOW = ["+experiment=sphere_local", "controller.gain=0.02", "stop.max_iterations=100000",
+        "stop.tolerance_translation=0", "navigation.recovery.stall=0"]  # fmt: skip
 
 
 def start_run(cache_dir: Path, run_dir: Path, *extra: str) -> subprocess.Popen:
