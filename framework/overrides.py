@@ -727,8 +727,11 @@ def check_hydra(conf_dir: Path, args: Sequence[str]) -> str | None:
             return problem
         values = _values(arg)
         value = values[0] if values else arg.split("=", 1)[1]
-        try:
-            composed([f"{key}={value}"])
+        parsed = _parsed(arg)
+        try:  # as given (quotes and all), a sweep by its first value
+            composed(
+                [arg if parsed is not None and not parsed.is_sweep_override() else f"{key}={value}"]
+            )
         except Exception as exc:
             allowed = _hydra_allowed(cfg, key)
             if allowed:
