@@ -728,10 +728,10 @@ def check_hydra(conf_dir: Path, args: Sequence[str]) -> str | None:
         values = _values(arg)
         value = values[0] if values else arg.split("=", 1)[1]
         parsed = _parsed(arg)
-        try:  # as given (quotes and all), a sweep by its first value
-            composed(
-                [arg if parsed is not None and not parsed.is_sweep_override() else f"{key}={value}"]
-            )
+        swept = parsed is not None and parsed.is_sweep_override()
+        first = f"{key}={value}" if swept else arg  # as given, quotes and all; a sweep's first
+        try:
+            composed([first])
         except Exception as exc:
             allowed = _hydra_allowed(cfg, key)
             if allowed:

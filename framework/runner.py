@@ -292,11 +292,7 @@ class Servo:
             run.retracing = (cause, len(cycle.matched), 0)  # a view that matches well first
             return False
         if back is None:
-            run.status, run.reason = self._failure(
-                cause, run.recovery, run.current, len(cycle.matched), run.monitor
-            )
-            run.reason = f"{run.reason} at iteration {run.iteration}"
-            return True
+            return self._end(run, cause, len(cycle.matched))
         event = Event(run.iteration, run.current, run.origin, cause, len(cycle.matched), *back)
         return self._back(run, info, nav, event)
 
@@ -317,15 +313,19 @@ class Servo:
             if run.applied:
                 run.retracing = (cause, matches, done)
                 return False
-            run.status, run.reason = self._failure(
-                cause, run.recovery, run.current, matches, run.monitor
-            )
-            run.reason += f", after retracing {done} cycles, at iteration {run.iteration}"
-            return True
+            return self._end(run, cause, matches, f", after retracing {done} cycles,")
         run.retracing = None
         self.loop.extractor.restart()  # the features followed before the retrace are gone
         event = Event(run.iteration, run.current, run.origin, cause, matches, *back, done)
         return self._back(run, info, nav, event)
+
+    def _end(self, run: _Run, cause: str, matches: int, how: str = "") -> bool:
+        """The run ends: its transition failed with nothing to go back to (True)."""
+        run.status, run.reason = self._failure(
+            cause, run.recovery, run.current, matches, run.monitor
+        )
+        run.reason += f"{how} at iteration {run.iteration}"
+        return True
 
     def _back(self, run: _Run, info: RunInfo, nav: Navigation, event: Event) -> bool:
         """Go back to the recovery's view: the failed transition marked, the graph re-planned."""

@@ -126,14 +126,10 @@ class CostOptimalStrategy(Strategy):
             views = [v for v in views if v == current or _nearer(graph, v, current)]
         found = nav.candidates(features, views, self.cfg.min_matches, current)
         if current is not None and graph.reachable(current):
-            ahead = [c for c in found if c.view != current and graph.reachable(c.view)]
-            if self.cfg.progress:  # a switch makes progress: to less cost-to-go
-                ahead = [c for c in ahead if _nearer(graph, c.view, current)]
             if leave:  # settled: the current view is no candidate, the plan's next one is
-                ahead = self._onward(features, current, found)
+                found = self._onward(features, current, found)
             else:
-                ahead += [c for c in found if c.view == current]
-            found = ahead
+                found = [*self._ahead(found, current), *(c for c in found if c.view == current)]
         scored = [
             (score(nav, c, self.cfg.weighting, current), c)
             for c in found
@@ -153,6 +149,15 @@ class CostOptimalStrategy(Strategy):
         best_score, best = scored[0]
         return best.view, best_score, len(scored)
 
+    def _ahead(self, found: list[Candidate], current: str) -> list[Candidate]:
+        """The candidates a switch from ``current`` may go to: views on a path to the goal,
+        and with ``progress`` (a switch makes progress) only those with less cost-to-go."""
+        graph = self.nav.graph
+        ahead = [c for c in found if c.view != current and graph.reachable(c.view)]
+        if self.cfg.progress:
+            ahead = [c for c in ahead if _nearer(graph, c.view, current)]
+        return ahead
+
     def _onward(self, features, current: str, found: list[Candidate]) -> list[Candidate]:
         """Settled at ``current``: the candidates nearer the goal, and the plan's next view.
         Where none qualifies because the plan's next view shares fewer than ``min_matches``
@@ -163,13 +168,7 @@ class CostOptimalStrategy(Strategy):
         for _ in range(REPLANS):
             if not graph.reachable(current) or graph.hops(current) < 1:
                 break
-            ahead = [
-                c
-                for c in found
-                if c.view != current and graph.reachable(c.view) and np.isfinite(c.cost)
-            ]
-            if self.cfg.progress:
-                ahead = [c for c in ahead if _nearer(graph, c.view, current)]
+            ahead = [c for c in self._ahead(found, current) if np.isfinite(c.cost)]
             ahead += self._planned(features, current, ahead)
             after = graph.path(current)[1]
             if ahead or not graph.reachable_without(current, after):
