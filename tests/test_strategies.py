@@ -279,6 +279,22 @@ def test_distance_needs_the_minimal_number_of_matches():
     assert strategy.start(scene.nav) == "b"
 
 
+def test_distance_settled_short_of_the_goal_takes_the_view_the_graph_floor_sees():
+    """Settled at b with the goal seen by fewer than min_matches (but the graph's n_min)
+    features: unsettled it waits, settled it moves on to the goal instead of staying until
+    the stall rule fires (a globe pair timed out so, 1500 cycles)."""
+    scene = diamond()
+    scene.nav.estimator = None
+    scene.counts.update(s=200, a=0, b=60, g=8)
+    strategy = DistanceStrategy(DistanceConfig(every=1, neighbourhood=0, min_matches=15))
+    assert strategy.start(scene.nav) == "b"
+    assert strategy.select(scene.observe(5, "b", settled=False)) == "b"
+    assert strategy.select(scene.observe(7, "b", settled=True)) == "g"
+    # below n_min (5) even the settled camera does not go
+    scene.counts.update(g=4)
+    assert strategy.select(scene.observe(9, "b", settled=True)) == "b"
+
+
 def test_distance_rejects_an_unknown_metric():
     with pytest.raises(ConfigError, match="strategy.metric: 'euclid'; allowed: path, straight"):
         DistanceStrategy(DistanceConfig(metric="euclid"))

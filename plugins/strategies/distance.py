@@ -19,6 +19,13 @@ five (the paper's n_min): the strategy weighs no cost, so with five it jumps to 
 features reach. Pole to pole on the globe it then went from view to view that five matches
 reached and lost each within a few cycles, until its recoveries were spent; on the
 semi-cylinder it went three rows down into the feature-poor ground (r2_c01 -> r5_c02).
+
+Once the camera has settled at a view short of the goal (beyond the paper, which does not say),
+no later cycle can show it more: there the paper's minimal number (n_min, the view graph's
+floor) decides, and the view nearest the goal among those the image shares that many features
+with is taken. On the globe a camera settled one grid step from a goal over the ocean, which
+its image shared 5 to 14 features with, stayed until the stall rule fired, again and again
+(4 timeouts in 70 random pairs of two globes).
 """
 
 from __future__ import annotations
@@ -81,9 +88,12 @@ class DistanceStrategy(Strategy):
             return float(self._to_goal.get(view, np.inf))
         return float(np.linalg.norm(self._position(view) - self._position(self.nav.goal)))
 
-    def _nearest(self, features, views, current: str | None = None) -> str | None:
+    def _nearest(
+        self, features, views, current: str | None = None, min_matches: int | None = None
+    ) -> str | None:
         nav = self.nav
-        seen = [c.view for c in nav.candidates(features, views, self.cfg.min_matches, current)]
+        least = self.cfg.min_matches if min_matches is None else min_matches
+        seen = [c.view for c in nav.candidates(features, views, least, current)]
         # min() keeps the first of equally near views: the grid order, not feature quality
         seen = [v for v in seen if np.isfinite(self._distance(v))]
         return min(seen, key=self._distance) if seen else None
@@ -103,15 +113,25 @@ class DistanceStrategy(Strategy):
         if self.cfg.metric == "path":  # the graph has lost the failed edge
             self._to_goal = self._route_lengths(self.nav)
 
+    def _nearer(self, view: str | None, current: str) -> bool:
+        return view is not None and self._distance(view) < self._distance(current) - 1e-9
+
     def select(self, obs: Observation) -> str:
-        if obs.iteration % self.cfg.every != 0:
-            return obs.current_view
-        area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
-        best = self._nearest(obs.features, area, obs.current_view)
-        if best is not None and self._distance(best) < self._distance(obs.current_view) - 1e-9:
+        current = obs.current_view
+        # settled short of the goal: nothing is left to wait for (as cost_optimal's leaving)
+        settled = obs.settled and current != self.nav.goal
+        if obs.iteration % self.cfg.every != 0 and not settled:
+            return current
+        area = self.nav.around(current, self.cfg.neighbourhood)
+        best = self._nearest(obs.features, area, current)
+        if settled and not self._nearer(best, current):
+            # No view nearer the goal shows min_matches features: at a view's own pose the
+            # graph's edges are what it shares, so the paper's minimal number (n_min) decides.
+            best = self._nearest(obs.features, area, current, min_matches=0)
+        if self._nearer(best, current):
             self.diagnostics = {"goal_distance": self._distance(best)}
             return best
-        return obs.current_view
+        return current
 
 
 def create(cfg: DistanceConfig, **_: object) -> DistanceStrategy:
