@@ -89,12 +89,42 @@ def _claim(output_dir: Path, overwrite: bool) -> None:
             f"hydra.run.dir: cannot write the run directory {output_dir} ({exc.strerror}: "
             f"{exc.filename}); allowed: a writable directory"
         ) from None
-    if not overwrite and (output_dir / "result.json").is_file():
-        marker.unlink(missing_ok=True)
-        raise UserError(
-            f"hydra.run.dir: '{output_dir}' holds an earlier run (result.json); allowed: "
-            "another directory, or overwrite=true to replace that run"
-        )
+    earlier = output_dir / "result.json"
+    if earlier.is_file() and not earlier_input_error(earlier):
+        if not overwrite:
+            marker.unlink(missing_ok=True)
+            raise UserError(
+                f"hydra.run.dir: '{output_dir}' holds an earlier run (result.json); allowed: "
+                "another directory, or overwrite=true to replace that run"
+            )
+        _restart_log(output_dir)  # replaced: the earlier run's log lines go with it
+
+
+def earlier_input_error(path: Path) -> bool:
+    """Whether the ``result.json`` at ``path`` is only that of a run refused for its input
+    (``input_error``): nothing ran, so nothing there needs keeping, and the run with the
+    input corrected may have the directory."""
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(result, dict) and result.get("input_error") is True
+
+
+def _restart_log(output_dir: Path) -> None:
+    """Empty the run's log file (Hydra's file handler, opened for appending) in
+    ``output_dir``."""
+    for handler in logging.getLogger().handlers:
+        if not isinstance(handler, logging.FileHandler) or handler.stream is None:
+            continue
+        if Path(handler.baseFilename).parent == output_dir.resolve():
+            with contextlib.suppress(OSError):
+                handler.acquire()
+                try:
+                    handler.stream.seek(0)
+                    handler.stream.truncate()
+                finally:
+                    handler.release()
 
 
 def _live_owner(marker: Path) -> str | None:
@@ -148,7 +178,7 @@ def _execute(
         with threadpool_limits(limits=1, user_api="blas"):
             result = _job(cfg, registry, output_dir, header)
     except UserError as exc:
-        failed = _failed(header, "error", str(exc), started)
+        failed = {**_failed(header, "error", str(exc), started), "input_error": True}
         if isinstance(exc, UnreachableGoal):  # sweeps count a task no chain reaches apart
             failed["goal_connected"] = exc.connected
         atomic_write_json(output_dir / "result.json", failed)
@@ -345,6 +375,10 @@ def hydra_main() -> None:
             sys.exit(1)
         except KeyboardInterrupt:
             ignore_further()
+            from framework.sweep_interrupt import in_worker, park
+
+            if sweep and in_worker():  # its launcher stops the other jobs and reports, once
+                park(out / "result.json")
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
             if sweep:  # the sweep stops here, with the report of the jobs that ran
                 _report_interrupted_sweep(Path(str(hc.sweep.dir)), hc)

@@ -437,15 +437,31 @@ def check_earlier(args: Sequence[str]) -> str | None:
     run's ``result.json`` (an earlier sweep's jobs or summary), unless ``overwrite=true``:
     the new run would write over it, and a sweep's summary would mix both sweeps' jobs. A
     sweep's directory is never a run's, nor the other way round, ``overwrite=true`` or not:
-    the report of the sweep would count the run as one of its jobs."""
+    the report of the sweep would count the run as one of its jobs; nor does either go inside
+    an earlier run or sweep (a run's own directory replaced with ``overwrite=true`` aside).
+    A run given only a ``hydra.sweep.dir`` (a sweep only a ``hydra.run.dir``) is refused too:
+    Hydra would ignore the directory."""
     if prints_only(args):
         return None
     sweep = _is_sweep(args)
     key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    other = "hydra.run.dir" if sweep else "hydra.sweep.dir"
+    if _given(args, key) is None and _given(args, other) is not None:
+        # Hydra would ignore it, and write where the user did not look
+        what = "a multirun (-m) writes its jobs to" if sweep else "a single run writes to"
+        also = "" if sweep else " (or -m for a sweep)"
+        return f"{other}: {what} {key}, not {other}; allowed: {key}=DIR{also}"
     value = _given(args, key)
     if value is None:
         return None
     where = Path(value).expanduser()
+    replacing = not sweep and _overwrite(args) and (where / "result.json").is_file()
+    inside = None if replacing else _inside_earlier(where)
+    if inside:
+        return (
+            f"{key}: '{where}' lies inside {inside}, whose report would count it; allowed: a "
+            "directory outside it"
+        )
     if not where.is_dir():
         return None
     from framework.report import REPORT_FILES
@@ -454,7 +470,12 @@ def check_earlier(args: Sequence[str]) -> str | None:
     earlier_sweep = bool(jobs) or any((where / name).exists() for name in REPORT_FILES)
     # a run's own directory has its result.json or .hydra/ at the top (and may hold a report
     # of that run, or runs of its own below); a sweep's has Hydra's multirun.yaml, or jobs only
-    earlier_run = (where / "result.json").exists()
+    from framework.app import earlier_input_error
+
+    # a run refused for its input left a result.json saying so, and nothing else worth keeping
+    earlier_run = (where / "result.json").exists() and not earlier_input_error(
+        where / "result.json"
+    )
     a_run = earlier_run or (where / ".hydra").is_dir()
     a_sweep = (where / "multirun.yaml").exists() or (bool(jobs) and not a_run)
     if sweep and earlier_run:
@@ -479,6 +500,18 @@ def check_earlier(args: Sequence[str]) -> str | None:
             f"{key}: '{where}' holds an earlier run (result.json); allowed: another "
             "directory, or overwrite=true to replace that run"
         )
+    return None
+
+
+def _inside_earlier(where: Path) -> str | None:
+    """The earlier run (a directory with its ``result.json``, a sweep's job among them) or
+    sweep (Hydra's ``multirun.yaml``) that ``where`` lies inside, if any: a report counts every
+    ``result.json`` below its directory."""
+    for parent in where.resolve().parents:
+        if (parent / "result.json").is_file():
+            return f"the earlier run '{parent}'"
+        if (parent / "multirun.yaml").is_file():
+            return f"the earlier sweep '{parent}'"
     return None
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -301,6 +302,9 @@ def validate(cfg: DictConfig | dict) -> Config:
                 f"{key}: '{value}' is one value, and {key} is settings, no config group; "
                 f"allowed: {key}.NAME=VALUE, NAME one of {', '.join(names)}"
             ) from None
+        expected = _expected(Config, key) if key else None
+        if expected:  # stop.max_iterations=abc: what the value is, and what is allowed
+            raise ConfigError(f"{key}: '{_at(raw, key)}'; allowed: {expected}") from None
         raise ConfigError(f"{key or '?'}: {str(exc).splitlines()[0]}") from None
     cfg.stop.check()
     cfg.navigation.check()
@@ -309,6 +313,44 @@ def validate(cfg: DictConfig | dict) -> Config:
     check_ranges(cfg)
     cfg.shard.check()
     return cfg
+
+
+#: what a setting of each type allows, in the words of an error line
+KINDS_ALLOWED = {int: "an integer", float: "a number", bool: "true or false", str: "a string"}
+
+
+def _expected(schema: Any, key: str) -> str | None:
+    """What the setting ``key`` (dotted) of the dataclass ``schema`` allows: "an integer",
+    "a list of ..."; None for a key the schema does not type."""
+    *groups, name = key.split(".")
+    for group in groups:
+        fields = (
+            {f.name: f for f in dataclasses.fields(schema)}
+            if dataclasses.is_dataclass(schema)
+            else {}
+        )
+        if group not in fields:
+            return None
+        schema = typing.get_type_hints(schema).get(group)
+    if not dataclasses.is_dataclass(schema):
+        return None
+    hint = typing.get_type_hints(schema).get(name)
+    if hint in KINDS_ALLOWED:
+        return KINDS_ALLOWED[hint]
+    if typing.get_origin(hint) in (list, tuple):
+        args = [a for a in typing.get_args(hint) if a is not Ellipsis]
+        inner = KINDS_ALLOWED.get(args[0]) if args else None
+        return "a list" + (f" of {inner.split(' ', 1)[1]}s" if inner else "")
+    return None
+
+
+def _at(raw: Any, key: str) -> Any:
+    """The value at the dotted ``key`` of the nested mapping ``raw`` (None: not there)."""
+    for part in key.split("."):
+        if not isinstance(raw, dict) or part not in raw:
+            return None
+        raw = raw[part]
+    return raw
 
 
 def _not_settings(schema: Any, raw: Any, prefix: str = "") -> tuple[str, Any, list[str]] | None:

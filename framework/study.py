@@ -38,6 +38,8 @@ def parse_model(spec: str) -> tuple[str, str]:
 def check_models(specs: list[str], registry: Registry) -> None:
     """Every model of the study is a registered estimator that learns from stored samples (one
     that needs a simulator, as the oracle does, cannot be scored on them)."""
+    if not specs:
+        raise ConfigError("study.models: empty; allowed: one or more NAME:INPUTS, e.g. [mlp:f+c]")
     for spec in specs:
         plugin = registry.get("estimator", parse_model(spec)[0])
         if "rig" in plugin.requires:

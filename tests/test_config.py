@@ -634,3 +634,83 @@ def test_a_plugin_one_job_of_a_sweep_lacks_is_that_jobs_to_say(tmp_path):
         "plugins: cannot import plugin module 'no_such_plugin_module' (ModuleNotFoundError: No "
         "module named 'no_such_plugin_module') (shared by every job of the sweep)"
     )
+
+
+def test_a_run_or_sweep_directory_inside_an_earlier_run_or_sweep_is_refused(tmp_path):
+    """A report counts every result.json below its directory: a run written inside an
+    earlier run (or sweep) would change that report. Refused, overwrite=true or not; a run's
+    own directory replaced with overwrite=true is no nesting."""
+    from framework.overrides import check_earlier
+
+    run, sweep = tmp_path / "run", tmp_path / "sweep"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "converged"}')
+    (sweep / "0").mkdir(parents=True)
+    (sweep / "multirun.yaml").write_text("hydra: {}\n")
+    for overwrite in ([], ["overwrite=true"]):
+        assert check_earlier([f"hydra.run.dir={run / 'sub'}", *overwrite]) == (
+            f"hydra.run.dir: '{run / 'sub'}' lies inside the earlier run '{run}', whose report "
+            "would count it; allowed: a directory outside it"
+        )
+        assert "lies inside the earlier sweep" in check_earlier(
+            [f"hydra.run.dir={sweep / '0' / 'x'}", *overwrite]
+        )
+        assert "lies inside the earlier run" in check_earlier(
+            ["-m", f"hydra.sweep.dir={run / 'more'}", "seed=0,1", *overwrite]
+        )
+    (sweep / "0" / "result.json").write_text('{"status": "error"}')
+    assert check_earlier([f"hydra.run.dir={sweep / '0'}", "overwrite=true"]) is None
+    assert check_earlier([f"hydra.run.dir={tmp_path / 'beside'}"]) is None
+
+
+def test_a_directory_hydra_would_ignore_is_refused(tmp_path):
+    """hydra.run.dir given to a sweep (hydra.sweep.dir to a single run) is not where Hydra
+    writes: one line naming the key that is, instead of output somewhere else."""
+    from framework.overrides import check_earlier
+
+    assert check_earlier(["-m", f"hydra.run.dir={tmp_path}", "seed=0,1"]) == (
+        "hydra.run.dir: a multirun (-m) writes its jobs to hydra.sweep.dir, not hydra.run.dir; "
+        "allowed: hydra.sweep.dir=DIR"
+    )
+    assert check_earlier([f"hydra.sweep.dir={tmp_path}"]) == (
+        "hydra.sweep.dir: a single run writes to hydra.run.dir, not hydra.sweep.dir; allowed: "
+        "hydra.run.dir=DIR (or -m for a sweep)"
+    )
+    both = [f"hydra.run.dir={tmp_path / 'a'}", f"hydra.sweep.dir={tmp_path / 'b'}"]
+    assert check_earlier(both) is None and check_earlier(["-m", *both, "seed=0,1"]) is None
+
+
+def test_a_run_refused_for_its_input_does_not_block_the_corrected_run(cli, tmp_path):
+    """The refused run's result.json says why (input_error); the same command with the value
+    corrected may have the directory, and the directory then holds that run alone."""
+    run = tmp_path / "r"
+    common = ["+experiment=sphere_local", "recording.enabled=false", f"hydra.run.dir={run}"]
+    bad = cli("run", *common, "stop.max_iterations=abc")
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == "error: stop.max_iterations: 'abc'; allowed: an integer"
+    refused = json.loads((run / "result.json").read_text())
+    assert refused["status"] == "error" and refused["input_error"] is True
+    good = cli("run", *common)
+    assert good.returncode == 0, good.stderr
+    assert json.loads((run / "result.json").read_text())["status"] == "converged"
+    # a run that ran is an earlier run: replaced only with overwrite=true, its log with it
+    assert cli("run", *common).returncode == 2
+    again = cli("run", *common, "overwrite=true", "seed=1")
+    assert again.returncode == 0, again.stderr
+    log = (run / "run.log").read_text()
+    assert log.count("result: ") == 1 and '"seed": 1' in log
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ("recording.enabled=maybe", "recording.enabled: 'maybe'; allowed: true or false"),
+        ("stop.tolerance_rotation_deg=x", "stop.tolerance_rotation_deg: 'x'; allowed: a number"),
+        ("seed=[1]", "seed: '[1]'; allowed: an integer"),
+        ("study.models=abc", "study.models: 'abc'; allowed: a list of strings"),
+    ],
+)
+def test_a_value_of_the_wrong_type_says_what_is_allowed(override, expected):
+    with pytest.raises(ConfigError) as raised:
+        validate(compose_config([override]))
+    assert str(raised.value) == expected

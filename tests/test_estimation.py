@@ -554,3 +554,5 @@ def test_a_study_of_an_estimator_that_simulates_is_refused_by_what_it_requires()
     check_models(["mlp:f+c", "linear:f"], registry)
     with pytest.raises(ConfigError, match=r"^study\.models: 'oracle:f': estimator 'oracle' simu"):
         check_models(["mlp:f", "oracle:f"], registry)
+    with pytest.raises(ConfigError, match=r"^study\.models: empty; allowed: one or more"):
+        check_models([], registry)
