@@ -333,3 +333,13 @@ def test_a_missing_texture_is_one_line_without_pybullets_banner(cli, tmp_path, s
     (line,) = proc.stderr.splitlines()
     assert line.startswith("error: simulator.texture: no such image file 'bluemarble_typo'")
     assert "allowed:" in line
+
+
+def test_an_error_after_the_arm_is_built_is_one_line_without_pybullets_banner(cli, tmp_path):
+    """A task naming no view of the scene is said once the simulator (PyBullet, whose import
+    writes a banner to standard error) is built: still one line, the banner silenced."""
+    proc = cli("run", "+experiment=cylinder_local", "task.goal=north_pole",
+               "recording.enabled=false", f"hydra.run.dir={tmp_path / 'run'}")  # fmt: skip
+    assert proc.returncode == 2
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith("error: task.goal: 'north_pole' is neither a reference-view id")

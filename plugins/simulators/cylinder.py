@@ -62,6 +62,7 @@ from framework.geometry import look_at, make_pose
 from framework.simulator import MAX_IMAGE, Simulator
 from framework.types import Frame, GridView, Intrinsics
 from plugins.simulators import panorama
+from plugins.simulators.bullet import pybullet
 from plugins.simulators.tiny_renderer import projection_matrix, render_unlit
 
 #: The arm's moving joints, base to wrist, and the links drawn as its kinematic chain.
@@ -271,10 +272,7 @@ class CylinderSimulator(Simulator):
         self._wd = float(cfg.distance)
         self._level_projection, self._level_basis = self._level_motions()
         texture = texture_file(cfg, Path(cache_dir))  # a bad one is said before the banner
-        # Imported here: pybullet prints a banner on import (see globe_pybullet).
-        import pybullet
-
-        self._p = pybullet
+        self._p = pybullet()  # imported here, quietly (plugins.simulators.bullet)
         self._client = self._p.connect(self._p.DIRECT)
         if self._client < 0:
             raise RuntimeError("cylinder: could not connect to PyBullet (DIRECT)")

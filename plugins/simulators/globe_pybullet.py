@@ -27,6 +27,7 @@ from framework import hookimpl
 from framework.cache import Cache, write_image
 from framework.types import Frame
 from plugins.simulators import globe_scene
+from plugins.simulators.bullet import pybullet
 from plugins.simulators.globe_scene import GlobeCamera, GlobeConfig
 from plugins.simulators.tiny_renderer import projection_matrix, render_unlit
 
@@ -116,11 +117,7 @@ class GlobePyBulletSimulator(GlobeCamera):
         self._projection = projection_matrix(self._intrinsics, self._near, self._far)
         mesh = mesh_file(Path(cache_dir))
         texture = texture_file(cfg, Path(cache_dir), mesh)  # a bad one is said before the banner
-        # Imported here: pybullet prints a banner on import, which `plugins` listings and
-        # runs with other simulators need not show.
-        import pybullet
-
-        self._p = pybullet
+        self._p = pybullet()  # imported here, quietly (plugins.simulators.bullet)
         self._client = self._p.connect(self._p.DIRECT)
         if self._client < 0:
             raise RuntimeError("globe_pybullet: could not connect to PyBullet (DIRECT)")
