@@ -10,6 +10,7 @@ checksum (built before there were any: nothing says its bytes are what was built
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import json
@@ -21,7 +22,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
-from filelock import FileLock
+from filelock import FileLock, Timeout
 
 from framework.errors import UserError
 
@@ -29,6 +30,8 @@ T = TypeVar("T")
 #: errors of a cache directory that cannot take a new file: read-only, not allowed, full
 UNWRITABLE = frozenset({errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT})
 log = logging.getLogger(__name__)
+#: seconds waited on another process's lock before the wait is said (then it goes on waiting)
+NOTICE_AFTER_S = 3.0
 
 
 def digest(*parts: Any) -> str:
@@ -122,7 +125,7 @@ class Cache:
                 return loaded
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            with FileLock(str(path) + ".lock"):
+            with _waiting(FileLock(str(path) + ".lock"), path):
                 # another process may have (re)built it while this one waited for the lock
                 if path.is_file():
                     loaded = _try_load(path, load, warn=False)
@@ -145,6 +148,22 @@ class Cache:
 
 
 _FAILED = object()
+
+
+@contextlib.contextmanager
+def _waiting(lock: FileLock, path: Path):
+    """Hold ``lock``; a wait of more than :data:`NOTICE_AFTER_S` is said once (another
+    process is building ``path``, or a killed one left its lock held on a network file
+    system), so that a run never waits without a word."""
+    try:
+        lock.acquire(timeout=NOTICE_AFTER_S)
+    except Timeout:
+        log.warning("waiting for %s: another process holds %s (building it)", path, lock.lock_file)
+        lock.acquire()
+    try:
+        yield lock
+    finally:
+        lock.release()
 
 
 def check_slot(path: Path) -> None:

@@ -408,3 +408,36 @@ def test_an_image_the_disk_does_not_take_is_one_line(tmp_path, monkeypatch):
     monkeypatch.setattr(Path, "write_bytes", full)
     with pytest.raises(UserError, match=r"^cache_dir: cannot write .*No space left on device"):
         cache.get_or_build("textures", "u", ".png", lambda p: write_image(p, image), read_image)
+
+
+def _holder(lock_path: str, held, seconds: float) -> None:
+    from filelock import FileLock
+
+    with FileLock(lock_path):
+        held.set()
+        time.sleep(seconds)
+
+
+def test_a_wait_on_another_process_lock_is_said_once(tmp_path, monkeypatch, caplog):
+    """A lock another process holds (building the artefact, or left by a killed one on a
+    file system that keeps it) is waited on, with one warning naming the file: no silent
+    hang. The artefact is built once the lock is free."""
+    import framework.cache as cache_module
+
+    monkeypatch.setattr(cache_module, "NOTICE_AFTER_S", 0.1)
+    cache = Cache(tmp_path)
+    path = cache.path("things", "k", ".txt")
+    path.parent.mkdir(parents=True)
+    ctx = mp.get_context("spawn")
+    held = ctx.Event()
+    holder = ctx.Process(target=_holder, args=(str(path) + ".lock", held, 1.0))
+    holder.start()
+    assert held.wait(30)
+    with caplog.at_level("WARNING", logger="framework.cache"):
+        got = cache.get_or_build(
+            "things", "k", ".txt", lambda p: p.write_text(CONTENT), lambda p: p.read_text()
+        )
+    holder.join(30)
+    assert got == CONTENT
+    waits = [r.getMessage() for r in caplog.records if "waiting for" in r.getMessage()]
+    assert len(waits) == 1 and str(path) in waits[0]
