@@ -3,7 +3,7 @@
 :class:`SweepReport` writes the sweep's report (:func:`framework.report.build_report`) once
 every job of a multirun has returned, whichever launcher ran them; with a remote launcher
 (Slurm) it runs on the submitting machine, after the jobs. A sweep with a job that did not run
-to an end (:data:`FAILED_JOBS`) then exits with code 1.
+to an end (:data:`framework.report.FAILED_JOBS`) then exits with code 1.
 """
 
 from __future__ import annotations
@@ -20,10 +20,6 @@ from framework.cache import UNWRITABLE
 from framework.errors import UserError
 
 log = logging.getLogger(__name__)
-#: job statuses that make a sweep exit with code 1 (after its report): the job did not run to
-#: an end (a bad value, a goal that cannot be reached, a bug; killed: no result, or one that
-#: still says running; a result that cannot be read)
-FAILED_JOBS = ("error", "missing", "running", "unreadable")
 
 
 class SweepReport(Callback):
@@ -67,10 +63,9 @@ class SweepReport(Callback):
             print(f"warning: {warning}", file=sys.stderr)
         statuses = ", ".join(f"{n} {s}" for s, n in sorted(report.statuses.items()))
         print(f"sweep: {report.jobs} jobs ({statuses}); summary in {sweep_dir / 'summary.md'}")
-        failed = sum(report.statuses.get(s, 0) for s in FAILED_JOBS)
-        if failed:  # scripts and CI see it: a sweep whose jobs did not all run is no success
+        if report.failed:  # scripts and CI see it: a sweep whose jobs did not all run fails
             print(
-                f"error: {failed} of {report.jobs} jobs did not run to an end; see "
+                f"error: {report.failed} of {report.planned} jobs did not run to an end; see "
                 f"{sweep_dir / 'summary.md'}",
                 file=sys.stderr,
             )

@@ -15,6 +15,15 @@ from pathlib import Path
 from framework.cache import UNWRITABLE, atomic_write
 from framework.errors import UserError
 
+#: a sweep's jobs that Hydra planned (its multirun.yaml) but that left no directory
+NOT_STARTED = "not started"
+#: job statuses that make a sweep (and its report) end with code 1: the job did not run to an
+#: end (a bad value, a goal that cannot be reached, a bug; killed: no result, or one that
+#: still says running; a result that cannot be read; never started)
+FAILED_JOBS = ("error", "missing", "running", "unreadable", NOT_STARTED)
+#: of those, the jobs whose result a report cannot give (a rebuilt report ends with code 1)
+UNREPORTED = ("missing", "running", "unreadable", NOT_STARTED)
+
 
 @dataclass
 class Report:
@@ -23,6 +32,45 @@ class Report:
     written: list[Path] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     statuses: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def failed(self) -> int:
+        """Jobs that did not run to an end (:data:`FAILED_JOBS`)."""
+        return sum(self.statuses.get(s, 0) for s in FAILED_JOBS)
+
+    @property
+    def unreported(self) -> int:
+        """Jobs whose result the report cannot give (:data:`UNREPORTED`)."""
+        return sum(self.statuses.get(s, 0) for s in UNREPORTED)
+
+    @property
+    def planned(self) -> int:
+        """The jobs found and those planned that never started."""
+        return self.jobs + self.statuses.get(NOT_STARTED, 0)
+
+
+def planned_jobs(sweep_dir: Path) -> int | None:
+    """How many jobs the sweep in ``sweep_dir`` planned: its ``multirun.yaml`` expanded as
+    Hydra's basic sweeper expands it (the joblib and submitit launchers run its batches);
+    None when that cannot be said (no multirun.yaml, another sweeper, an unreadable file)."""
+    saved = sweep_dir / "multirun.yaml"
+    if not saved.is_file():
+        return None
+    try:
+        from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+        from omegaconf import OmegaConf
+
+        hydra = OmegaConf.load(saved).hydra
+        if not str(hydra.sweeper.get("_target_", "")).endswith("BasicSweeper"):
+            return None
+        overrides = list(hydra.overrides.task)
+        params = hydra.sweeper.get("params") or {}
+        overrides += [f"{k}={v}" for k, v in params.items()]
+        parsed = OverridesParser.create().parse_overrides(overrides)
+        return sum(len(batch) for batch in BasicSweeper.split_arguments(parsed, None))
+    except Exception:  # a report says what it can; the jobs found are still reported
+        return None
 
 
 #: every file a report writes at the top of its sweep directory (figures only when drawn)
@@ -118,6 +166,12 @@ def build_report(
     report = Report(sweep_dir, len(jobs), warnings=warnings)
     for j in jobs:
         report.statuses[j.status] = report.statuses.get(j.status, 0) + 1
+    planned = planned_jobs(sweep_dir)
+    if planned is not None and planned > len(jobs):
+        report.statuses[NOT_STARTED] = planned - len(jobs)
+        warnings.append(
+            f"{planned - len(jobs)} of the sweep's {planned} jobs never started (no directory)"
+        )
 
     figures: list[str] = []
     if plots:
@@ -186,4 +240,12 @@ def report(sweep_dir: str, plots: bool = True, baseline: str | None = None) -> i
     statuses = ", ".join(f"{n} {s}" for s, n in sorted(built.statuses.items()))
     print(f"{built.jobs} jobs ({statuses}); wrote " + ", ".join(p.name for p in built.written))
     print(f"summary: {built.sweep_dir / 'summary.md'}")
+    if built.unreported:  # scripts see a report that lacks jobs (an error of a run is a result)
+        print(
+            f"error: {built.unreported} of {built.planned} jobs have no result to report "
+            "(missing, running, unreadable or never started); see "
+            f"{built.sweep_dir / 'summary.md'}",
+            file=sys.stderr,
+        )
+        return 1
     return 0

@@ -92,11 +92,12 @@ class Job:
 
     @property
     def strategy(self) -> str:
-        """From result.json; for a job that failed before naming it, from its overrides."""
+        """From result.json; for a job that failed before naming it (or whose result cannot
+        be read), from its overrides, else from the config Hydra saved for it."""
         if self.result.get("strategy"):
             return str(self.result["strategy"])
         named = [o.split("=", 1)[1] for o in self.overrides if override_key(o) in STRATEGY_KEYS]
-        return named[-1] if named else "?"
+        return named[-1] if named else _saved_strategy(self.path) or "?"
 
     @property
     def task(self) -> tuple[str, ...]:
@@ -172,7 +173,8 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
             _check_fields(result)
         except (OSError, ValueError) as exc:
             warnings.append(f"{path}: unreadable ({exc}); listed with status 'unreadable'")
-            result = {"status": "unreadable", "reason": str(exc)}
+            overrides = _overrides_of(path.parent / ".hydra" / "overrides.yaml")
+            result = {"status": "unreadable", "reason": str(exc), "overrides": overrides}
         jobs.append(Job(name, path.parent, result))
     # job directories (Hydra's .hydra/ inside) that have no result.json: killed before their
     # run could write one
@@ -226,6 +228,17 @@ def _check_fields(result: dict) -> None:
                 v is not None and (isinstance(v, bool) or not isinstance(v, item)) for v in items
             ):
                 raise ValueError(f"'{key}' holds other than {_KIND[item]}; allowed: those only")
+
+
+def _saved_strategy(job_dir: Path) -> str | None:
+    """``strategy.name`` of the config Hydra saved in ``job_dir/.hydra`` (None: none)."""
+    try:
+        import yaml
+
+        saved = yaml.safe_load((job_dir / ".hydra" / "config.yaml").read_text())
+        return str(saved["strategy"]["name"])
+    except Exception:  # no saved config, or not one of ours
+        return None
 
 
 def _overrides_of(path: Path) -> list[str]:

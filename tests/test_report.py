@@ -455,3 +455,43 @@ def test_a_report_its_directory_does_not_take_is_one_line(sweep, monkeypatch, ca
         "writable directory with room for the report"
     ]
     assert (sweep / "summary.csv").read_bytes() == before
+
+
+def test_cli_report_of_a_damaged_sweep_names_what_is_missing_and_exits_1(cli, sweep):
+    """A job whose result.json cannot be read keeps its strategy (from its saved overrides),
+    and jobs the sweep planned that never started are counted: the report is written, and
+    ends with one error line and code 1, so a script sees that jobs are missing."""
+    job = sweep / "4"
+    (job / ".hydra").mkdir()
+    (job / ".hydra" / "overrides.yaml").write_text("- strategy=distance\n- task.pair=1\n")
+    (job / "result.json").write_text('{"status": "conv')  # truncated
+    (sweep / "multirun.yaml").write_text(
+        "hydra:\n  callbacks:\n    sweep_report:\n      plots: true\n      baseline: static\n"
+        "  sweeper:\n    _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper\n"
+        "    max_batch_size: null\n    params: null\n"
+        "  overrides:\n    task:\n    - strategy=cost_optimal,distance,static\n"
+        "    - task.pair=range(4)\n"
+    )
+    proc = cli("report", "--no-plots", str(sweep))
+    assert proc.returncode == 1, proc.stderr
+    rows = {r["job"]: r for r in read_csv(sweep / "summary.csv")}
+    assert rows["4"]["status"] == "unreadable" and rows["4"]["strategy"] == "distance"
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert errors == [
+        "error: 4 of 12 jobs have no result to report (missing, running, unreadable or never "
+        f"started); see {sweep / 'summary.md'}"
+    ]
+    assert "3 of the sweep's 12 jobs never started" in proc.stderr
+    assert "'?'" not in proc.stderr and "?," not in proc.stderr
+
+
+def test_planned_jobs_expand_the_sweep_as_hydra_does(tmp_path):
+    from framework.report import planned_jobs
+
+    assert planned_jobs(tmp_path) is None  # no multirun.yaml
+    (tmp_path / "multirun.yaml").write_text(
+        "hydra:\n  sweeper:\n    _target_: hydra._internal.core_plugins.basic_sweeper."
+        "BasicSweeper\n    params:\n      seed: 0,1\n  overrides:\n    task:\n    - "
+        "strategy=a,b,c\n    - +experiment=sphere\n"
+    )
+    assert planned_jobs(tmp_path) == 6
