@@ -60,6 +60,8 @@ def test_wrong_type_names_the_key():
         ("controller=epipolar controller.pnp_min_inliers=3", "controller.pnp_min_inliers: 3"),
         ("controller=epipolar controller.pnp_px=0", "controller.pnp_px: 0; allowed"),
         ("controller=moments controller.interaction=sparse", "controller.interaction: 'sparse'"),
+        ("controller.max_rotation_deg=720", "controller.max_rotation_deg: 720; allowed: a finite"),
+        ("controller=moments controller.max_rotation_deg=181", "max_rotation_deg: 181; allowed"),
         ("stop.max_iterations=0", "stop.max_iterations: 0; allowed: 1 or more"),
         ("stop.tolerance_translation=-1", "stop.tolerance_translation: -1"),
         ("moments.max_points=2", "moments.max_points: 2"),

@@ -18,7 +18,7 @@ import numpy as np
 
 from framework import hookimpl
 from framework.controller import Command, Controller, saturate, solve_in_subspace
-from framework.errors import ConfigError
+from framework.errors import ConfigError, check_range
 from framework.types import MatchedSet, ReferenceView
 
 INTERACTIONS = ("full", "diagonal")
@@ -47,6 +47,7 @@ class MomentsConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"controller.{name}: {value:g}; allowed: a finite number > 0")
+        check_range("controller.max_rotation_deg", self.max_rotation_deg, 0, 180, low_open=True)
 
 
 class MomentsController(Controller):
