@@ -310,6 +310,37 @@ def navigation(experiment: str, title: str, text: list[str]) -> list[str]:
         "",
         shown(args, sweep=True),
         "",
+        *(exact_costs(experiment) if experiment == "sphere" else []),
+    ]
+
+
+def exact_costs(experiment: str) -> list[str]:
+    """``cost_optimal`` against ``static`` when both plan on the costs every edge really takes
+    (``estimator=oracle``): how much of the ratio is the network's error."""
+    args = [
+        f"+experiment={experiment}",
+        "strategy=cost_optimal,static",
+        "estimator=oracle",
+        "recording.enabled=false",
+    ]
+    found = {r["strategy"]: r for r in rows(framework(args, f"oracle_{experiment}", True))}
+    co, st = found["cost_optimal"], found["static"]
+    if co["status"] != "converged" or st["status"] != "converged":
+        return [
+            "With the oracle's costs: " + ", ".join(f"{k} {v['status']}" for k, v in found.items()),
+            "",
+        ]
+    ratio = int(co["iterations"]) / int(st["iterations"])
+    return [
+        "With the costs every edge really takes (`estimator=oracle`: each edge servoed in the",
+        f"simulator), `cost_optimal` takes {co['iterations']} iterations "
+        f"({co['route_views']} views) and `static` {st['iterations']} ({st['route_views']} "
+        f"views): {ratio:.2f}x. Exact costs",
+        "give static a better fixed route, and leave cost_optimal only the settling at the views",
+        'it passes ("Where the cycles go", below).',
+        "",
+        shown(args, sweep=True),
+        "",
     ]
 
 
