@@ -373,10 +373,12 @@ def hydra_main() -> None:
             print(f"error: the run failed with a bug ({what}); traceback in "
                   f"{out / 'run.log'}", file=sys.stderr)  # fmt: skip
             sys.exit(1)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as exc:
             ignore_further()
-            from framework.sweep_interrupt import in_worker, park
+            from framework.sweep_interrupt import in_worker, mark_interrupted, park
 
+            if isinstance(exc.__cause__, Exception):  # came out as a library's error: no bug
+                mark_interrupted(out / "result.json", "interrupted")
             if sweep and in_worker():  # its launcher stops the other jobs and reports, once
                 park(out / "result.json")
             print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)

@@ -5,10 +5,15 @@ Inside :func:`interrupts_on_termination` both raise :class:`KeyboardInterrupt` i
 thread, as Ctrl-C does, once (further ones are ignored), so the same code closes the run: the
 servo loop stops, worker processes are shut down, ``result.json`` says ``interrupted``, the
 recording is completed and the process exits with code 130.
+
+In a sweep whose jobs run in worker processes (``hydra/launcher=joblib``) the process that
+launched it stops them all and reports once (:mod:`framework.sweep_interrupt`); a worker's
+interrupted run parks it instead of ending it.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import threading
@@ -16,13 +21,21 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
+from framework import sweep_interrupt
+
 SIGNALS = tuple(s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
+
+
+#: whether the block of :func:`interrupts_on_termination` under way has had its interrupt
+_raised = False
 
 
 def _raise(signum: int, frame: Any) -> None:
     # One interrupt is enough: a second one (a double Ctrl-C, Slurm's SIGTERM after the
     # user's) would break into the closing of the run's files and leave a traceback.
+    global _raised
     ignore_further()
+    _raised = True
     raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
 
 
@@ -30,9 +43,36 @@ def _raise(signum: int, frame: Any) -> None:
 def interrupts_on_termination() -> Iterator[None]:
     """SIGINT, SIGTERM and SIGHUP raise :class:`KeyboardInterrupt` while the block runs, the
     first of them only: from then on the process ignores them, to its exit (in the main thread
-    only: elsewhere signals cannot be handled)."""
-    with _handling(_raise):
-        yield
+    only: elsewhere signals cannot be handled). In a sweep's worker process, once the block is
+    over, an interrupt parks the worker until its next run
+    (:func:`framework.sweep_interrupt.park_between_jobs`).
+
+    An error that comes out of the block after its interrupt is the interrupt's (it landed in
+    a library that made an error of its own of it: OmegaConf's AttributeError): it leaves as
+    a :class:`KeyboardInterrupt`, the error as its cause."""
+    global _raised
+    _raised = interrupted = False
+    try:
+        with _handling(_raise):
+            yield
+    except KeyboardInterrupt:  # the run's end (a worker parks: framework.app)
+        interrupted = True
+        raise
+    except Exception as exc:
+        if not _raised:
+            raise
+        interrupted = True
+        raise KeyboardInterrupt(f"interrupted ({type(exc).__name__} on the way)") from exc
+    finally:
+        if not interrupted:
+            _between_jobs()
+
+
+def _between_jobs() -> None:
+    """In a sweep's worker, once its run is over (not interrupted): the handlers for the time
+    until its next run."""
+    if sweep_interrupt.in_worker() and threading.current_thread() is threading.main_thread():
+        sweep_interrupt.park_between_jobs()
 
 
 @contextmanager
@@ -59,13 +99,32 @@ def _handling(handler: Any) -> Iterator[None]:
 
 def ignore_further() -> None:
     """After an interrupt has been handled: a second Ctrl-C (or SIGTERM) while the process
-    closes its files must not interrupt that (it would leave a traceback from an exit hook)."""
+    closes its files must not interrupt that (it would leave a traceback from an exit hook).
+
+    In a sweep's worker, a handler that does nothing rather than ``SIG_IGN``: Ctrl-C and the
+    launcher's SIGTERM often arrive together there, and a signal that came before the switch
+    to ``SIG_IGN`` is reported by Python as "ignored due to race condition". Elsewhere
+    ``SIG_IGN``, which holds to the very exit (Python resets its own handlers as it exits);
+    a worker never exits that way (:func:`framework.sweep_interrupt.park`)."""
     if threading.current_thread() is threading.main_thread():
+        ignored = _ignore if sweep_interrupt.in_worker() else signal.SIG_IGN
         for s in (signal.SIGINT, *SIGNALS):
-            signal.signal(s, signal.SIG_IGN)
+            if signal.getsignal(s) is not signal.SIG_IGN:
+                signal.signal(s, ignored)
+
+
+def _ignore(signum: int, frame: Any) -> None:
+    """An interrupt after the first: nothing to do."""
 
 
 def _exit(signum: int, frame: Any) -> None:
+    ignore_further()  # stopping a sweep's workers takes a moment: a second Ctrl-C changes nothing
+    if sweep_interrupt.stop_sweep(frame):
+        # its workers are gone and its report written: the exit unwinds the launcher, which
+        # releases the pool's locks and temporary folders (loky warns of them otherwise)
+        raise SystemExit(130)
+    if sweep_interrupt.kill_workers():  # a sweep's idle ones, once its jobs have ended
+        atexit._run_exitfuncs()  # their pool's locks and folders released, as at an exit
     os.write(2, b"interrupted\n")
     os._exit(130)
 
@@ -77,6 +136,10 @@ def exits_on_interrupt() -> Iterator[None]:
     config, a sweep between its jobs), when nothing is open that needs closing. An exception
     raised there instead would land anywhere in the libraries' code, and some turn it into
     an error of their own (an interrupt inside OmegaConf came out as its AttributeError). A
-    run inside the block installs :func:`interrupts_on_termination` for its own time."""
+    run inside the block installs :func:`interrupts_on_termination` for its own time. A sweep
+    launched inside the block whose jobs run in worker processes is stopped as a whole
+    (:func:`framework.sweep_interrupt.stop_sweep`); the workers know this process as their
+    launcher."""
+    sweep_interrupt.mark_launcher()
     with _handling(_exit):
         yield
