@@ -72,8 +72,9 @@ def _die_with_parent() -> None:
 
 def _call(cfg: Config, fn: Callable[[Rig, Any], Any], item: Any, parent: int) -> Any:
     global _PARENT
-    _PARENT = parent
-    _die_with_parent()
+    if os.getpid() != parent:  # in a worker process; joblib runs a pool asked for inside
+        _PARENT = parent  # another pool's worker (a joblib sweep's job) in that very process
+        _die_with_parent()
     return fn(_rig(cfg), item)
 
 

@@ -223,3 +223,29 @@ def test_a_signal_the_process_was_started_to_ignore_stays_ignored(cache_dir, tmp
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     assert json.loads((run_dir / "result.json").read_text())["status"] == "converged"
+
+
+def _nested_items(rig, item):
+    return os.getpid(), item * 2
+
+
+def _sweep_job(cache: str, item: int):
+    from conftest import compose_config
+
+    from framework.schema import validate
+    from framework.workers import parallel_map
+
+    cfg = validate(compose_config(["+experiment=sphere_local", "cache_dir=" + cache]))
+    return os.getpid(), parallel_map(cfg, _nested_items, [item, item + 1], 2, "work")
+
+
+def test_a_pool_asked_for_inside_a_sweeps_worker_runs_its_items(cache_dir):
+    """A joblib sweep's job that teaches or trains asks for a pool of its own (workers=2):
+    joblib runs it inside the sweep's worker process itself, which must not take itself for
+    an orphaned worker (it ended itself: TerminatedWorkerError, the sweep lost)."""
+    from joblib import Parallel, delayed
+
+    done = Parallel(n_jobs=2)(delayed(_sweep_job)(str(cache_dir), k) for k in (0, 10))
+    for (worker, results), k in zip(done, (0, 10), strict=True):
+        assert [r[1] for r in results] == [2 * k, 2 * k + 2]
+        assert worker != os.getpid()
