@@ -178,25 +178,26 @@ def _execute(
         with threadpool_limits(limits=1, user_api="blas"):
             result = _job(cfg, registry, output_dir, header)
     except UserError as exc:
-        failed = {**_failed(header, "error", str(exc), started), "input_error": True}
+        failed = {**failed_result(header, "error", str(exc), started), "input_error": True}
         if isinstance(exc, UnreachableGoal):  # sweeps count a task no chain reaches apart
             failed["goal_connected"] = exc.connected
         atomic_write_json(output_dir / "result.json", failed)
         raise
     except KeyboardInterrupt:
         atomic_write_json(
-            output_dir / "result.json", _failed(header, "interrupted", "interrupted", started)
+            output_dir / "result.json", failed_result(header, "interrupted", "interrupted", started)
         )
         raise
     except OSError as exc:
         if exc.errno not in UNWRITABLE:
-            _write_failed(output_dir, _failed(header, "error", f"OSError: {exc}", started))
+            _write_failed(output_dir, failed_result(header, "error", f"OSError: {exc}", started))
             raise
-        _write_failed(output_dir, _failed(header, "error", unwritable(output_dir, exc), started))
-        raise UserError(unwritable(output_dir, exc)) from None
+        why = unwritable(output_dir, exc)
+        _write_failed(output_dir, failed_result(header, "error", why, started))
+        raise UserError(why) from None
     except Exception as exc:
         msg = f"{type(exc).__name__}: {exc}"
-        _write_failed(output_dir, _failed(header, "error", msg, started))
+        _write_failed(output_dir, failed_result(header, "error", msg, started))
         raise
     result = {**header, **result, "wall_time_s": time.time() - started}
     try:
@@ -215,7 +216,7 @@ def _mark_running(output_dir: Path, header: dict, started: float) -> None:
     run's result looking like its own (its trace, views and recording are removed)."""
     try:
         output_dir.mkdir(parents=True, exist_ok=True)
-        marker = _failed(header, "running", "running", started)
+        marker = failed_result(header, "running", "running", started)
         atomic_write_json(output_dir / "result.json", marker)
         for stale in ("trace.json", "views.json", "views.png", "run.rrd", "edge_report.json"):
             (output_dir / stale).unlink(missing_ok=True)
@@ -277,7 +278,9 @@ def _write_failed(output_dir: Path, failed: dict[str, Any]) -> None:
         log.warning("cannot write %s (%s)", output_dir / "result.json", exc.strerror)
 
 
-def _failed(header: dict, status: str, reason: str, started: float) -> dict[str, Any]:
+def failed_result(header: dict, status: str, reason: str, started: float) -> dict[str, Any]:
+    """The ``result.json`` of a run that ended (``status``, ``reason``) before servoing, or
+    while it did: the result's fields, empty, after the run's ``header``."""
     return {
         **header,
         "status": status,

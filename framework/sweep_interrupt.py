@@ -265,16 +265,11 @@ def _job_dir(sweep_dir: Path, launcher: Any, overrides: Sequence[str], idx: int)
 
 
 def _empty() -> dict[str, Any]:
-    """The fields of a result a run that did nothing has (``framework.app``'s failed result)."""
-    return {
-        "iterations": 0,
-        "view_sequence": [],
-        "final_error": None,
-        "timing_ms": {},
-        "timing_mean_ms": {},
-        "matches": {"min": 0, "median": 0.0, "final": 0},
-        "wall_time_s": 0.0,
-    }
+    """The fields of a result a run that did nothing has (:func:`framework.app.failed_result`)."""
+    from framework.app import failed_result  # framework.app imports this module's users
+
+    result = failed_result({}, "interrupted", "interrupted", time.time())
+    return {k: v for k, v in result.items() if k not in ("status", "reason")}
 
 
 def _read(path: Path) -> dict[str, Any] | None:
