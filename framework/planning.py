@@ -20,7 +20,7 @@ from framework.registry import Registry
 from framework.rig import Rig
 from framework.scene import unreachable
 from framework.schema import Config
-from framework.shards import stored_edge_shards
+from framework.shards import collect_edge_shard, edges_key, stored_edge_shards
 from framework.training import Training
 from framework.types import Features, ReferenceView
 from framework.workers import parallel_map
@@ -79,7 +79,11 @@ def build_graph(
 ) -> ViewGraph:
     overlaps = scene_overlaps(cfg, rig, views, cache)
     estimate = stored_edge_shards(cache, rig, estimator, overlaps)
-    if estimate is None:  # no shards of the edges in the cache: estimated here
+    if estimate is None and edges_key(rig, estimator, overlaps) is not None:
+        # an estimator that simulates (the oracle: minutes): estimated here as the one shard
+        # of one, which the cache keeps for every later run of the same scene and controller
+        estimate = collect_edge_shard(rig, views, estimator, overlaps, cache, 0, 1)
+    if estimate is None:  # a learned estimator: estimated here, in a moment
         estimate = edge_costs(rig, views, estimator, overlaps)
     return ViewGraph(overlaps, estimate.expected, goal, np.asarray(estimate.success, float))
 

@@ -208,3 +208,27 @@ def test_bad_shard_setting_on_the_command_line_exits_with_one_line(cli, cache_di
     assert proc.stderr.strip() == "error: shard.index: 5; allowed: 0 to 1 (shard.count 2)"
     result = json.loads((out / "result.json").read_text())
     assert result["status"] == "error" and result["reason"].startswith("shard.index: 5")
+
+
+def test_the_oracles_edges_are_servoed_once_for_every_later_run(cache_dir, monkeypatch):
+    """Without shards the oracle servoes the edges in the run that needs them, and the cache
+    keeps them (the one shard of one): a second run of the scene servoes none."""
+    oracle = [*ORACLE, "graph.min_shared=50", f"cache_dir={cache_dir}"]
+    cfg = validate(compose_config(oracle))
+    registry, cache = load_registry(), Cache(cache_dir)
+    calls = []
+    real = planning.edge_costs
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(planning, "edge_costs", counted)
+    with Rig.build(cfg, registry) as rig:
+        views, _ = task_views(cfg, registry.create("strategy", cfg.strategy), rig, cache, {})
+        estimator = build_estimator(cfg, registry, rig, views, cache)
+        first = planning.build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+        assert len(calls) == 1
+        again = planning.build_graph(cfg, rig, views, estimator, cfg.task.goal, cache)
+        assert len(calls) == 1  # read back, not servoed again
+    assert sorted(first.g.edges(data="weight")) == sorted(again.g.edges(data="weight"))
