@@ -331,13 +331,15 @@ def exact_costs(experiment: str) -> list[str]:
             "",
         ]
     ratio = int(co["iterations"]) / int(st["iterations"])
+    text = (
+        "With the costs every edge really takes (`estimator=oracle`: each edge servoed in the "
+        f"simulator), `cost_optimal` takes {co['iterations']} iterations ({co['route_views']} "
+        f"views) and `static` {st['iterations']} ({st['route_views']} views): {ratio:.2f}x. "
+        "Exact costs give static a better fixed route, and leave cost_optimal only the settling "
+        'at the views it passes ("Where the cycles go", below).'
+    )
     return [
-        "With the costs every edge really takes (`estimator=oracle`: each edge servoed in the",
-        f"simulator), `cost_optimal` takes {co['iterations']} iterations "
-        f"({co['route_views']} views) and `static` {st['iterations']} ({st['route_views']} "
-        f"views): {ratio:.2f}x. Exact costs",
-        "give static a better fixed route, and leave cost_optimal only the settling at the views",
-        'it passes ("Where the cycles go", below).',
+        *textwrap.wrap(text, 90),
         "",
         shown(args, sweep=True),
         "",
