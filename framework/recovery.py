@@ -30,7 +30,11 @@ Recovery makes the run survive such a transition, whatever the strategy:
   the recovery's event says how many it took.
 * **What it learns.** The transition that failed (the view it was servoed to, from the view
   before it) is marked failed for the rest of the run: no strategy is offered it again as a
-  candidate from that view, and the view graph loses that edge (Dijkstra re-plans).
+  candidate from that view, and the view graph loses that edge (Dijkstra re-plans). So is the
+  transition from the view gone back to, when that is another (the start's own transition
+  has no view before it): the camera returns to where the failed one began. On the
+  semi-cylinder a start's first view three rows down failed, and from the view gone back to
+  it was chosen again, four times (751 iterations; 398 now).
 
 A run ends ``lost`` only when no reference view matches any more and ``diverged`` only when
 the recoveries are exhausted (``budget``). ``navigation.recovery.enabled=false`` gives the

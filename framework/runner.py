@@ -331,6 +331,10 @@ class Servo:
         """Go back to the recovery's view: the failed transition marked, the graph re-planned."""
         run.recovery.events.append(event)
         nav.fail(run.origin, run.current)
+        if event.to != run.origin and event.to != run.current:
+            # nor from the view it goes back to (the start's own transition has no origin):
+            # the camera returns to where the transition failed from
+            nav.fail(event.to, run.current)
         self.strategy.recovered(event.to)
         self._emit("on_recovery", run=info, iteration=run.iteration, event=event.as_dict())
         run.go(event.to, origin="", progress=True)  # this cycle's twist led away: not applied

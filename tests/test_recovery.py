@@ -451,3 +451,20 @@ def test_losing_means_fewer_matches_than_a_candidate_needs():
     assert validate(compose_config([])).navigation.recovery.below == 5
     cfg = validate(compose_config(["criteria.n_min=7"]))
     assert cfg.navigation.recovery.below == cfg.criteria.n_min == 7
+
+
+def test_the_starts_failed_transition_is_not_offered_again_from_the_view_gone_back_to():
+    """The start's own transition has no origin view: when it fails, the view the run goes
+    back to is where the camera returns to, and the failed view is no way on from there
+    either. Static's first view a fades; back at s the plan goes round through b instead of
+    trying a again (and recovering a second time)."""
+    scene = diamond(cost_a=5.0, cost_b=20.0)
+    scene.counts.update(s=60, a=40)  # the start sees s and a: a, cheaper, begins the path
+    result = navigate(
+        scene, StaticStrategy(), a_fades, lambda v, k: FAR if v == "a" else np.zeros(6)
+    )
+    assert result["status"] == "converged", result["reason"]
+    (event,) = result["recoveries"]
+    assert (event["failed"], event["origin"], event["to"]) == ("a", "", "s")
+    assert result["view_sequence"] == ["a", "s", "b", "g"]
+    assert {("", "a"), ("s", "a")} <= scene.nav.failed
