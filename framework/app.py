@@ -27,7 +27,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 from threadpoolctl import threadpool_limits
 
-from framework.cache import UNWRITABLE, atomic_write_json
+from framework.cache import UNWRITABLE, atomic_write_json, read_json_object
 from framework.errors import ConfigError, UnreachableGoal, UserError
 from framework.registry import Registry, load_registry
 from framework.schema import Config, validate
@@ -104,11 +104,8 @@ def earlier_input_error(path: Path) -> bool:
     """Whether the ``result.json`` at ``path`` is only that of a run refused for its input
     (``input_error``): nothing ran, so nothing there needs keeping, and the run with the
     input corrected may have the directory."""
-    try:
-        result = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return False
-    return isinstance(result, dict) and result.get("input_error") is True
+    result = read_json_object(path)
+    return result is not None and result.get("input_error") is True
 
 
 def _restart_log(output_dir: Path) -> None:

@@ -89,6 +89,16 @@ def atomic_write_json(path: Path, data: Any) -> None:
     atomic_write(path, write)
 
 
+def read_json_object(path: Path) -> dict[str, Any] | None:
+    """The JSON object in the file ``path`` (a ``result.json``, say); None when it is missing,
+    unreadable or not an object."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
 def _json_default(obj: Any) -> Any:
     if hasattr(obj, "tolist"):
         return obj.tolist()

@@ -446,12 +446,12 @@ def check_earlier(args: Sequence[str]) -> str | None:
     sweep = _is_sweep(args)
     key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
     other = "hydra.run.dir" if sweep else "hydra.sweep.dir"
-    if _given(args, key) is None and _given(args, other) is not None:
+    value = _given(args, key)
+    if value is None and _given(args, other) is not None:
         # Hydra would ignore it, and write where the user did not look
         what = "a multirun (-m) writes its jobs to" if sweep else "a single run writes to"
         also = "" if sweep else " (or -m for a sweep)"
         return f"{other}: {what} {key}, not {other}; allowed: {key}=DIR{also}"
-    value = _given(args, key)
     if value is None:
         return None
     where = Path(value).expanduser()

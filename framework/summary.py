@@ -173,7 +173,7 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
             _check_fields(result)
         except (OSError, ValueError) as exc:
             warnings.append(f"{path}: unreadable ({exc}); listed with status 'unreadable'")
-            overrides = _overrides_of(path.parent / ".hydra" / "overrides.yaml")
+            overrides = overrides_of(path.parent / ".hydra" / "overrides.yaml")
             result = {"status": "unreadable", "reason": str(exc), "overrides": overrides}
         jobs.append(Job(name, path.parent, result))
     # job directories (Hydra's .hydra/ inside) that have no result.json: killed before their
@@ -184,7 +184,7 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
         if job_dir.resolve() in have or job_dir == sweep_dir and jobs:
             continue
         rel = job_dir.relative_to(sweep_dir)
-        overrides = _overrides_of(hydra / "overrides.yaml")
+        overrides = overrides_of(hydra / "overrides.yaml")
         warnings.append(f"{job_dir}: no result.json; listed with status 'missing'")
         result = {"status": "missing", "reason": "no result.json", "overrides": overrides}
         jobs.append(Job(str(rel) if rel.parts else ".", job_dir, result))
@@ -241,7 +241,8 @@ def _saved_strategy(job_dir: Path) -> str | None:
         return None
 
 
-def _overrides_of(path: Path) -> list[str]:
+def overrides_of(path: Path) -> list[str]:
+    """The overrides Hydra saved (``.hydra/overrides.yaml``); none when unreadable."""
     try:
         import yaml
 

@@ -21,7 +21,6 @@ processes it starts (:func:`mark_launcher`): the launcher's pid is then its pare
 from __future__ import annotations
 
 import atexit
-import json
 import logging
 import multiprocessing
 import os
@@ -46,8 +45,6 @@ CLOSE_S = 10.0
 #: seconds a parked worker waits to be stopped before it ends itself (its launcher could not
 #: be told: it ignores the signal)
 PARK_S = 30.0
-#: in a worker's job directory while its run is under way (``framework.app.RUNNING``)
-RUNNING = ".running"
 NOT_STARTED = "not started: the sweep was interrupted"
 
 
@@ -182,10 +179,17 @@ def _wait_closed(sweep_dir: Path, workers: set[int]) -> None:
     written its result), at most :data:`CLOSE_S`."""
     deadline = time.monotonic() + CLOSE_S
     while time.monotonic() < deadline:
-        owners = {_owner(marker) for marker in sweep_dir.rglob(RUNNING)}
+        owners = {_owner(marker) for marker in sweep_dir.rglob(_running())}
         if not any(pid in workers and _alive(pid) for pid in owners):
             return
         time.sleep(0.1)
+
+
+def _running() -> str:
+    """The marker of a run under way in its directory (:data:`framework.app.RUNNING`)."""
+    from framework.app import RUNNING  # framework.app imports this module's users
+
+    return RUNNING
 
 
 def _owner(marker: Path) -> int:
@@ -220,7 +224,7 @@ def _mark_unfinished(sweep_dir: Path) -> None:
             "interrupted (its process was stopped before the run closed)",
             _overrides(hydra / "overrides.yaml"),
         )
-        (job_dir / RUNNING).unlink(missing_ok=True)
+        (job_dir / _running()).unlink(missing_ok=True)
 
 
 def mark_interrupted(path: Path, reason: str, overrides: Sequence[str] = ()) -> None:
@@ -273,20 +277,15 @@ def _empty() -> dict[str, Any]:
 
 
 def _read(path: Path) -> dict[str, Any] | None:
-    try:
-        result = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return result if isinstance(result, dict) else None
+    from framework.cache import read_json_object
+
+    return read_json_object(path)
 
 
 def _overrides(path: Path) -> list[str]:
-    try:
-        import yaml
+    from framework.summary import overrides_of  # scipy: only once a sweep is interrupted
 
-        return [str(o) for o in yaml.safe_load(path.read_text()) or []]
-    except Exception:  # unreadable: the job keeps no overrides
-        return []
+    return overrides_of(path)
 
 
 def _write(path: Path, result: dict[str, Any]) -> None:
