@@ -24,6 +24,7 @@ from framework.graph import ViewGraph
 from framework.loop import Loop
 from framework.recovery import Event, Recovery
 from framework.schema import NavigationConfig
+from framework.signals import raise_pending
 from framework.simulator import Simulator
 from framework.stop import Monitor, StopRule
 from framework.strategy import Navigation, Observation, Strategy
@@ -198,6 +199,7 @@ class Servo:
         looping = time.perf_counter()
         try:
             for run.iteration in cycles:
+                raise_pending()  # an interrupt a library swallowed (framework.signals)
                 if self._cycle(run, info, nav):
                     break
         except KeyboardInterrupt:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import atexit
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -28,15 +29,27 @@ SIGNALS = tuple(s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if 
 
 #: whether the block of :func:`interrupts_on_termination` under way has had its interrupt
 _raised = False
+#: that interrupt, until it has left the block: raised where it cannot propagate (a weakref
+#: callback, a ``__del__``), Python only reports it as "Exception ignored" and goes on
+_pending: str | None = None
 
 
 def _raise(signum: int, frame: Any) -> None:
     # One interrupt is enough: a second one (a double Ctrl-C, Slurm's SIGTERM after the
     # user's) would break into the closing of the run's files and leave a traceback.
-    global _raised
+    global _raised, _pending
     ignore_further()
     _raised = True
-    raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+    _pending = f"signal {signal.Signals(signum).name}"
+    raise KeyboardInterrupt(_pending)
+
+
+def raise_pending() -> None:
+    """Raise the interrupt again if it was swallowed on its way (:data:`_pending`): the servo
+    loop asks every cycle, and the block of :func:`interrupts_on_termination` at its end, so
+    a SIGTERM that landed in a weakref callback still ends the run (and a sweep)."""
+    if _pending is not None and threading.current_thread() is threading.main_thread():
+        raise KeyboardInterrupt(_pending)
 
 
 @contextmanager
@@ -50,11 +63,13 @@ def interrupts_on_termination() -> Iterator[None]:
     An error that comes out of the block after its interrupt is the interrupt's (it landed in
     a library that made an error of its own of it: OmegaConf's AttributeError): it leaves as
     a :class:`KeyboardInterrupt`, the error as its cause."""
-    global _raised
+    global _raised, _pending
     _raised = interrupted = False
+    _pending = None
     try:
-        with _handling(_raise):
+        with _handling(_raise), _swallowed_quietly():
             yield
+            raise_pending()  # it landed where it could not propagate, after the last cycle
     except KeyboardInterrupt:  # the run's end (a worker parks: framework.app)
         interrupted = True
         raise
@@ -64,8 +79,27 @@ def interrupts_on_termination() -> Iterator[None]:
         interrupted = True
         raise KeyboardInterrupt(f"interrupted ({type(exc).__name__} on the way)") from exc
     finally:
+        _pending = None
         if not interrupted:
             _between_jobs()
+
+
+@contextmanager
+def _swallowed_quietly() -> Iterator[None]:
+    """While the block runs, the interrupt of :func:`_raise` swallowed where it cannot
+    propagate is not printed ("Exception ignored in ...", a traceback): it is raised again
+    (:func:`raise_pending`). Every other unraisable exception is reported as before."""
+    before = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        if not (_pending is not None and isinstance(unraisable.exc_value, KeyboardInterrupt)):
+            before(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = before
 
 
 def _between_jobs() -> None:

@@ -80,6 +80,43 @@ def test_a_signal_before_the_run_begins_is_one_line_and_exit_130(
     assert err.startswith("interrupted"), err
 
 
+#: a SIGTERM that lands in a weakref callback, where Python cannot propagate it
+SWALLOWED = """
+import os, signal, sys, weakref
+from framework.signals import interrupts_on_termination
+
+class Thing:
+    pass
+
+def callback(_):
+    os.kill(os.getpid(), signal.SIGTERM)
+    for _ in range(100000):  # the handler runs here, inside the callback
+        pass
+
+try:
+    with interrupts_on_termination():
+        thing = Thing()
+        ref = weakref.ref(thing, callback)
+        del thing
+        print("the block went on")
+except KeyboardInterrupt as exc:
+    print(f"interrupted: {exc}")
+    sys.exit(130)
+"""
+
+
+def test_an_interrupt_swallowed_where_it_cannot_propagate_still_ends_the_run():
+    """A SIGTERM that lands in a weakref callback (a sweep's job setting up) is only printed
+    by Python ("Exception ignored in ..."); the run, and the sweep, went on to exit 0. It is
+    raised again: at the next servo cycle, or at the end of the run's block, silently."""
+    proc = subprocess.run(
+        [sys.executable, "-c", SWALLOWED], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 130, (proc.stdout, proc.stderr)
+    assert "interrupted: signal SIGTERM" in proc.stdout
+    assert "Exception ignored" not in proc.stderr and "Traceback" not in proc.stderr
+
+
 @pytest.mark.parametrize("gap", [0.05, 0.3])
 def test_a_second_interrupt_while_closing_changes_nothing(cache_dir, tmp_path, gap):
     """A double Ctrl-C (the review's case 101): the first ends the run, the second, while the
