@@ -17,8 +17,8 @@ Layout (the entity paths are those :mod:`framework.recording` logs):
 * **Reference image** (2D, ``/reference``): the image of the current reference view.
 * Time series: **Feature errors** (``/errors``), **Strategy** (``/strategy``: the estimated
   cost of the cost-optimal strategy, the planned cost or goal distance of the others),
-  **Matches** (``/matches``), and in tabs the task-space error, the reference view's index and
-  the per-stage timings.
+  **Matches** (``/matches``), and in tabs the task-space error, the commanded twist
+  (``/twist``), the reference view's index and the per-stage timings.
 * **Events** (text log, ``/events`` and ``/view/id``): start, every switch, the end; and
   config / result as text documents in tabs beside it.
 """
@@ -44,6 +44,7 @@ def default_blueprint(timeline: str = TIMELINE) -> rrb.Blueprint:
         rrb.TimeSeriesView(name="Matches", origin="/matches"),
         rrb.Tabs(
             rrb.TimeSeriesView(name="Task error", origin="/task_error"),
+            rrb.TimeSeriesView(name="Twist (camera frame)", origin="/twist"),
             rrb.TimeSeriesView(
                 name="Reference view index", origin="/view", contents="/view/current"
             ),

@@ -2,7 +2,8 @@
 
 run [overrides]        one run (Hydra composes the overrides; add -m for a sweep; run --help is
                        Hydra's help)
-plugins                every registered plugin: kind, name, where it comes from
+plugins [--plugin M]   every registered plugin: kind, name, where it comes from (and those of
+                       the modules M, as a run's plugins=[M])
 report SWEEP_DIR       rebuild a sweep's summary.csv, summary.md, statistics and figures
 view PATH...           open the recordings of runs / sweeps / .rrd files in one Rerun Viewer
 
@@ -36,7 +37,14 @@ def parser() -> argparse.ArgumentParser:
         help="one run, or a sweep with -m (Hydra overrides; run --help is Hydra's help)",
         add_help=False,
     )
-    verbs.add_parser("plugins", help="every registered plugin: kind, name, source")
+    plugins = verbs.add_parser("plugins", help="every registered plugin: kind, name, source")
+    plugins.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="also an importable module's plugins (as a run's plugins=[MODULE]; repeatable)",
+    )
     report = verbs.add_parser("report", help="rebuild a sweep's summary, statistics and figures")
     report.add_argument("sweep_dir", metavar="SWEEP_DIR", help="a sweep (or run) directory")
     report.add_argument("--no-plots", action="store_true", help="summary and statistics only")
@@ -54,16 +62,17 @@ def parser() -> argparse.ArgumentParser:
     return top
 
 
-def _plugins() -> int:
+def _plugins(modules: list[str]) -> int:
     from rich.console import Console
     from rich.table import Table
 
     from framework.registry import load_registry
 
+    registry = load_registry(modules)
     table = Table(title="registered plugins")
     for col in ("kind", "name", "source", "description"):
         table.add_column(col)
-    for spec in load_registry().specs():
+    for spec in registry.specs():
         table.add_row(spec.kind, spec.name, spec.source, spec.description)
     Console(width=max(Console().width, 140)).print(table)
     return 0
@@ -96,7 +105,7 @@ def _main(argv: list[str] | None) -> int:
         verb.error("argument --baseline: empty; allowed: a strategy's name")
     try:
         if args.verb == "plugins":
-            return _plugins()
+            return _plugins(args.plugin)
         if args.verb == "report":
             from framework.report import report
 

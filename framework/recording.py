@@ -34,6 +34,8 @@ Entity path                             Archetype                       When
 ``world/trajectory``                    LineStrips3D, path so far       every step (*)
 ``errors/<name>``                       Scalars, ``moments.NAMES``      every step (*)
 ``matches/count``                       Scalars                         every step
+``twist/<vx..wz>``                      Scalars, the commanded twist    every step
+                                        (camera frame, per period)
 ``task_error/translation_m``            Scalars                         every step
 ``task_error/rotation_deg``             Scalars                         every step
 ``timing_ms/<stage>``                   Scalars, ``runner.STAGES``      every step
@@ -104,6 +106,8 @@ log = logging.getLogger(__name__)
 APPLICATION_ID = "large_view_servoing"
 #: Namespace of the recording ids (:func:`recording_id_for`).
 _RECORDING_NAMESPACE = uuid.uuid5(uuid.NAMESPACE_URL, "urn:large_view_servoing:recording")
+#: the twist's components, as its entities are named (``twist/vx``)
+TWIST_NAMES = ("vx", "vy", "vz", "wx", "wy", "wz")
 #: Scalars are buffered and sent column-wise every this many steps (and at run end): one
 #: ``rr.log`` per scalar would cost ~60 us each, a third of the per-step budget.
 SCALAR_BATCH = 50
@@ -423,6 +427,10 @@ class RerunRecorder:
         for name, value in zip(NAMES, error, strict=False):
             self._scalar(f"errors/{name}", it, value)
         self._scalar("matches/count", it, len(step.matched))
+        for name, value in zip(
+            TWIST_NAMES, np.asarray(step.twist, dtype=float).ravel(), strict=False
+        ):
+            self._scalar(f"twist/{name}", it, value)
         translation, rotation = step.task_error
         self._scalar("task_error/translation_m", it, translation)
         self._scalar("task_error/rotation_deg", it, rotation)

@@ -179,6 +179,9 @@ class Registry:
             merged = OmegaConf.merge(OmegaConf.structured(spec.config), params)
             settings = OmegaConf.to_object(merged)
         except OmegaConfBaseException as exc:
+            unknown = [k for k in params if k not in _fields(spec.config)]
+            if unknown:  # e.g. name=mine on a group whose YAML is another plugin's
+                raise ConfigError(_foreign_keys(kind, str(name), unknown, spec.config)) from None
             raise ConfigError(_omegaconf_message(kind, exc, spec.config)) from None
         # values of the right type may still be out of range: a settings class with a
         # ``check()`` method raises ConfigError for those
@@ -209,6 +212,22 @@ def _source(plugin: object, dist: str | None) -> str:
     if dist is not None:
         return f"package {dist} ({module})"
     return f"registered at run time ({module})"
+
+
+def _fields(schema: type) -> list[str]:
+    return [f.name for f in dataclasses.fields(schema)]
+
+
+def _foreign_keys(kind: str, name: str, unknown: list[str], schema: type) -> str:
+    """Keys the plugin does not have: a mistyped setting, or the group's YAML was written for
+    another plugin (``strategy.name=mine`` with an experiment that selects cost_optimal)."""
+    keys = ", ".join(f"{kind}.{k}" for k in unknown)
+    return (
+        f"{keys}: not a setting of {kind} '{name}' (allowed keys: "
+        f"{', '.join(_fields(schema)) or 'none'}); where the group's YAML is another "
+        f"{kind}'s ({kind}.name={name} over it), drop its keys (~{kind}.{unknown[0]}) or "
+        f"select a YAML of '{name}' on hydra.searchpath"
+    )
 
 
 def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> str:
@@ -279,7 +298,12 @@ def load_registry(modules: list[str] | tuple[str, ...] = ()) -> Registry:
             raise ConfigError(
                 f"plugins: cannot import plugin module '{name}' (it called sys.exit({exc.code}))"
             ) from None
-        except Exception as exc:  # missing, a syntax error, or raising on import
+        except ModuleNotFoundError as exc:
+            raise ConfigError(
+                f"plugins: cannot import plugin module '{name}' ({type(exc).__name__}: {exc}); "
+                "allowed: a module in the working directory or on PYTHONPATH"
+            ) from None
+        except Exception as exc:  # a syntax error, or raising on import
             raise ConfigError(
                 f"plugins: cannot import plugin module '{name}' ({type(exc).__name__}: {exc})"
             ) from None

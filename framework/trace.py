@@ -5,11 +5,15 @@
 it. ``trace.json`` holds parallel lists, one entry per cycle::
 
     {"iteration": [...], "view": [...], "translation_m": [...], "rotation_deg": [...],
-     "matches": [...], "position": [[x, y, z], ...]}
+     "matches": [...], "position": [[x, y, z], ...], "orientation": [[x, y, z, w], ...],
+     "twist": [[vx, vy, vz, wx, wy, wz], ...], "phase": [...]}
 
 and ``recoveries``, one entry per recovery (:class:`framework.recovery.Event`: ``iteration``,
 ``failed``, ``origin``, ``cause``, ``matches``, ``to``, ``to_matches``).
-``position`` is the camera position in world coordinates; the task-space errors are those of
+``position`` and ``orientation`` (a unit quaternion, scalar last) are the camera's pose in world
+coordinates; ``twist`` the controller's command for the cycle in the camera frame (metres and
+radians per control period, saturated; what the velocity plots of a servoing paper show) and
+``phase`` the law it came from (e.g. far, near); the task-space errors are those of
 ``result.json`` (to the goal pose), measured before the cycle's twist is applied. The switches
 go into ``result.json`` (``switches``: ``iteration``, ``from``, ``to``) together with
 ``path_length_m``, the length of the camera's path.
@@ -20,18 +24,21 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from framework.hookspecs import hookimpl
 from framework.runner import RunInfo, StepRecord
 
 TRACE_KEYS = ("iteration", "view", "translation_m", "rotation_deg", "matches", "position")
+#: also per cycle (traces written before them lack them)
+MOTION_KEYS = ("orientation", "twist", "phase")
 
 
 class Tracer:
     """Collects the trace of one run."""
 
     def __init__(self) -> None:
-        self.trace: dict[str, list] = {k: [] for k in TRACE_KEYS}
+        self.trace: dict[str, list] = {k: [] for k in (*TRACE_KEYS, *MOTION_KEYS)}
         self.switches: list[dict[str, Any]] = []
         self.trace["recoveries"] = []
 
@@ -43,7 +50,11 @@ class Tracer:
         t["translation_m"].append(round(float(step.task_error[0]), 6))
         t["rotation_deg"].append(round(float(step.task_error[1]), 4))
         t["matches"].append(len(step.matched))
-        t["position"].append(np.round(np.asarray(step.pose)[:3, 3], 5).tolist())
+        pose = np.asarray(step.pose, dtype=float)
+        t["position"].append(np.round(pose[:3, 3], 5).tolist())
+        t["orientation"].append(np.round(Rotation.from_matrix(pose[:3, :3]).as_quat(), 6).tolist())
+        t["twist"].append(np.round(np.asarray(step.twist, dtype=float).ravel(), 6).tolist())
+        t["phase"].append(step.phase)
 
     @hookimpl
     def on_switch(self, run: RunInfo, step: StepRecord, previous: str, chosen: str) -> None:

@@ -634,7 +634,8 @@ def test_a_plugin_one_job_of_a_sweep_lacks_is_that_jobs_to_say(tmp_path):
     assert check_values(CONF_DIR, ["-m", search, "+experiment=withplug,sphere_local"]) is None
     assert check_values(CONF_DIR, ["-m", search, "+experiment=withplug", "seed=0,1"]) == (
         "plugins: cannot import plugin module 'no_such_plugin_module' (ModuleNotFoundError: No "
-        "module named 'no_such_plugin_module') (shared by every job of the sweep)"
+        "module named 'no_such_plugin_module'); allowed: a module in the working directory or "
+        "on PYTHONPATH (shared by every job of the sweep)"
     )
 
 

@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from framework.errors import ConfigError
 
@@ -35,6 +36,15 @@ def test_short_navigation_switches_views_and_converges(run_task):
     assert views["lat+30_lon+000"]["neighbours"]
     assert views["lat-30_lon+000"]["cost_to_go"] == 0.0
     assert (out / "run.rrd").stat().st_size > 10_000
+    # the trace's pose and twist per cycle: the twist commanded in a cycle is the camera's
+    # next step (the velocity plots of a servoing paper come from it)
+    trace = json.loads((out / "trace.json").read_text())
+    position, twist = np.array(trace["position"]), np.array(trace["twist"])
+    rotation = Rotation.from_quat(trace["orientation"]).as_matrix()
+    assert len(twist) == len(position) == len(trace["phase"]) == result["iterations"]
+    assert {"far", "near"} <= set(trace["phase"])
+    moved = np.einsum("kij,kj->ki", rotation[:-1], twist[:-1, :3])
+    assert np.allclose(np.diff(position, axis=0), moved, atol=1e-4)
 
 
 def test_unreachable_goal_fails_before_the_run_and_says_where_the_chain_breaks(run_task, tmp_path):

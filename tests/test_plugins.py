@@ -123,6 +123,48 @@ def test_the_readme_plugin_example_registers_and_validates(monkeypatch):
     assert strategy.start(SimpleNamespace(goal="goal")) == "goal"
 
 
+def test_another_plugins_settings_say_how_to_swap_the_plugin(monkeypatch):
+    """``strategy.name=mine`` with an experiment that selects cost_optimal keeps that YAML's
+    keys: one line that names them and says what to do, not OmegaConf's message."""
+    from framework.errors import ConfigError
+
+    registry = Registry(plugin_manager([_readme_module(monkeypatch)]))
+    with pytest.raises(ConfigError) as err:
+        registry.settings("strategy", {"name": "mine", "patience": 3, "every": 5, "progress": 1})
+    message = str(err.value)
+    assert message.startswith("strategy.every, strategy.progress: not a setting of strategy")
+    assert "(allowed keys: patience)" in message and "~strategy.every" in message
+    assert "\n" not in message
+
+
+def test_cli_lists_the_plugins_of_a_module_given_to_it(cli, tmp_path):
+    import re
+
+    from conftest import ROOT
+
+    block = re.search(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    (tmp_path / "readme_example.py").write_text(block)
+    proc = cli("plugins", "--plugin", "readme_example", env={"PYTHONPATH": str(tmp_path)})
+    assert proc.returncode == 0, proc.stderr
+    assert any("mine" in line and "readme_example" in line for line in proc.stdout.splitlines())
+    proc = cli("plugins", "--plugin", "no_such_module_here")
+    assert proc.returncode == 2 and proc.stderr.startswith("error: plugins: cannot import")
+
+
+def _readme_module(monkeypatch):
+    import re
+    import sys
+    import types
+
+    from conftest import ROOT
+
+    block = re.search(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S).group(1)
+    module = types.ModuleType("readme_example")
+    monkeypatch.setitem(sys.modules, "readme_example", module)
+    exec(compile(block, "README.md", "exec"), module.__dict__)
+    return module
+
+
 PLUGIN_FAULTS = {
     "plug_raises": ('raise RuntimeError("broken on purpose")\n', "RuntimeError: broken on purpose"),
     "plug_syntax": ("def f(:\n    pass\n", "SyntaxError: invalid syntax"),

@@ -27,6 +27,7 @@ from framework import hookspecs
 from framework.moments import NAMES
 from framework.recording import (
     APPLICATION_ID,
+    TWIST_NAMES,
     RerunRecorder,
     override_properties,
     recording_id_for,
@@ -136,7 +137,7 @@ def _step(i: int, view_id: str, sim: Simulator) -> StepRecord:
         matched=_matched(rng, 12),
         error=rng.normal(0, 0.01, 6),
         offset=np.zeros(6),
-        twist=np.zeros(6),
+        twist=np.array([0.01 * i, 0.0, 0.0, 0.0, 0.0, -0.002 * i]),
         task_error=(0.1 / i, 5.0 / i),
         timings_ms={stage: 1.0 for stage in STAGES},
         diagnostics={"estimated_cost": 10.0 - i},
@@ -225,6 +226,7 @@ def test_entity_paths(recorded: Path) -> None:
     }
     expected |= {f"/errors/{name}" for name in NAMES}
     expected |= {f"/timing_ms/{stage}" for stage in STAGES}
+    expected |= {f"/twist/{name}" for name in TWIST_NAMES}
     assert expected <= paths, sorted(expected - paths)
     assert "/world/views/a/image" not in paths  # only the goal view's image
     properties = RrdReader(recorded).store().schema().entity_paths(include_properties=True)
@@ -273,6 +275,9 @@ def test_values_are_those_of_the_step_they_were_logged_at(recorded: Path) -> Non
     batch = chunk.to_record_batch()
     assert batch.column("iteration").to_pylist() == [1, 2, 3]
     assert [v[0] for v in batch.column("Scalars:scalars").to_pylist()] == [9.0, 8.0, 7.0]
+    (chunk,) = [c for c in chunks if c.entity_path == "/twist/wz" and not c.is_static]
+    values = [v[0] for v in chunk.to_record_batch().column("Scalars:scalars").to_pylist()]
+    assert values == pytest.approx([-0.002, -0.004, -0.006])  # the commanded twist
 
 
 def test_disabled_writes_nothing(tmp_path: Path) -> None:
