@@ -81,6 +81,11 @@ graph:
   # > 0: only matches whose reference keypoint, carried by its taught depth and the views'
   # known poses, lands within this many pixels count (repeated texture); 0: the paper's count
   reprojection_px: 0
+  # An overlap whose matches the taught geometry puts a median of more than this many pixels
+  # off is no edge: repeated texture (the same photograph twice in a panorama), not a shared
+  # part of the scene. True overlaps lie within a few pixels, repeated texture beyond 50 in
+  # every scene measured (docs/results.md, scenes); 0: the paper's edges, every overlap
+  alias_px: 50
 
 # The navigation's rules beyond the paper, for every strategy (framework/recovery.py).
 # The paper: navigation.recovery.enabled=false navigation.learn_costs=false

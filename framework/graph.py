@@ -461,7 +461,11 @@ class ViewGraph:
         costs: np.ndarray,
         goal: str,
         success: np.ndarray | None = None,
+        alias_px: float = 0.0,
     ):
+        """``alias_px`` > 0: an overlap whose matches the taught geometry puts a median of
+        more than this many pixels off (:attr:`Overlaps.reprojection`) is no edge: the views
+        share repeated texture, not a part of the scene (``graph.alias_px``)."""
         self.ids = overlaps.ids
         self.shared = overlaps.shared
         self.goal = goal
@@ -473,6 +477,8 @@ class ViewGraph:
         #: every candidate edge (i, j) -> the median reprojection of its matches by the taught
         #: geometry, pixels (NaN: not known), for the scene diagnostics
         self.reprojection: dict[tuple[str, str], float] = {}
+        #: the candidate edges left out as repeated texture (``alias_px``)
+        self.aliases: set[tuple[str, str]] = set()
         g = nx.DiGraph()
         g.add_nodes_from(self.ids)
         for (i, j), cost, p, px in zip(
@@ -484,6 +490,9 @@ class ViewGraph:
             self.reprojection[a, b] = float(px)
             if not np.isfinite(cost):
                 continue  # the estimator says this transition does not converge
+            if alias_px > 0 and px > alias_px:  # NaN (no depths to check by): kept
+                self.aliases.add((a, b))
+                continue
             g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=shared)
         self.g = g
         self._dijkstra()

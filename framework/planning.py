@@ -85,7 +85,13 @@ def build_graph(
         estimate = collect_edge_shard(rig, views, estimator, overlaps, cache, 0, 1)
     if estimate is None:  # a learned estimator: estimated here, in a moment
         estimate = edge_costs(rig, views, estimator, overlaps)
-    return ViewGraph(overlaps, estimate.expected, goal, np.asarray(estimate.success, float))
+    return ViewGraph(
+        overlaps,
+        estimate.expected,
+        goal,
+        np.asarray(estimate.success, float),
+        alias_px=cfg.graph.alias_px,
+    )
 
 
 def edge_costs(

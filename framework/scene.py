@@ -68,6 +68,7 @@ def diagnostics(
                 "success": round(success, 4),
                 "cost": round(cost, 3) if np.isfinite(cost) else None,
                 "reprojection_px": _px(graph.reprojection.get((a, b), float("nan"))),
+                "alias": (a, b) in graph.aliases,
             }
             for (a, b), (shared, success, cost) in graph.estimates.items()
         ]
@@ -107,15 +108,17 @@ def unreachable(graph: ViewGraph, seen: Sequence[str], min_shared: int) -> tuple
 
     Either the views sharing >= ``min_shared`` features form no chain from ``seen`` to the goal
     (then: the two sides of the break, and the best pair across it with its shared count), or
-    such a chain exists and the estimator ruled out edges on it (then: those edges)."""
+    such a chain exists and the estimator ruled out edges on it (then: those edges). Views
+    whose shared features are repeated texture (``graph.alias_px``) are no link of a chain."""
     ids, shared, goal = graph.ids, graph.shared, graph.goal
     chain = nx.Graph()
     chain.add_nodes_from(ids)
     n = len(ids)
     for i in range(n):
         for j in range(i + 1, n):
-            if shared[i, j] >= min_shared:
-                chain.add_edge(ids[i], ids[j], shared=int(shared[i, j]))
+            a, b = ids[i], ids[j]
+            if shared[i, j] >= min_shared and not {(a, b), (b, a)} & graph.aliases:
+                chain.add_edge(a, b, shared=int(shared[i, j]))
     if not seen:
         return "the start image shares too few features with every reference view", False
     goal_side = nx.node_connected_component(chain, goal)
@@ -129,8 +132,9 @@ def unreachable(graph: ViewGraph, seen: Sequence[str], min_shared: int) -> tuple
                 s = int(shared[index[a], index[b]])
                 if s > best:
                     best, pair = s, (a, b)
+        texture = " (repeated texture left out)" if graph.aliases else ""
         return (
-            f"no chain of views sharing >= {min_shared} features joins the start's "
+            f"no chain of views sharing >= {min_shared} features{texture} joins the start's "
             f"{len(start_side)} views (e.g. {', '.join(sorted(start_side)[:3])}) to the goal's "
             f"{len(goal_side)}; the best pair across the break, {pair[0]} and {pair[1]}, "
             f"shares {best}"

@@ -100,6 +100,10 @@ class GraphConfig:
     #: matched (framework.graph.TaughtGeometry: repeated texture makes matches the epipolar
     #: geometry accepts and the depths do not); 0: off, the paper's image-only count
     reprojection_px: float = 0.0
+    #: an overlap whose matches the taught geometry puts a median of more than this many
+    #: pixels off is no edge: repeated texture, not a shared part of the scene (true overlaps
+    #: lie within a few pixels; framework.graph.ViewGraph); 0: off, the paper's edges
+    alias_px: float = 50.0
 
 
 @dataclass
@@ -397,6 +401,7 @@ RANGES = (
     ("graph.shortlist", 0, None),
     ("graph.strongest", 0, None),
     ("graph.reprojection_px", 0.0, None),
+    ("graph.alias_px", 0.0, None),
     ("training.runs", 1, None),
     ("training.seed", 0, None),
     ("training.candidates", 0, None),

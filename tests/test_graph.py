@@ -56,6 +56,33 @@ def test_edges_need_min_shared_features_and_unreached_views_are_known():
         g.path("a")
 
 
+def _aliased(alias_px: float, through_b: bool = True) -> ViewGraph:
+    """a, b, c in a row (goal c) and a cheap a -> c whose matches the taught geometry puts
+    300 px off: repeated texture, two views apart."""
+    ids = ["a", "b", "c"]
+    shared = np.array([[0, 40, 12], [40, 0, 40], [12, 40, 0]]) * (1 if through_b else 0)
+    if not through_b:
+        shared[0, 2] = shared[2, 0] = 12
+    edges = np.array([[0, 1], [1, 2], [0, 2]] if through_b else [[0, 2]])
+    px = np.array([1.0, 1.5, 300.0] if through_b else [300.0])
+    o = Overlaps(ids, shared, edges, np.zeros((len(edges), 6)), np.zeros((len(edges), 7)), px)
+    costs = np.array([20.0, 20.0, 10.0] if through_b else [10.0])
+    return ViewGraph(o, costs, goal="c", alias_px=alias_px)
+
+
+def test_repeated_texture_is_no_edge():
+    assert _aliased(0.0).path("a") == ["a", "c"]  # the paper's count: the false shortcut
+    g = _aliased(50.0)
+    assert g.path("a") == ["a", "b", "c"] and g.aliases == {("a", "c")}
+    from framework.scene import unreachable
+
+    assert not g.g.has_edge("a", "c") and g.estimates[("a", "c")][0] == 12  # still shown
+    # joined by repeated texture alone: not connected, and the message says why
+    lone = _aliased(50.0, through_b=False)
+    why, connected = unreachable(lone, ["a"], 5)
+    assert not connected and "(repeated texture left out)" in why
+
+
 def test_directed_costs_are_used_towards_the_goal():
     ids = ["a", "b"]
     o = Overlaps(

@@ -80,5 +80,8 @@ def test_scene_job_writes_the_diagnostics_without_servoing(run_task):
     # the taught depths and the views' poses put a true overlap's matches within pixels
     px = [e["reprojection_px"] for e in edges]
     assert all(p is None or p >= 0 for p in px) and np.median([p for p in px if p]) < 3.0
+    # repeated texture (graph.alias_px, 50 px) is no edge; true overlaps are not taken for it
+    alias = [e for e in edges if e["alias"]]
+    assert all(e["reprojection_px"] > 50 for e in alias) and len(alias) < 0.02 * len(edges)
     assert (out / "views.png").stat().st_size > 10_000
     assert not (out / "trace.json").exists()
