@@ -23,7 +23,7 @@ extractor:
 # the working distance and 5 degrees off) to one of the 15 views nearest the start that share
 # n_min features with it (neighbours, and some two grid steps away that mostly fail). The study
 # trains on starts all around the globe instead, which predicts better on held-out runs, but
-# with the network trained that way this route diverged near the south pole (README, Measured).
+# with the network trained that way this route diverged near the south pole.
 training:
   runs: 200
   candidates: 15
