@@ -295,6 +295,20 @@ def test_distance_settled_short_of_the_goal_takes_the_view_the_graph_floor_sees(
     assert strategy.select(scene.observe(9, "b", settled=True)) == "b"
 
 
+def test_distance_starts_on_the_graph_floor_where_no_view_shows_min_matches():
+    """A start image sharing fewer than min_matches features with every view (sky above a
+    strip of scenery) starts at the view nearest the goal it shares n_min with; below n_min
+    everywhere, the run has no start view."""
+    scene = diamond()
+    scene.nav.estimator = None
+    scene.counts.update(s=8, a=0, b=6, g=0)
+    strategy = DistanceStrategy(DistanceConfig(every=1, neighbourhood=0, min_matches=15))
+    assert strategy.start(scene.nav) == "b"
+    scene.counts.update(s=4, b=4)
+    with pytest.raises(RuntimeError, match="shares 5 features"):
+        strategy.start(scene.nav)
+
+
 def test_distance_rejects_an_unknown_metric():
     with pytest.raises(ConfigError, match="strategy.metric: 'euclid'; allowed: path, straight"):
         DistanceStrategy(DistanceConfig(metric="euclid"))
@@ -314,14 +328,9 @@ def test_no_visible_view_is_reported():
         CostOptimalStrategy(CostOptimalConfig()).start(scene.nav)
 
 
-@pytest.mark.parametrize(
-    "strategy",
-    [
-        CostOptimalStrategy(CostOptimalConfig(neighbourhood=0, min_matches=20)),
-        DistanceStrategy(DistanceConfig(neighbourhood=0, min_matches=20)),
-    ],
-)
-def test_a_start_below_the_candidate_threshold_says_the_threshold(strategy):
+def test_a_start_below_the_candidate_threshold_says_the_threshold():
+    # (distance starts on the graph's floor instead: the test above)
+    strategy = CostOptimalStrategy(CostOptimalConfig(neighbourhood=0, min_matches=20))
     scene = diamond()
     scene.counts.update(s=19, a=12, b=15, g=0)
     with pytest.raises(RuntimeError, match="shares 20 features with the start image"):

@@ -20,6 +20,10 @@ features reach. Pole to pole on the globe it then went from view to view that fi
 reached and lost each within a few cycles, until its recoveries were spent; on the
 semi-cylinder it went three rows down into the feature-poor ground (r2_c01 -> r5_c02).
 
+A start whose image shares ``min_matches`` features with no view (on the second panorama's
+top row, sky above a strip of scenery: the run was lost before it began) takes the view nearest
+the goal among those it shares the floor with, as a settled camera does (below).
+
 Once the camera has settled at a view short of the goal (beyond the paper, which does not say),
 no later cycle can show it more: there the paper's minimal number (n_min, the view graph's
 floor) decides, and the view nearest the goal among those the image shares that many features
@@ -104,8 +108,10 @@ class DistanceStrategy(Strategy):
             self._to_goal = self._route_lengths(nav)
         area = nav.around(nav.locate(nav.start_features), self.cfg.neighbourhood)
         view = self._nearest(nav.start_features, area)
+        if view is None:  # no view shows min_matches: as when settled, the graph's floor
+            view = self._nearest(nav.start_features, area, min_matches=0)
         if view is None:
-            raise nav.no_start_view(self.cfg.min_matches)
+            raise nav.no_start_view()
         self.diagnostics = {"goal_distance": self._distance(view)}
         return view
 
