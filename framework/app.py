@@ -323,6 +323,7 @@ def hydra_main() -> None:
         check_hydra,
         check_keys,
         check_syntax,
+        check_task,
         check_values,
         prints_only,
     )
@@ -336,6 +337,7 @@ def hydra_main() -> None:
         or check_hydra(CONF_DIR, args)
         or (writes and (check_dirs(args) or check_earlier(args)))
         or check_keys(CONF_DIR, args)
+        or check_task(CONF_DIR, args)
         or (writes and check_values(CONF_DIR, args))
     )
     if problem:

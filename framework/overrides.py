@@ -556,6 +556,43 @@ def _missing(cfg, key: str) -> str | None:
     return None
 
 
+def check_task(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for task overrides that contradict each other on the command line:
+    ``task.start`` / ``task.goal`` given with random pairs (the pair's views replace them), or
+    a ``task.pair`` (a sweep's ``range(60)``) beyond the pairs drawn, said before any job runs
+    rather than by each job past the end."""
+    given: dict[str, list[str]] = {}
+    for arg in args:
+        key, eq, _ = arg.lstrip("+~").partition("=")
+        if eq and not arg.startswith("-") and key.startswith("task"):
+            values = _values(arg)
+            if values is None:
+                return None  # only Hydra can read it: the run says what is wrong
+            given[key] = values
+    pairs = given.get("task.pairs")
+    if pairs is None and given.get("task") == ["random_pairs"]:
+        from omegaconf import OmegaConf
+
+        pairs = [str(OmegaConf.load(Path(conf_dir) / "task" / "random_pairs.yaml").pairs)]
+    if not pairs or not all(v.isdigit() for v in pairs) or "0" in pairs:
+        return None
+    for key in ("task.start", "task.goal"):
+        if key in given:
+            return (
+                f"{key}: not used with random pairs (task.pairs={pairs[0]}: pair task.pair's "
+                f"views are the start and the goal); allowed: {key} with task=perturbed (the "
+                "default), or random pairs without it"
+            )
+    most = min(int(v) for v in pairs)
+    beyond = [v for v in given.get("task.pair", []) if v.isdigit() and int(v) >= most]
+    if beyond:
+        return (
+            f"task.pair: {beyond[0]}; allowed: 0 to {most - 1} (task.pairs={most}; more pairs: "
+            f"task.pairs={int(max(beyond, key=int)) + 1})"
+        )
+    return None
+
+
 def check_keys(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for the first ``key=value`` override (no ``+``) naming a setting the
     composed config does not have, e.g. ``controller.gainz=0.3`` or ``overwrit=true`` (Hydra's

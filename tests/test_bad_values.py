@@ -6,6 +6,7 @@ from __future__ import annotations
 import pytest
 from conftest import compose_config
 
+from framework.app import CONF_DIR
 from framework.errors import ConfigError
 from framework.registry import load_registry
 from framework.schema import validate
@@ -172,3 +173,42 @@ def test_an_unknown_view_id_lists_each_example_once(run_task):
         run_task(["+experiment=sphere_local", "task.goal=atlantis", "recording.enabled=false"])
     names = str(err.value).split("(e.g. ")[1].split(";")[0].split(", ")
     assert len(names) == len(set(names))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (  # the pair's views replace them: the user's start would be ignored
+            ["+experiment=sphere", "task=random_pairs", "task.start=north_pole"],
+            "task.start: not used with random pairs (task.pairs=20",
+        ),
+        (
+            ["-m", "task=random_pairs", "task.pairs=10", "task.goal=south_pole,north_pole"],
+            "task.goal: not used with random pairs (task.pairs=10",
+        ),
+        (  # a sweep past the pairs drawn: said once, before any job runs
+            ["-m", "+experiment=sphere", "task=random_pairs", "task.pair=range(60)"],
+            "task.pair: 20; allowed: 0 to 19 (task.pairs=20; more pairs: task.pairs=60)",
+        ),
+        (
+            ["-m", "task=random_pairs", "task.pairs=50", "task.pair=48,49,50"],
+            "task.pair: 50; allowed: 0 to 49 (task.pairs=50; more pairs: task.pairs=51)",
+        ),
+    ],
+)
+def test_task_overrides_that_contradict_each_other_are_one_line(args, message):
+    from framework.overrides import check_task
+
+    got = check_task(CONF_DIR, args)
+    assert got is not None and got.startswith(message) and "\n" not in got
+
+
+def test_task_overrides_that_agree_pass():
+    from framework.overrides import check_task
+
+    for args in (
+        ["-m", "task=random_pairs", "task.pairs=60", "task.pair=range(60)"],
+        ["+experiment=sphere", "task.start=north_pole", "task.goal=south_pole"],
+        ["task=random_pairs", "task.pair=19"],
+    ):
+        assert check_task(CONF_DIR, args) is None, args
