@@ -131,13 +131,13 @@ class _Run:
                 "translation_m": translation,
                 "rotation_deg": rotation,
                 "translation_rel": translation / wd,
-                # the true error within the stop rule's tolerances: the arrival the stop rule
-                # tells is the controller's own estimate, which a poor law gets wrong
-                "within_tolerance": bool(
-                    translation < self.monitor.rule.tolerance_translation * wd
-                    and rotation < self.monitor.rule.tolerance_rotation_deg
-                ),
             },
+            # the true error within the stop rule's tolerances: the arrival the stop rule
+            # tells is the controller's own estimate, which a poor law gets wrong
+            "within_tolerance": bool(
+                translation < self.monitor.rule.tolerance_translation * wd
+                and rotation < self.monitor.rule.tolerance_rotation_deg
+            ),
             "timing_ms": {s: float(np.median(v)) if v else 0.0 for s, v in self.timings.items()},
             # the mean: a stage that costs more on some cycles (a detection every few frames,
             # candidates every few cycles) counts in full

@@ -52,12 +52,12 @@ def test_result_says_whether_the_true_error_is_within_the_tolerances(run_task):
     """Arrival is the controller's own estimate; the paper's law with the diagonal L misjudges
     it (it "converges" 15 cm off): ``within_tolerance`` says so from the true error."""
     result, _ = run_task([*LOCAL, "seed=0"], name="epipolar")
-    assert result["status"] == "converged" and result["final_error"]["within_tolerance"]
+    assert result["status"] == "converged" and result["within_tolerance"] is True
     diagonal = ["controller=moments", "controller.interaction=diagonal"]
     result, _ = run_task([*LOCAL, "seed=0", *diagonal], name="diagonal")
     err = result["final_error"]
     assert result["status"] == "converged" and err["translation_rel"] > 0.05
-    assert err["within_tolerance"] is False
+    assert result["within_tolerance"] is False
 
 
 @pytest.mark.parametrize("seed", [0, 5])
