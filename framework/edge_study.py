@@ -56,12 +56,18 @@ def servo_edge(rig: Rig, job: tuple[str, str, dict[str, str], int]) -> dict[str,
     }
 
 
-def sample_edges(edges: np.ndarray, count: int, seed: int) -> np.ndarray:
+def sample_edges(
+    edges: np.ndarray, count: int, seed: int, keep: np.ndarray | None = None
+) -> np.ndarray:
     """``count`` of the directed ``edges`` (m, 2), drawn without replacement with ``seed``
-    (all of them, in that random order, when there are fewer)."""
+    (all of them, in that random order, when there are fewer); with ``keep`` (m,) only those
+    it marks, the others passed over in the same order (a draw without them is the same
+    draw wherever none of them came up)."""
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(edges))
-    return edges[order[: min(count, len(edges))]]
+    if keep is not None:
+        order = order[np.asarray(keep, dtype=bool)[order]]
+    return edges[order[: min(count, len(order))]]
 
 
 def wilson(k: int, n: int) -> list[float]:
@@ -95,15 +101,17 @@ def run_edge_study(cfg: Config, registry: Registry, output_dir: Path) -> dict[st
         views = worker_views(str_paths)
         overlaps = scene_overlaps(cfg, rig, views, cache)
         least = max(s.min_shared, cfg.graph.min_shared)
-        edges = np.array(
-            [(i, j) for i, j in overlaps.edges if overlaps.shared[i, j] >= least], dtype=int
-        ).reshape(-1, 2)
-        if len(edges) == 0:
+        strong = np.array([overlaps.shared[i, j] >= least for i, j in overlaps.edges], bool)
+        edges = np.asarray(overlaps.edges, dtype=int).reshape(-1, 2)[strong]
+        # repeated texture is no edge of the view graph (graph.alias_px): passed over
+        alias_px = cfg.graph.alias_px
+        keep = ~(overlaps.reprojection[strong] > alias_px) if alias_px > 0 else None
+        if len(edges) == 0 or (keep is not None and not keep.any()):
             raise ConfigError(
                 f"edge_study: no edge of the view graph joins views sharing >= {least} "
                 "features (edge_study.min_shared, graph.min_shared)"
             )
-        chosen = sample_edges(edges, s.edges, s.seed)
+        chosen = sample_edges(edges, s.edges, s.seed, keep)
         ids = overlaps.ids
         jobs = [(ids[i], ids[j], str_paths, s.budget) for i, j in chosen]
         rows = parallel_map(cfg, servo_edge, jobs, cfg.workers, "edge study", rig=rig)

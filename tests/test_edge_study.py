@@ -39,6 +39,16 @@ def test_edges_are_drawn_without_replacement_and_reproducibly():
     assert len(sample_edges(edges, 50, seed=0)) == 10  # all of them when there are fewer
 
 
+def test_repeated_texture_is_passed_over_and_the_rest_of_the_draw_kept():
+    edges = np.array([(i, i + 1) for i in range(10)])
+    every = sample_edges(edges, 10, seed=3)
+    keep = np.ones(10, bool)
+    keep[every[1, 0]] = False  # the second edge drawn is repeated texture
+    drawn = sample_edges(edges, 4, seed=3, keep=keep)
+    np.testing.assert_array_equal(drawn, every[[0, 2, 3, 4]])
+    assert len(sample_edges(edges, 50, seed=0, keep=keep)) == 9
+
+
 def test_summary_counts_arrivals_only():
     rows = [
         {"status": "converged", "iterations": 20},
