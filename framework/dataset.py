@@ -448,11 +448,44 @@ def collect(
     def build(tmp: Path) -> None:
         dataset = stored_shards(cache, key, design.runs)
         if dataset is None:
-            dataset = run_all(rig, view_paths, starts, transition, workers)
+            dataset = _in_blocks(rig, view_paths, starts, transition, workers, cache, key)
         dataset.checked().save(tmp)
 
     dataset = cache.get_or_build("datasets", key, ".npz", build, Dataset.load)
+    for block in cache.path("datasets", key, ".npz").parent.glob(f"{key}.block-*"):
+        block.unlink(missing_ok=True)  # the whole is cached: its blocks are not needed
     return dataset, key, np.array(transition.thresholds)
+
+
+#: training runs collected (and cached) at a time, so that an interrupted collection goes on
+#: from its last complete block when it is run again
+BLOCK_RUNS = 100
+
+
+def _in_blocks(
+    rig: Rig,
+    view_paths: dict[str, Path],
+    starts: list[dict[str, Any]],
+    transition: TransitionSettings,
+    workers: int,
+    cache: Cache,
+    key: str,
+) -> Dataset:
+    """The samples of every run from ``starts``, collected :data:`BLOCK_RUNS` at a time, each
+    block cached as it completes (``KEY.block-k-of-K``): the 800 runs of a study stopped
+    after 430 keep 400 of them. Joined in run order, the blocks are the dataset one
+    collection makes."""
+    count = max(1, -(-len(starts) // BLOCK_RUNS))
+    parts = []
+    for k in range(count):
+        mine = starts[k * len(starts) // count : (k + 1) * len(starts) // count]
+
+        def build(tmp: Path, mine: list[dict[str, Any]] = mine) -> None:
+            run_all(rig, view_paths, mine, transition, workers).save(tmp)
+
+        name = f"{key}.block-{k}-of-{count}"
+        parts.append(cache.get_or_build("datasets", name, ".npz", build, Dataset.load))
+    return parts[0] if count == 1 else Dataset.join(parts)
 
 
 def training_data(

@@ -92,6 +92,39 @@ def test_joined_shards_are_the_one_process_dataset_and_give_its_study(
     assert not (cache_dir / "datasets" / f"{data.key}.npz").exists()
 
 
+def test_an_interrupted_collection_goes_on_from_its_last_complete_block(cache_dir, monkeypatch):
+    """Training runs are collected (and cached) a block at a time: stopped in its last
+    block, a collection run again does only that block's runs, and the whole it joins is
+    the dataset of one uninterrupted collection; the blocks go once the whole is cached."""
+    cfg = validate(compose_config([*SMALL, f"cache_dir={cache_dir}"]))
+    for shard in (cache_dir / "datasets").glob("*.shard-*"):
+        shard.unlink()  # a test above leaves one of its shards (a missing one is its case)
+    whole, data = _dataset(cfg, cache_dir)
+    _forget(cache_dir, data.key)
+    monkeypatch.setattr(dataset_module, "BLOCK_RUNS", 3)  # 8 runs: blocks of 2, 3 and 3
+    real = dataset_module.run_all
+    done: list[int] = []
+
+    def stopped_in_the_last_block(rig, paths, starts, transition, workers):
+        if len(done) == 2:
+            raise KeyboardInterrupt
+        done.append(len(starts))
+        return real(rig, paths, starts, transition, workers)
+
+    monkeypatch.setattr(dataset_module, "run_all", stopped_in_the_last_block)
+    with pytest.raises(KeyboardInterrupt):
+        _dataset(cfg, cache_dir)
+    assert done == [2, 3] and not (cache_dir / "datasets" / f"{data.key}.npz").exists()
+    done.clear()
+    monkeypatch.setattr(dataset_module, "run_all", lambda *a: (done.append(len(a[2])), real(*a))[1])
+    resumed, again = _dataset(cfg, cache_dir)
+    assert done == [3]  # only the last block's runs
+    assert again.key == data.key and resumed.runs == whole.runs
+    for column in COLUMNS:
+        np.testing.assert_array_equal(getattr(resumed, column), getattr(whole, column))
+    assert not list((cache_dir / "datasets").glob(f"{data.key}.block-*"))
+
+
 def _trace(run: int, steps: int, converged: bool) -> Trace:
     """A run of ``steps`` cycles whose feature errors are its id."""
     end, status = (steps - 1, "converged") if converged else (None, "lost")
