@@ -292,17 +292,23 @@ def failed_result(header: dict, status: str, reason: str, started: float) -> dic
     }
 
 
-def _report_interrupted_sweep(sweep_dir: Path, hydra_cfg: Any) -> None:
+def _report_interrupted_sweep(
+    sweep_dir: Path, hydra_cfg: Any, job: int | None = None, out: Path | None = None
+) -> None:
     """The report of a sweep stopped by an interrupt (Hydra's end-of-sweep callback does not
-    run then)."""
+    run then), in one line; with ``job`` (and its directory ``out``), the job it stopped in
+    (the basic launcher runs one at a time)."""
     from framework.report import build_report
 
     plots = bool(OmegaConf.select(hydra_cfg, "callbacks.sweep_report.plots", default=False))
+    where = "sweep interrupted"
+    if job is not None and out is not None:
+        where += f" in job {job} (partial result in {out / 'result.json'})"
     try:
         report = build_report(sweep_dir, plots=plots)
-        print(f"sweep interrupted; summary in {report.sweep_dir / 'summary.md'}", file=sys.stderr)
+        print(f"{where}; summary in {report.sweep_dir / 'summary.md'}", file=sys.stderr)
     except (UserError, OSError) as exc:
-        print(f"sweep interrupted; no report ({exc})", file=sys.stderr)
+        print(f"{where}; no report ({exc})", file=sys.stderr)
 
 
 def _log_to_file(message: str) -> None:
@@ -383,9 +389,10 @@ def hydra_main() -> None:
                 mark_interrupted(out / "result.json", "interrupted")
             if sweep and in_worker():  # its launcher stops the other jobs and reports, once
                 park(out / "result.json")
-            print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
-            if sweep:  # the sweep stops here, with the report of the jobs that ran
-                _report_interrupted_sweep(Path(str(hc.sweep.dir)), hc)
+            if sweep:  # the sweep stops here, with the report of the jobs that ran: one line
+                _report_interrupted_sweep(Path(str(hc.sweep.dir)), hc, hc.job.num, out)
+            else:
+                print(f"interrupted; partial result in {out / 'result.json'}", file=sys.stderr)
             sys.exit(130)
         log.info("result: %s", json.dumps(result))
         if result["status"] == "completed":

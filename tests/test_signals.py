@@ -134,6 +134,28 @@ def test_a_second_interrupt_while_closing_changes_nothing(cache_dir, tmp_path, g
     assert json.loads((run_dir / "result.json").read_text())["status"] == "interrupted"
 
 
+def test_a_basic_sweep_interrupted_says_so_in_one_line(cache_dir, tmp_path):
+    """The basic launcher runs the jobs one after another in this process: SIGTERM in the
+    first ends the sweep with one line (the job, its partial result, the summary), exit 130;
+    the jobs after it never start."""
+    sweep = tmp_path / "sweep"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "framework", "run", "-m", *SLOW, "seed=0,1",
+         f"cache_dir={cache_dir}", f"hydra.sweep.dir={sweep}"],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    wait_servoing(proc, sweep / "0")
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.splitlines() == [
+        f"sweep interrupted in job 0 (partial result in {sweep / '0' / 'result.json'}); "
+        f"summary in {sweep / 'summary.md'}"
+    ], err
+    assert json.loads((sweep / "0" / "result.json").read_text())["status"] == "interrupted"
+    assert not (sweep / "1" / "result.json").exists()
+
+
 def test_a_killed_run_leaves_its_directory_marked_running(cache_dir, tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
