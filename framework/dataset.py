@@ -18,6 +18,7 @@ same dataset.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -445,15 +446,22 @@ def collect(
     transition = labelled_transition(starts, design)
     key = dataset_key(rig, view_paths, design)
 
+    built = False
+
     def build(tmp: Path) -> None:
+        nonlocal built
         dataset = stored_shards(cache, key, design.runs)
         if dataset is None:
-            dataset = _in_blocks(rig, view_paths, starts, transition, workers, cache, key)
+            dataset = _in_blocks(
+                starts, cache, key, lambda mine: run_all(rig, view_paths, mine, transition, workers)
+            )
         dataset.checked().save(tmp)
+        built = True
 
     dataset = cache.get_or_build("datasets", key, ".npz", build, Dataset.load)
-    for block in cache.path("datasets", key, ".npz").parent.glob(f"{key}.block-*"):
-        block.unlink(missing_ok=True)  # the whole is cached: its blocks are not needed
+    if built:  # the whole is cached now: its blocks are not needed
+        for block in cache.path("datasets", key, ".npz").parent.glob(f"{key}.block-*"):
+            block.unlink(missing_ok=True)
     return dataset, key, np.array(transition.thresholds)
 
 
@@ -463,25 +471,21 @@ BLOCK_RUNS = 100
 
 
 def _in_blocks(
-    rig: Rig,
-    view_paths: dict[str, Path],
-    starts: list[dict[str, Any]],
-    transition: TransitionSettings,
-    workers: int,
-    cache: Cache,
-    key: str,
+    starts: list[dict[str, Any]], cache: Cache, key: str, run: Callable[[list], Dataset]
 ) -> Dataset:
-    """The samples of every run from ``starts``, collected :data:`BLOCK_RUNS` at a time, each
-    block cached as it completes (``KEY.block-k-of-K``): the 800 runs of a study stopped
-    after 430 keep 400 of them. Joined in run order, the blocks are the dataset one
-    collection makes."""
+    """The samples of every run from ``starts`` by ``run`` (a share of them at a time),
+    :data:`BLOCK_RUNS` at a time, each block cached as it completes (``KEY.block-k-of-K``):
+    the 800 runs of a study stopped after 430 keep 400 of them. Joined in run order, the
+    blocks are the dataset one collection makes."""
+    from framework.shards import share  # the blocks are contiguous, as shards are
+
     count = max(1, -(-len(starts) // BLOCK_RUNS))
     parts = []
     for k in range(count):
-        mine = starts[k * len(starts) // count : (k + 1) * len(starts) // count]
+        ids = share(len(starts), k, count)
 
-        def build(tmp: Path, mine: list[dict[str, Any]] = mine) -> None:
-            run_all(rig, view_paths, mine, transition, workers).save(tmp)
+        def build(tmp: Path, mine: list[dict[str, Any]] = starts[ids.start : ids.stop]) -> None:
+            run(mine).save(tmp)
 
         name = f"{key}.block-{k}-of-{count}"
         parts.append(cache.get_or_build("datasets", name, ".npz", build, Dataset.load))

@@ -104,9 +104,8 @@ def run_edge_study(cfg: Config, registry: Registry, output_dir: Path) -> dict[st
         strong = np.array([overlaps.shared[i, j] >= least for i, j in overlaps.edges], bool)
         edges = np.asarray(overlaps.edges, dtype=int).reshape(-1, 2)[strong]
         # repeated texture is no edge of the view graph (graph.alias_px): passed over
-        alias_px = cfg.graph.alias_px
-        keep = ~(overlaps.reprojection[strong] > alias_px) if alias_px > 0 else None
-        if len(edges) == 0 or (keep is not None and not keep.any()):
+        keep = ~overlaps.repeated_texture(cfg.graph.alias_px)[strong]
+        if not keep.any():
             raise ConfigError(
                 f"edge_study: no edge of the view graph joins views sharing >= {least} "
                 "features (edge_study.min_shared, graph.min_shared)"

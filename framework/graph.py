@@ -87,6 +87,14 @@ class Overlaps:
         if self.reprojection is None:
             self.reprojection = np.full(len(self.edges), np.nan)
 
+    def repeated_texture(self, alias_px: float) -> np.ndarray:
+        """(m,) which edges' matches the taught geometry puts a median of more than
+        ``alias_px`` pixels off: repeated texture, no shared part of the scene
+        (``graph.alias_px``; 0: none). An edge without depths to check by (NaN) is none."""
+        if alias_px <= 0:
+            return np.zeros(len(self.edges), dtype=bool)
+        return np.asarray(self.reprojection, dtype=float) > alias_px
+
     def save(self, path: Path) -> None:
         with open(path, "wb") as fh:
             np.savez_compressed(
@@ -481,8 +489,9 @@ class ViewGraph:
         self.aliases: set[tuple[str, str]] = set()
         g = nx.DiGraph()
         g.add_nodes_from(self.ids)
-        for (i, j), cost, p, px in zip(
-            overlaps.edges, costs, success, overlaps.reprojection, strict=True
+        repeated = overlaps.repeated_texture(alias_px)
+        for (i, j), cost, p, px, alias in zip(
+            overlaps.edges, costs, success, overlaps.reprojection, repeated, strict=True
         ):
             a, b = self.ids[i], self.ids[j]
             shared = int(overlaps.shared[i, j])
@@ -490,7 +499,7 @@ class ViewGraph:
             self.reprojection[a, b] = float(px)
             if not np.isfinite(cost):
                 continue  # the estimator says this transition does not converge
-            if alias_px > 0 and px > alias_px:  # NaN (no depths to check by): kept
+            if alias:
                 self.aliases.add((a, b))
                 continue
             g.add_edge(a, b, cost=float(max(cost, 1e-3)), shared=shared)

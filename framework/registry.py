@@ -232,7 +232,7 @@ def _foreign_keys(kind: str, name: str, unknown: list[str], schema: type) -> str
 
 def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> str:
     key = getattr(exc, "full_key", None) or getattr(exc, "key", None) or "?"
-    fields = ", ".join(f.name for f in dataclasses.fields(schema))
+    fields = ", ".join(_fields(schema))
     msg = str(exc).splitlines()[0]
     return f"{kind}.{key}: {msg} (allowed keys: {fields})"
 
