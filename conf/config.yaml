@@ -99,7 +99,7 @@ navigation:
     min_matches: 12    # a view of the route to go back to shares this many with the image
     stall: 200         # stalled: cycles without a new view, the goal included (0: never)
     retrace: 30        # no view matches: retrace up to this many of the last cycles' motions
-  learn_costs: true    # an arrived transition's iterations become its edge's cost
+  learn_costs: true    # an arrived transition's iterations (to the costs' rule) become its edge's cost
   min_success: 0.5     # a candidate's estimated probability of converging, at least
   # views matched around the current one in a cycle, at most: those sharing the most features
   # with it (no view of the experiments' grids has more than 26 neighbours; a 10-degree

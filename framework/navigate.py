@@ -22,7 +22,7 @@ from framework.errors import ConfigError
 from framework.geometry import random_perturbation
 from framework.graph import ViewGraph
 from framework.perturbation import run_seed
-from framework.planning import build_estimator, build_graph, check_reachable
+from framework.planning import build_graph, check_reachable, costing
 from framework.registry import Registry
 from framework.rig import Rig
 from framework.runner import RunInfo, Servo
@@ -64,9 +64,9 @@ def run_navigation(
         views, start_pose = task_views(cfg, strategy, rig, cache, header)
         setup["teach_in"] = time.time() - t
         log.info("teach-in: %d views ready after %.1f s", len(views), time.time() - started)
-        graph, estimator = None, None
+        graph, estimator, rule = None, None, None
         if strategy.needs_graph or cfg.job == "scene":
-            graph, estimator = _costed_graph(cfg, registry, rig, views, cache, started, setup)
+            graph, estimator, rule = _costed_graph(cfg, registry, rig, views, cache, started, setup)
         # before the reachability check: a scene whose goal is out of reach is what they show
         write_diagnostics(output_dir, views, graph, cfg.graph.min_shared)
         if cfg.job == "scene":
@@ -106,6 +106,7 @@ def run_navigation(
             rig.max_points,
             min_success=cfg.navigation.min_success,
             most=cfg.navigation.candidates,
+            transition=rule,
         )
         result, tracer = _servo(cfg, registry, servo, info, nav, header)
     result["switches"] = tracer.switches
@@ -154,10 +155,11 @@ def _task_poses(cfg: Config, sim, grid: dict[str, GridView], header: dict) -> np
 def _costed_graph(
     cfg: Config, registry: Registry, rig: Rig, views, cache: Cache, started: float, setup: dict
 ):
-    """The estimator and the view graph towards the goal (section III-C.1); their wall
-    seconds into ``setup`` (``training``: the estimator's, its training runs included)."""
+    """The estimator, the convergence rule its costs count to and the view graph towards the
+    goal (section III-C.1); their wall seconds into ``setup`` (``training``: the estimator's,
+    its training runs included)."""
     t = time.time()
-    estimator = build_estimator(cfg, registry, rig, views, cache)
+    estimator, rule = costing(cfg, registry, rig, views, cache)
     setup["training"] = time.time() - t
     log.info("estimator %s ready after %.1f s", cfg.estimator["name"], time.time() - started)
     t = time.time()
@@ -170,7 +172,7 @@ def _costed_graph(
         len(graph.ids),
         time.time() - started,
     )
-    return graph, estimator
+    return graph, estimator, rule
 
 
 def _servo(

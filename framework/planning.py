@@ -22,6 +22,7 @@ from framework.scene import unreachable
 from framework.schema import Config
 from framework.shards import collect_edge_shard, edges_key, stored_edge_shards
 from framework.training import Training
+from framework.transition import TransitionSettings
 from framework.types import Features, ReferenceView
 from framework.workers import parallel_map
 
@@ -29,19 +30,37 @@ from framework.workers import parallel_map
 def build_estimator(
     cfg: Config, registry: Registry, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
 ) -> Estimator:
+    return costing(cfg, registry, rig, views, cache)[0]
+
+
+def costing(
+    cfg: Config, registry: Registry, rig: Rig, views: Mapping[str, ReferenceView], cache: Cache
+) -> tuple[Estimator, TransitionSettings]:
+    """The estimator, and the convergence rule its costs count to (section III-B): the
+    training runs' fixed thresholds when it learned from them or servoes as they do, else
+    10% of a transition's own first error (:func:`framework.transition.convergence_threshold`)."""
     spec, _ = registry.settings("estimator", cfg.estimator)
     # an estimator that servoes transitions itself does so as the training runs do
     training = Training(cfg, rig, cache)  # derived once: the oracle's rule and the data
     transition = training.transition() if "transition" in spec.requires else None
-    return registry.create(
+    asked: list[bool] = []
+
+    def data():
+        asked.append(True)
+        return training.data
+
+    estimator = registry.create(
         "estimator",
         cfg.estimator,
-        training=lambda: training.data,
+        training=data,
         cache=cache,
         rig=rig,
         views=views,
         transition=transition,
     )
+    if transition is None:
+        transition = training.transition() if asked else training.design.transition
+    return estimator, transition
 
 
 def scene_overlaps(

@@ -28,6 +28,7 @@ from framework.signals import raise_pending
 from framework.simulator import Simulator
 from framework.stop import Monitor, StopRule
 from framework.strategy import Navigation, Observation, Strategy
+from framework.transition import arrival_floor, converged, convergence_threshold
 from framework.types import Features, Frame, MatchedSet, ReferenceView
 
 STAGES = ("render", "extract", "match", "control", "plan")
@@ -95,6 +96,9 @@ class _Run:
     origin: str = ""
     began: int = 0
     arrived: bool = False
+    #: the current transition's convergence thresholds (:meth:`Servo._reached`; set at its
+    #: first observed cycle)
+    threshold: np.ndarray | None = None
     #: the last progress: the start, a view the route had not visited, a recovery; a run that
     #: makes none for navigation.recovery.stall cycles (at one view, or going back and forth
     #: between views it has seen) has stalled
@@ -111,6 +115,7 @@ class _Run:
     def go(self, view: str, origin: str, progress: bool) -> None:
         """Servo to ``view`` from this cycle on (a switch, or a recovery's way back)."""
         self.origin, self.began, self.arrived = origin, self.iteration, False
+        self.threshold = None
         if progress:
             self.progress = self.iteration
         self.current = view
@@ -224,7 +229,7 @@ class Servo:
             return self._retrace(run, info, nav)
         cycle = self.loop.observe(info.views[run.current])
         run.match_counts.append(len(cycle.matched))
-        chosen, record = run.current, None
+        chosen, record, reached = run.current, None, False
         if cycle.command is not None:
             command = cycle.command
             run.phases[command.phase] = run.phases.get(command.phase, 0) + 1
@@ -251,6 +256,7 @@ class Servo:
                 self._emit("on_step", run=info, step=record)
                 return True
             t = time.perf_counter()
+            reached = self._reached(run, info, nav, cycle.error)
             seen = Observation(
                 run.iteration,
                 run.current,
@@ -258,6 +264,7 @@ class Servo:
                 cycle.error,
                 run.monitor.settled,
                 cycle.features,
+                reached,
             )
             chosen = self.strategy.select(seen)
             self._record_timings(record, run.timings, (time.perf_counter() - t) * 1e3)
@@ -267,8 +274,8 @@ class Servo:
         )
         if cause is not None:
             return self._recover(run, info, nav, cause, cycle)
-        if run.monitor.settled and not run.arrived:
-            run.arrived = True
+        if (run.monitor.settled or reached) and not run.arrived:
+            run.arrived = True  # the transition's cost, in the unit of the graph's costs
             if self.navigation.learn_costs and run.origin and nav.graph is not None:
                 taken = run.iteration - run.began
                 nav.graph.learn(run.origin, run.current, taken)
@@ -282,6 +289,17 @@ class Servo:
         if cycle.command is not None and np.any(cycle.command.twist):
             run.applied.append(np.array(cycle.command.twist, dtype=float))
         return False
+
+    def _reached(self, run: _Run, info: RunInfo, nav: Navigation, error: np.ndarray) -> bool:
+        """Whether the transition to the current view has converged by the rule the costs
+        count to (:attr:`Observation.reached`); its thresholds fixed at its first cycle."""
+        if nav.transition is None:
+            return False
+        if run.threshold is None:
+            view = info.views[run.current]
+            floor = arrival_floor(self.stop, self.loop.sim.working_distance, view)
+            run.threshold = convergence_threshold(nav.transition, error, floor)
+        return converged(error, run.threshold)
 
     def _recover(self, run: _Run, info: RunInfo, nav: Navigation, cause: str, cycle) -> bool:
         """The transition fails (``cause``): back to a view that still matches, the transition

@@ -18,6 +18,7 @@ import numpy as np
 from framework.criteria import CriteriaSettings, control_criteria
 from framework.estimator import Estimator, Start
 from framework.moments import feature_error
+from framework.transition import TransitionSettings
 from framework.types import Features, Intrinsics, MatchedSet, ReferenceView
 
 if TYPE_CHECKING:
@@ -30,6 +31,10 @@ class Observation:
 
     ``settled`` is the controller's arrival test at the current view (the stop rule's
     tolerance held for its settle steps); ``features`` are the current image's keypoints.
+    ``reached``: the transition to the current view has converged by the rule the estimator's
+    and the view graph's costs count to (section III-B: every feature error within 10% of
+    the training runs' mean initial error, :attr:`Navigation.transition`), long before the
+    camera settles: what converging further gains, no cost tells. False without that rule.
     """
 
     iteration: int
@@ -38,6 +43,7 @@ class Observation:
     error: np.ndarray
     settled: bool
     features: Features
+    reached: bool = False
 
 
 @dataclass
@@ -73,6 +79,9 @@ class Navigation:
     min_success: float = 0.0
     #: :meth:`around` keeps at most this many views (``navigation.candidates``; 0: all)
     most: int = 0
+    #: the convergence rule the estimator's costs count to (:attr:`Observation.reached`;
+    #: None without an estimator)
+    transition: TransitionSettings | None = None
 
     def locate(self, features: Features) -> str:
         """The reference view sharing the most features with ``features``: where the camera

@@ -57,12 +57,31 @@ class Trace:
 
 def noise_floor(rig: Rig, view: ReferenceView) -> np.ndarray:
     """Per-component feature error of a camera offset at the arrival tolerance."""
-    stop = rig.stop
+    return arrival_floor(rig.stop, rig.sim.working_distance, view)
+
+
+def arrival_floor(stop: Any, working_distance: float, view: ReferenceView) -> np.ndarray:
+    """:func:`noise_floor` from the stop rule's tolerances and the scene's working distance."""
     tol = np.array(
-        [stop.tolerance_translation * rig.sim.working_distance] * 3
+        [stop.tolerance_translation * working_distance] * 3
         + [np.radians(stop.tolerance_rotation_deg)] * 3
     )
     return np.abs(view.interaction) @ tol
+
+
+def convergence_threshold(
+    settings: TransitionSettings, first_error: np.ndarray, floor: np.ndarray
+) -> np.ndarray:
+    """Per-feature threshold of the convergence rule (section III-B): the training data's fixed
+    thresholds, or ``ratio`` of the transition's own first error; never below ``floor``."""
+    if settings.thresholds is None:
+        return np.maximum(settings.ratio * np.abs(first_error), floor)
+    return np.maximum(np.array(settings.thresholds), floor)
+
+
+def converged(error: np.ndarray, threshold: np.ndarray) -> bool:
+    """Whether every feature error is within its threshold."""
+    return bool(np.all(np.abs(error) <= threshold))
 
 
 def run_transition(
@@ -100,11 +119,8 @@ def run_transition(
         cs.append(control_criteria(cycle.matched, sim.intrinsics, settings.criteria))
         ns.append(len(cycle.matched))
         if threshold is None:
-            if settings.thresholds is None:
-                threshold = np.maximum(settings.ratio * np.abs(e), floor)
-            else:
-                threshold = np.maximum(np.array(settings.thresholds), floor)
-        if np.all(np.abs(e) <= threshold):
+            threshold = convergence_threshold(settings, e, floor)
+        if converged(e, threshold):
             converged_at, status = step, "converged"
             break
         loop.act(cycle)

@@ -70,6 +70,10 @@ def check(overrides: list[str]) -> None:
         ),
         ("simulator.lon_step_deg=0", "simulator.lon_step_deg: 0; allowed: a finite number > 0"),
         ("stop.coast=-1", "stop.coast: -1; allowed: 0 or more"),
+        (
+            "strategy=cost_optimal strategy.move_on=never",
+            "strategy.move_on: 'never'; allowed: reached, settled",
+        ),
         ("stop.coast_motion=drift", "stop.coast_motion: 'drift'; allowed: hold, last"),
         (  # a group of settings given one value: OmegaConf's merge error names no key
             "stop=fast",

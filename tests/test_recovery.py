@@ -17,6 +17,7 @@ from framework.recovery import RecoveryRule
 from framework.runner import RunInfo, Servo
 from framework.schema import NavigationConfig, validate
 from framework.stop import StopRule
+from framework.transition import TransitionSettings
 from framework.types import Features, Frame
 from plugins.strategies.cost_optimal import CostOptimalConfig, CostOptimalStrategy
 from plugins.strategies.static import StaticStrategy
@@ -80,14 +81,16 @@ class ScriptedLoop:
         # what the navigation sees of every view right now (strategies and recovery ask)
         for other in self.scene.counts:
             self.scene.counts[other] = n if other == view.id else self.seen(view.id, other)
-        command = None
+        command, error = None, None
         if n >= self.least_matches:
-            command = Command(np.zeros(6), np.asarray(self.offset(view.id, self.k), float))
+            # the feature error: the offset itself (what the convergence rule reads)
+            error = np.asarray(self.offset(view.id, self.k), float)
+            command = Command(np.zeros(6), error)
         return Cycle(
             Frame(np.zeros((2, 2, 3), np.uint8)),
             Features.empty(),
             matched(n),
-            None,
+            error,
             command,
             {s: 0.0 for s in ("render", "extract", "match", "control")},
         )
@@ -320,6 +323,54 @@ def test_costs_learned_on_the_way_replace_the_estimate_and_replan():
     # the graph re-planned with what was seen: from s, the route through b is cheaper now
     assert graph.path("s") == ["s", "b", "g"]
     assert graph.cost_to_go["s"] == pytest.approx(40.0)
+
+
+def test_cost_optimal_moves_on_once_the_transition_has_converged_by_the_cost_rule():
+    """The estimator's costs count to the convergence rule of the training runs (section
+    III-B), not to the camera settling: at a view short of the goal, cost_optimal leaves in
+    the cycle its error meets that rule, long before the stop rule's tolerance would hold;
+    the cycles it took are what the graph learns (in the costs' own unit)."""
+    result = _closing_in_at_a(TransitionSettings(thresholds=(0.1,) * 6))
+    assert result["view_sequence"] == ["s", "a", "g"]
+    # a (switched to at cycle 10, confirmed twice) met the rule at its 20th cycle there
+    # (0.5 - 0.02 x 20 = 0.1), its error still 0.1 working distances, far outside the stop
+    # rule's tolerance
+    learned = {(x["from"], x["to"]): x["iterations"] for x in result["learned_costs"]}
+    assert learned[("s", "a")] == 20
+    # left in that cycle (30): g's 3 settle steps later the run is over
+    assert result["status"] == "converged" and result["iterations"] == 33
+
+
+def _closing_in_at_a(rule, move_on="reached"):
+    """s -> a -> g, the error at a falling by 0.02 a cycle from 0.5 (0 from a's 25th cycle),
+    none at g; from a, g looks dear (staying scores better), so only a's arrival moves the run
+    on."""
+    scene = diamond(cost_a=10.0, cost_b=20.0)
+    scene.estimator.costs.update(a=0.5, g=30.0)
+    scene.nav.transition = rule
+
+    def closing_in(view, k):
+        if view == "g":
+            return np.zeros(6)
+        return np.array([max(0.5 - 0.02 * k, 0.0), 0, 0, 0, 0, 0]) if view == "a" else FAR
+
+    cfg = CostOptimalConfig(every=5, confirmations=2, neighbourhood=0, move_on=move_on)
+    return navigate(scene, CostOptimalStrategy(cfg), lambda v, k: 40, closing_in, max_iterations=60)
+
+
+@pytest.mark.parametrize(
+    ("rule", "move_on"), [(None, "reached"), (TransitionSettings(thresholds=(0.1,) * 6), "settled")]
+)
+def test_cost_optimal_moves_on_when_settled_without_the_rule_or_when_told(rule, move_on):
+    """Without the estimator's rule, or with ``strategy.move_on=settled``, the strategy leaves a
+    on settling only: the error is 0 from a's 25th cycle, the stop rule's 3 settle steps
+    follow."""
+    result = _closing_in_at_a(rule, move_on)
+    assert result["view_sequence"] == ["s", "a", "g"]
+    assert result["status"] == "converged" and result["iterations"] == 40
+    learned = {(x["from"], x["to"]): x["iterations"] for x in result["learned_costs"]}
+    # what the graph learns is the rule's cycles when there is one (its costs' unit)
+    assert learned[("s", "a")] == (27 if rule is None else 20)
 
 
 def test_costs_are_not_learned_when_switched_off():

@@ -10,5 +10,8 @@ neighbourhood: 1      # candidates: views within this many graph edges of the cu
 # A view is a candidate once it shares this many features with the current image (the view
 # graph's floor, as static's planned edges) and the estimator gives it navigation.min_success.
 min_matches: ${graph.min_shared}
+# A view short of the goal is left once its transition has converged by the rule the costs
+# count to (reached: 10% of the training runs' mean initial error), or once settled there.
+move_on: reached
 # A switch must lower the cost-to-go (no limit cycle); false: the paper's hop weighting alone.
 progress: true

@@ -29,11 +29,18 @@ strategy went back, and forth, every ten cycles (lat-60_lon+000 <-> lat-60_lon-0
 cost-to-go falling at every switch no such cycle exists; a recovery (which re-plans) is the
 only way back.
 
-Once the camera has settled at a view that is not the goal (beyond the paper, which does not
-say), the strategy moves on in that very cycle, without waiting for the next evaluation or a
-confirmation: there is no switching point to hesitate around, only the choice of the next
-view. That view is no candidate any more, and the plan's next view from it is one even when the
-online estimate filters it out: the current image is then the view's own, whose edge the
+Once the transition to a view that is not the goal has converged by the rule its cost counts
+to (:attr:`Observation.reached`: every feature error within 10% of the training runs' mean
+initial error, section III-B), or the camera has settled there, the strategy moves on in that
+very cycle, without waiting for the next evaluation or a confirmation: there is no switching
+point to hesitate around, only the choice of the next view. Converging further gains nothing
+any cost tells (an edge's cost counts from the view to that rule), and it is the time the
+paper's static scheme "wastes in phases at which the feature error is already low but not
+yet fully converged" (section IV): the optimal scheme "switches for substantially larger
+residual errors". With ``move_on=settled`` it waits for the camera to settle.
+
+The view it leaves is no candidate any more, and the plan's next view from it is one even when
+the online estimate filters it out: the current image is then the view's own, whose edge the
 teach-in estimated (online a five-match edge to the goal passed ``min_success`` one evaluation
 and failed it the next, and without this the settled camera went back the way it came, then
 forth again: a limit cycle of 700 cycles on a globe pair). Only views the image shares
@@ -76,6 +83,9 @@ class CostOptimalConfig:
     #: matches a view needs with the current image to be a candidate (the config sets it to
     #: the graph's edge threshold; n_min at the least, and 0 means n_min)
     min_matches: int = 0
+    #: a view short of the goal is left once its transition has "reached" (converged by the
+    #: rule the costs count to), or only once the camera has "settled" there
+    move_on: str = "reached"
     #: a switch must lower the cost-to-go (false: the paper's hop weighting alone)
     progress: bool = True
 
@@ -88,9 +98,12 @@ class CostOptimalConfig:
             raise ConfigError(
                 f"strategy.weighting: '{self.weighting}'; allowed: {', '.join(WEIGHTINGS)}"
             )
+        if self.move_on not in MOVE_ON:
+            raise ConfigError(f"strategy.move_on: '{self.move_on}'; allowed: {', '.join(MOVE_ON)}")
 
 
 WEIGHTINGS = ("relative", "hops", "none")
+MOVE_ON = ("reached", "settled")
 #: a settled view's plan is made anew at most this many times in one cycle (:meth:`_onward`)
 REPLANS = 8
 
@@ -209,7 +222,8 @@ class CostOptimalStrategy(Strategy):
         at_goal = obs.current_view == self.nav.goal
         # once servoing to the goal, stay: its cost-to-go is zero, and any other view would
         # add a route back (estimates of a settled camera's small errors are noise)
-        leave = obs.settled and not at_goal
+        arrived = obs.settled or (obs.reached and self.cfg.move_on == "reached")
+        leave = arrived and not at_goal
         if at_goal or (obs.iteration % self.cfg.every != 0 and not leave):
             return obs.current_view
         area = self.nav.around(obs.current_view, self.cfg.neighbourhood)
