@@ -256,7 +256,8 @@ class Servo:
                 self._emit("on_step", run=info, step=record)
                 return True
             t = time.perf_counter()
-            reached = self._reached(run, info, nav, cycle.error)
+            # a coasting cycle's error is the last one observed, no new measurement
+            reached = not cycle.coasting and self._reached(run, info, nav, cycle.error)
             seen = Observation(
                 run.iteration,
                 run.current,
