@@ -43,23 +43,17 @@ def costing(
     # an estimator that servoes transitions itself does so as the training runs do
     training = Training(cfg, rig, cache)  # derived once: the oracle's rule and the data
     transition = training.transition() if "transition" in spec.requires else None
-    asked: list[bool] = []
-
-    def data():
-        asked.append(True)
-        return training.data
-
     estimator = registry.create(
         "estimator",
         cfg.estimator,
-        training=data,
+        training=lambda: training.data,
         cache=cache,
         rig=rig,
         views=views,
         transition=transition,
     )
     if transition is None:
-        transition = training.transition() if asked else training.design.transition
+        transition = training.labelled() if training.loaded else training.design.transition
     return estimator, transition
 
 

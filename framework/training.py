@@ -70,14 +70,22 @@ class Training:
         t = self.design.transition
         return TransitionSettings(t.ratio, t.max_iterations, t.criteria, tuple(tau.tolist()))
 
+    @property
+    def loaded(self) -> bool:
+        """Whether the data has been asked for (collected, or read from the cache)."""
+        return "data" in self.__dict__
+
+    def labelled(self) -> TransitionSettings:
+        """The transition rule the data's labels were computed with (its thresholds)."""
+        return replace(self.design.transition, thresholds=tuple(self.data.thresholds.tolist()))
+
     def ceiling(self, settings: CeilingSettings) -> dict | None:
         """The label-noise ceiling of r over the training runs (:mod:`framework.noise_ceiling`),
         or ``None`` when ``settings.probes`` is 0. The replays use the convergence thresholds
         the labels were computed with."""
         if not settings.probes:
             return None
-        data = self.data
-        transition = replace(self.design.transition, thresholds=tuple(data.thresholds.tolist()))
+        data, transition = self.data, self.labelled()
         every = Dataset.concat([data.train, data.validation, data.test])
         probes = probe_labels(
             self.rig,
