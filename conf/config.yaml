@@ -99,6 +99,8 @@ navigation:
     min_matches: 12    # a view of the route to go back to shares this many with the image
     stall: 200         # stalled: cycles without a new view, the goal included (0: never)
     retrace: 30        # no view matches: retrace up to this many of the last cycles' motions
+    dither: 40         # dithering: in this many cycles at one view the camera travelled a
+    dither_net: 0.1    # working distance but got less than this fraction of it anywhere (0: never)
   learn_costs: true    # an arrived transition's iterations (to the costs' rule) become its edge's cost
   min_success: 0.5     # a candidate's estimated probability of converging, at least
   # views matched around the current one in a cycle, at most: those sharing the most features

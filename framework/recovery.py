@@ -49,7 +49,10 @@ import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 
+import numpy as np
+
 from framework.errors import ConfigError
+from framework.geometry import apply_twist
 
 
 @dataclass
@@ -73,18 +76,32 @@ class RecoveryRule:
     #: no view to go back to: retrace up to this many of the last cycles' motions, in reverse,
     #: until one matches (0: the run is lost at once)
     retrace: int = 30
+    #: dithering: over this many cycles at one view the camera travelled a working distance or
+    #: more (its odometry) ... (0: never)
+    dither: int = 40
+    #: ... and its net displacement was less than this fraction of the way it travelled
+    dither_net: float = 0.1
 
     def check(self) -> None:
-        checked = (("budget", 0), ("below", 0), ("min_matches", 3), ("stall", 0), ("retrace", 0))
+        checked = (
+            ("budget", 0),
+            ("below", 0),
+            ("min_matches", 3),
+            ("stall", 0),
+            ("retrace", 0),
+            ("dither", 0),
+        )
         for name, least in checked:
             if getattr(self, name) < least:
                 raise ConfigError(
                     f"navigation.recovery.{name}: {getattr(self, name)}; allowed: {least} or more"
                 )
-        if not (math.isfinite(self.fraction) and 0.0 <= self.fraction <= 1.0):
-            raise ConfigError(
-                f"navigation.recovery.fraction: {self.fraction:g}; allowed: between 0 and 1"
-            )
+        for name in ("fraction", "dither_net"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+                raise ConfigError(
+                    f"navigation.recovery.{name}: {value:g}; allowed: between 0 and 1"
+                )
 
 
 @dataclass
@@ -107,12 +124,47 @@ class Event:
         return asdict(self)
 
 
+class Odometry:
+    """The camera's poses at one view as its applied twists put them
+    (:func:`framework.geometry.apply_twist`), in working distances: how far it travelled and
+    how far it got over the last cycles."""
+
+    def __init__(self, working_distance: float = 1.0):
+        self.wd = float(working_distance)
+        self.reset()
+
+    def reset(self) -> None:
+        self.pose = np.eye(4)
+        self.positions = [np.zeros(3)]
+        self.travelled = [0.0]
+
+    def add(self, twist) -> None:
+        self.pose = apply_twist(self.pose, np.asarray(twist, dtype=float))
+        position = self.pose[:3, 3] / self.wd
+        self.travelled.append(
+            self.travelled[-1] + float(np.linalg.norm(position - self.positions[-1]))
+        )
+        self.positions.append(position)
+
+    def dithering(self, window: int, net: float) -> bool:
+        """Whether over the last ``window`` cycles the camera travelled a working distance
+        or more and ended less than ``net`` of that from where it was."""
+        if len(self.positions) <= window:
+            return False
+        way = self.travelled[-1] - self.travelled[-1 - window]
+        gone = float(np.linalg.norm(self.positions[-1] - self.positions[-1 - window]))
+        return way >= 1.0 and gone < net * way
+
+
 class Recovery:
     """The recovery rule applied through one run: :meth:`cause` tells whether the current
     transition is failing, :meth:`fallback` where to go back to."""
 
-    def __init__(self, rule: RecoveryRule, least: int, patience: int = 0):
+    def __init__(
+        self, rule: RecoveryRule, least: int, patience: int = 0, working_distance: float = 1.0
+    ):
         self.rule = rule
+        self.odometry = Odometry(working_distance)
         #: the fewest matches a view needs to be servoed to at all
         self.least = max(int(least), 3)
         #: losing cycles in a row tolerated as a dropout (the stop rule's ``coast``)
@@ -126,8 +178,13 @@ class Recovery:
         return self.rule.budget - len(self.events) if self.rule.enabled else 0
 
     def switched(self) -> None:
-        """A new target view: its match count starts afresh."""
+        """A new target view: its match count and its odometry start afresh."""
         self.peak = self.losing_for = 0
+        self.odometry.reset()
+
+    def moved(self, twist) -> None:
+        """The camera applied ``twist`` (camera frame, one control period)."""
+        self.odometry.add(twist)
 
     def cause(self, matches: int, lost: bool, diverged: bool, cycles: int = 0) -> str | None:
         """``losing``, ``lost``, ``diverged`` or ``stalled`` when the transition fails this
@@ -148,6 +205,8 @@ class Recovery:
             self.losing_for = 0
         if rule.stall and cycles >= rule.stall:
             return "stalled"
+        if rule.dither and self.odometry.dithering(rule.dither, rule.dither_net):
+            return "dithering"
         return None
 
     def fallback(

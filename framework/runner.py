@@ -196,7 +196,13 @@ class Servo:
         sim = self.loop.sim
         monitor = Monitor(self.stop, sim.working_distance)
         run = _Run(
-            monitor, Recovery(self.navigation.recovery, nav.least_matches(), self.stop.coast)
+            monitor,
+            Recovery(
+                self.navigation.recovery,
+                nav.least_matches(),
+                self.stop.coast,
+                sim.working_distance,
+            ),
         )
         run.applied = deque(maxlen=self.navigation.recovery.retrace)
         try:
@@ -289,6 +295,7 @@ class Servo:
         self.loop.act(cycle)
         if cycle.command is not None and np.any(cycle.command.twist):
             run.applied.append(np.array(cycle.command.twist, dtype=float))
+            run.recovery.moved(cycle.command.twist)
         return False
 
     def _reached(self, run: _Run, info: RunInfo, nav: Navigation, error: np.ndarray) -> bool:
@@ -380,6 +387,13 @@ class Servo:
             return "timeout", (
                 f"{self.navigation.recovery.stall} cycles without progress, at view {current}"
                 f"{spent}"
+            )
+        if cause == "dithering":
+            rule = self.navigation.recovery
+            return "timeout", (
+                f"dithering at view {current}: the camera travelled a working distance in "
+                f"{rule.dither} cycles and came less than {rule.dither_net:g} of it nearer "
+                f"anywhere{spent}"
             )
         if cause == "diverged":
             return "diverged", (

@@ -13,7 +13,7 @@ from strategy_fixtures import Scene, chain_graph, matched
 from framework.controller import Command
 from framework.errors import ConfigError
 from framework.loop import Cycle
-from framework.recovery import RecoveryRule
+from framework.recovery import Odometry, RecoveryRule
 from framework.runner import RunInfo, Servo
 from framework.schema import NavigationConfig, validate
 from framework.stop import StopRule
@@ -411,6 +411,11 @@ def test_cost_optimal_is_not_offered_the_failed_transition_again():
         ("navigation.recovery.fraction=2", "navigation.recovery.fraction: 2; allowed: between"),
         ("navigation.recovery.min_matches=1", "navigation.recovery.min_matches: 1; allowed: 3"),
         ("navigation.recovery.retrace=-2", "navigation.recovery.retrace: -2; allowed: 0 or more"),
+        ("navigation.recovery.dither=-1", "navigation.recovery.dither: -1; allowed: 0 or more"),
+        (
+            "navigation.recovery.dither_net=1.5",
+            "navigation.recovery.dither_net: 1.5; allowed: betw",
+        ),
         ("navigation.min_success=nan", "navigation.min_success: nan; allowed: between 0 and 1"),
     ],
 )
@@ -519,3 +524,87 @@ def test_the_starts_failed_transition_is_not_offered_again_from_the_view_gone_ba
     assert (event["failed"], event["origin"], event["to"]) == ("a", "", "s")
     assert result["view_sequence"] == ["a", "s", "b", "g"]
     assert {("", "a"), ("s", "a")} <= scene.nav.failed
+
+
+class WanderingLoop(ScriptedLoop):
+    """Every view keeps its features (40 matches) and its offset (``FAR`` at a, settled at
+    once elsewhere); servoing to a, the camera is driven by ``drive(k)``, the twist of its
+    k-th cycle there (the camera's true motion, which the run sees only as the twists it
+    applied)."""
+
+    def __init__(self, scene, drive):
+        super().__init__(
+            scene, lambda v, k: 40, lambda v, k: FAR if v == "a" else np.zeros(6), lambda t, v: 40
+        )
+        self.drive = drive
+
+    def observe(self, view):
+        cycle = super().observe(view)
+        if view.id == "a":
+            cycle.command = Command(np.asarray(self.drive(self.k), float), cycle.command.offset)
+        return cycle
+
+
+#: the scripted run has left s for a by this cycle (s settles at once, within the stop rule's
+#: settle steps)
+SETTLE_AT_S = 5
+
+
+def to_and_fro(k):
+    """A law whose direction flips every cycle: 0.05 working distances one way, then back."""
+    return np.array([0.05 if k % 2 else -0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def test_a_dithering_transition_is_recovered_long_before_the_stall():
+    """Servoing to a (s -> a -> g planned), the camera goes to and fro at full speed: after
+    ``dither`` (40) cycles it has travelled two working distances and got nowhere; the run
+    goes back to s and takes the route through b, long before the stall rule's 200 cycles."""
+    scene = diamond()
+    result = navigate(scene, StaticStrategy(), loop=WanderingLoop(scene, to_and_fro))
+    assert result["status"] == "converged", result["reason"]
+    (event,) = result["recoveries"]
+    assert (event["failed"], event["cause"], event["to"]) == ("a", "dithering", "s")
+    assert 40 < event["iteration"] <= SETTLE_AT_S + 40
+    assert result["view_sequence"] == ["s", "a", "s", "b", "g"]
+
+
+def test_without_the_dithering_rule_the_stall_rule_ends_it():
+    scene = diamond()
+    navigation = NavigationConfig(recovery=RecoveryRule(dither=0))
+    loop = WanderingLoop(scene, to_and_fro)
+    result = navigate(scene, StaticStrategy(), navigation=navigation, loop=loop, max_iterations=400)
+    (event,) = result["recoveries"]
+    assert event["cause"] == "stalled" and event["iteration"] >= 200
+
+
+@pytest.mark.parametrize(
+    "drive",
+    [
+        lambda k: np.array([0.02, 0, 0, 0, 0, 0]),  # slow but steady: 0.8 wd in 40 cycles
+        lambda k: np.array([0.05, 0, 0, 0, 0, 0.02]),  # full speed on a wide curve
+        lambda k: np.array([0.05 * 0.97**k, 0, 0, 0, 0, 0]),  # closing in, slowing down
+    ],
+    ids=["slow", "curving", "converging"],
+)
+def test_a_transition_that_gets_somewhere_is_never_dithering(drive):
+    """However slow, curved or decelerating, a camera that gets somewhere is left to its
+    transition (here to the iteration budget: a never arrives)."""
+    scene = diamond()
+    result = navigate(scene, StaticStrategy(), loop=WanderingLoop(scene, drive), max_iterations=150)
+    assert result["recoveries"] == [] and result["status"] == "timeout"
+
+
+def test_the_odometry_follows_the_applied_twists_in_the_cameras_own_frame():
+    """A quarter turn about the optical axis, then one working distance along the camera's
+    x: the camera has gone along the start frame's y, 1 wd from where it was (2 wd of travel
+    for a working distance of 0.5)."""
+    odometry = Odometry(working_distance=0.5)
+    odometry.add(np.array([0, 0, 0, 0, 0, np.pi / 2]))
+    odometry.add(np.array([0.5, 0, 0, 0, 0, 0]))
+    odometry.add(np.array([0.5, 0, 0, 0, 0, 0]))
+    np.testing.assert_allclose(odometry.positions[-1], [0, 2, 0], atol=1e-12)
+    assert odometry.travelled[-1] == pytest.approx(2.0)
+    assert not odometry.dithering(2, 0.1)
+    odometry.add(np.array([-0.5, 0, 0, 0, 0, 0]))
+    odometry.add(np.array([-0.5, 0, 0, 0, 0, 0]))
+    assert odometry.dithering(4, 0.1)  # 4 wd travelled, back where it was
