@@ -46,6 +46,7 @@ recording.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass
 
@@ -126,19 +127,21 @@ class Event:
 
 class Odometry:
     """The camera's poses at one view as its applied twists put them
-    (:func:`framework.geometry.apply_twist`), in working distances: how far it travelled and
-    how far it got over the last cycles."""
+    (:func:`framework.geometry.apply_twist`), in working distances, over its last ``keep``
+    cycles: how far it travelled and how far it got."""
 
-    def __init__(self, working_distance: float = 1.0):
+    def __init__(self, working_distance: float = 1.0, keep: int = 1):
         self.wd = float(working_distance)
+        self.keep = max(int(keep), 1) + 1
         self.reset()
 
     def reset(self) -> None:
         self.pose = np.eye(4)
-        self.positions = [np.zeros(3)]
-        self.travelled = [0.0]
+        self.positions: deque = deque([np.zeros(3)], maxlen=self.keep)
+        self.travelled: deque = deque([0.0], maxlen=self.keep)
 
     def add(self, twist) -> None:
+        """One cycle's twist (camera frame, one control period; zero: it stood still)."""
         self.pose = apply_twist(self.pose, np.asarray(twist, dtype=float))
         position = self.pose[:3, 3] / self.wd
         self.travelled.append(
@@ -147,9 +150,9 @@ class Odometry:
         self.positions.append(position)
 
     def dithering(self, window: int, net: float) -> bool:
-        """Whether over the last ``window`` cycles the camera travelled a working distance
-        or more and ended less than ``net`` of that from where it was."""
-        if len(self.positions) <= window:
+        """Whether over the last ``window`` cycles (at most ``keep``) the camera travelled a
+        working distance or more and ended less than ``net`` of that from where it was."""
+        if window < 1 or len(self.positions) <= window:
             return False
         way = self.travelled[-1] - self.travelled[-1 - window]
         gone = float(np.linalg.norm(self.positions[-1] - self.positions[-1 - window]))
@@ -164,7 +167,7 @@ class Recovery:
         self, rule: RecoveryRule, least: int, patience: int = 0, working_distance: float = 1.0
     ):
         self.rule = rule
-        self.odometry = Odometry(working_distance)
+        self.odometry = Odometry(working_distance, rule.dither)
         #: the fewest matches a view needs to be servoed to at all
         self.least = max(int(least), 3)
         #: losing cycles in a row tolerated as a dropout (the stop rule's ``coast``)
@@ -187,8 +190,8 @@ class Recovery:
         self.odometry.add(twist)
 
     def cause(self, matches: int, lost: bool, diverged: bool, cycles: int = 0) -> str | None:
-        """``losing``, ``lost``, ``diverged`` or ``stalled`` when the transition fails this
-        cycle, ``cycles`` after the run's last progress."""
+        """``losing``, ``lost``, ``diverged``, ``stalled`` or ``dithering`` when the
+        transition fails this cycle, ``cycles`` after the run's last progress."""
         self.peak = max(self.peak, matches)
         if lost:
             return "lost"

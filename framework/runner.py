@@ -293,9 +293,10 @@ class Servo:
             self._emit("on_switch", run=info, step=record, previous=run.current, chosen=chosen)
             run.go(chosen, origin=run.current, progress=chosen not in run.sequence)
         self.loop.act(cycle)
-        if cycle.command is not None and np.any(cycle.command.twist):
-            run.applied.append(np.array(cycle.command.twist, dtype=float))
+        if cycle.command is not None:
             run.recovery.moved(cycle.command.twist)
+            if np.any(cycle.command.twist):
+                run.applied.append(np.array(cycle.command.twist, dtype=float))
         return False
 
     def _reached(self, run: _Run, info: RunInfo, nav: Navigation, error: np.ndarray) -> bool:

@@ -598,7 +598,7 @@ def test_the_odometry_follows_the_applied_twists_in_the_cameras_own_frame():
     """A quarter turn about the optical axis, then one working distance along the camera's
     x: the camera has gone along the start frame's y, 1 wd from where it was (2 wd of travel
     for a working distance of 0.5)."""
-    odometry = Odometry(working_distance=0.5)
+    odometry = Odometry(working_distance=0.5, keep=4)
     odometry.add(np.array([0, 0, 0, 0, 0, np.pi / 2]))
     odometry.add(np.array([0.5, 0, 0, 0, 0, 0]))
     odometry.add(np.array([0.5, 0, 0, 0, 0, 0]))
@@ -608,3 +608,4 @@ def test_the_odometry_follows_the_applied_twists_in_the_cameras_own_frame():
     odometry.add(np.array([-0.5, 0, 0, 0, 0, 0]))
     odometry.add(np.array([-0.5, 0, 0, 0, 0, 0]))
     assert odometry.dithering(4, 0.1)  # 4 wd travelled, back where it was
+    assert len(odometry.positions) == 5  # no more than the window is kept
