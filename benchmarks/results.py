@@ -425,11 +425,14 @@ def where_the_cycles_go(scenes: list[str]) -> list[str]:
         "the far phase moves the camera at the controller's speed limits",
         "(`controller.max_translation`, `max_rotation_deg`), the other phases close in on a view",
         "and settle. Only the latter are what switching early can save; the far phase shrinks",
-        "only with a shorter route.",
+        "only with a shorter route. Where the start already shares features with the goal,",
+        'static servoes in one transition (column "one transition": such pairs), and switching',
+        "has nothing to save.",
         "",
-        "| scene | pairs | static: far phase share | cost_optimal / static: far cycles "
-        "| cost_optimal / static: other cycles | recoveries (cost_optimal, static) |",
-        "| --- | ---: | ---: | ---: | ---: | --- |",
+        "| scene | pairs | one transition | static: far phase share "
+        "| cost_optimal / static: far cycles | cost_optimal / static: other cycles "
+        "| recoveries (cost_optimal, static) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for scene in scenes:
         by: dict[int, dict[str, dict]] = {}
@@ -449,8 +452,9 @@ def where_the_cycles_go(scenes: list[str]) -> list[str]:
         its = {s: sum(x[s]["iterations"] for x in both) for s in ("cost_optimal", "static")}
         rec = {s: sum(len(x[s].get("recoveries") or []) for x in both) for s in its}
         other = {s: its[s] - far[s] for s in its}
+        single = sum(len(x["static"].get("view_sequence") or []) == 1 for x in both)
         out.append(
-            f"| `{scene}` | {len(both)} | {far['static'] / its['static']:.2f} "
+            f"| `{scene}` | {len(both)} | {single} | {far['static'] / its['static']:.2f} "
             f"| {far['cost_optimal'] / max(far['static'], 1):.2f} "
             f"| {other['cost_optimal'] / max(other['static'], 1):.2f} "
             f"| {rec['cost_optimal']}, {rec['static']} |"
