@@ -186,8 +186,10 @@ class Recovery:
         self.odometry.reset()
 
     def moved(self, twist) -> None:
-        """The camera applied ``twist`` (camera frame, one control period)."""
-        self.odometry.add(twist)
+        """The camera applied ``twist`` (camera frame, one control period); kept only while
+        the dithering rule applies."""
+        if self.rule.enabled and self.rule.dither:
+            self.odometry.add(twist)
 
     def cause(self, matches: int, lost: bool, diverged: bool, cycles: int = 0) -> str | None:
         """``losing``, ``lost``, ``diverged``, ``stalled`` or ``dithering`` when the
