@@ -29,6 +29,10 @@ import numpy as np
 from omegaconf import OmegaConf
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from framework.summary import ratio_interval  # noqa: E402
+
 OUT = ROOT / "runs" / "results"
 PAGE = ROOT / "docs" / "results.md"
 CONTROLLERS = ("epipolar", "moments")
@@ -462,6 +466,81 @@ def where_the_cycles_go(scenes: list[str]) -> list[str]:
     return [*out, ""]
 
 
+#: training.seed values of the networks the globe's random pairs are repeated with
+TRAINING_SEEDS = (1, 2)
+
+
+def training_seeds() -> list[str]:
+    """The globe's random pairs with networks trained on other training runs: how much of a
+    ratio against static is the learned estimator's."""
+    pairs = 50
+    base = [
+        "+experiment=sphere",
+        "task=random_pairs",
+        f"task.pairs={pairs}",
+        f"task.pair=range({pairs})",
+        "strategy=cost_optimal,static",
+        "hydra/launcher=joblib",
+        "recording.enabled=false",
+        "workers=1",
+    ]
+    sweeps = {}
+    default = OUT / "navigation" / "sphere" / "pairs"  # the scenes section's, seed 0
+    sweeps[0] = default if (default / "summary.csv").is_file() else None
+    if sweeps[0] is None:
+        sweeps[0] = framework([*base, "training.seed=0"], "training_seed0", sweep=True)
+    for seed in TRAINING_SEEDS:
+        sweeps[seed] = framework([*base, f"training.seed={seed}"], f"training_seed{seed}", True)
+    out = [
+        "## How much the trained network moves the results",
+        "",
+        f"The globe's {pairs} random pairs (as above) with the network trained anew on other",
+        "training runs (`training.seed`; the runs, their starts and the network's",
+        "initialisation drawn anew), `cost_optimal` against `static`: the intervals above are",
+        "over the pairs, for one network; this is the spread between networks. Both",
+        "strategies plan on the network's edge costs, so a network moves static's routes too.",
+        "",
+        "| `training.seed` | `cost_optimal`: converged, mean iterations "
+        "| `static`: converged, mean iterations | `cost_optimal` vs static | recoveries per run |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for seed, where in sweeps.items():
+        by: dict[str, list[dict]] = {}
+        for path in where.glob("*/result.json"):
+            r = json.loads(path.read_text())
+            by.setdefault(r.get("strategy", ""), []).append(r)
+        co, st = by.get("cost_optimal", []), by.get("static", [])
+        cells = []
+        for group in (co, st):
+            done = [r["iterations"] for r in group if r.get("status") == "converged"]
+            mean = f"{np.mean(done):.0f}" if done else "-"
+            cells.append(f"{len(done)}/{len(group)}, {mean}")
+        ratio = paired_ratio(co, st)
+        recoveries = [
+            f"{np.mean([len(r.get('recoveries') or []) for r in g]):.2f}" if g else "-"
+            for g in (co, st)
+        ]
+        out.append(f"| {seed} | {cells[0]} | {cells[1]} | {ratio} | {', '.join(recoveries)} |")
+    return [
+        *out,
+        "",
+        shown([*base, f"training.seed={','.join(str(s) for s in (0, *TRAINING_SEEDS))}"], True),
+        "",
+    ]
+
+
+def paired_ratio(a: list[dict], b: list[dict]) -> str:
+    """Geometric mean of a's iterations over b's, pair by pair over the pairs both converged
+    on, with the t-interval of the mean log-ratio."""
+    ours = {r["pair"]: r for r in a if r.get("status") == "converged"}
+    theirs = {r["pair"]: r for r in b if r.get("status") == "converged"}
+    ratios = [ours[p]["iterations"] / theirs[p]["iterations"] for p in ours if p in theirs]
+    if len(ratios) < 2:
+        return "-"
+    r = ratio_interval(ratios)
+    return f"{r.value:.2f} ({r.low:.2f}-{r.high:.2f}) over {r.n}"
+
+
 def robustness() -> list[str]:
     """Success against image perturbation, losing a view at once or coasting through
     dropouts: benchmarks/robustness.py."""
@@ -712,6 +791,7 @@ SECTIONS = {
         ],
     ),
     "scenes": scenes,
+    "training_seeds": training_seeds,
     "robustness": robustness,
     "speed": speed,
     "graph": graph_scaling,
