@@ -491,6 +491,18 @@ def training_seeds() -> list[str]:
         sweeps[0] = framework([*base, "training.seed=0"], "training_seed0", sweep=True)
     for seed in TRAINING_SEEDS:
         sweeps[seed] = framework([*base, f"training.seed={seed}"], f"training_seed{seed}", True)
+    seeds = ",".join(str(s) for s in (0, *TRAINING_SEEDS))
+    task_args = [
+        "+experiment=sphere",
+        "strategy=cost_optimal,static",
+        f"training.seed={seeds}",
+        "recording.enabled=false",
+    ]
+    task: dict[tuple[int, str], dict] = {}
+    for path in framework(task_args, "training_seeds_task", sweep=True).glob("*/result.json"):
+        r = json.loads(path.read_text())
+        seed = int(next(o for o in r["overrides"] if o.startswith("training.seed=")).split("=")[1])
+        task[seed, r.get("strategy", "")] = r
     out = [
         "## How much the trained network moves the results",
         "",
@@ -499,10 +511,12 @@ def training_seeds() -> list[str]:
         "initialisation drawn anew), `cost_optimal` against `static`: the intervals above are",
         "over the pairs, for one network; this is the spread between networks. Both",
         "strategies plan on the network's edge costs, so a network moves static's routes too.",
+        "Last column: pole to pole, iterations (or how it ended) of `cost_optimal` and `static`.",
         "",
         "| `training.seed` | `cost_optimal`: converged, mean iterations "
-        "| `static`: converged, mean iterations | `cost_optimal` vs static | recoveries per run |",
-        "| --- | --- | --- | --- | --- |",
+        "| `static`: converged, mean iterations | `cost_optimal` vs static | recoveries per run "
+        "| pole to pole |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for seed, where in sweeps.items():
         by: dict[str, list[dict]] = {}
@@ -520,11 +534,22 @@ def training_seeds() -> list[str]:
             f"{np.mean([len(r.get('recoveries') or []) for r in g]):.2f}" if g else "-"
             for g in (co, st)
         ]
-        out.append(f"| {seed} | {cells[0]} | {cells[1]} | {ratio} | {', '.join(recoveries)} |")
+        ends = [task.get((seed, s), {}) for s in ("cost_optimal", "static")]
+        said = [
+            str(r["iterations"]) if r.get("status") == "converged" else r.get("status", "-")
+            for r in ends
+        ]
+        pole = " / ".join(said)
+        if all(r.get("status") == "converged" for r in ends):
+            pole += f" ({ends[0]['iterations'] / ends[1]['iterations']:.2f}x)"
+        out.append(
+            f"| {seed} | {cells[0]} | {cells[1]} | {ratio} | {', '.join(recoveries)} | {pole} |"
+        )
     return [
         *out,
         "",
-        shown([*base, f"training.seed={','.join(str(s) for s in (0, *TRAINING_SEEDS))}"], True),
+        shown([*base, f"training.seed={seeds}"], True),
+        shown(task_args, True),
         "",
     ]
 
