@@ -14,6 +14,7 @@ import importlib.metadata
 import inspect
 import logging
 import re
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -230,11 +231,24 @@ def _foreign_keys(kind: str, name: str, unknown: list[str], schema: type) -> str
     )
 
 
+#: what a value of a setting's type is, for the one line a wrong value gets
+VALUE_KINDS = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
+
+
 def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> str:
-    key = getattr(exc, "full_key", None) or getattr(exc, "key", None) or "?"
-    fields = ", ".join(_fields(schema))
+    """One line for a value the plugin's settings refuse: a known key says what its values
+    are (a number, an integer, ...), an unknown one which keys there are."""
+    key = str(getattr(exc, "full_key", None) or getattr(exc, "key", None) or "?")
     msg = str(exc).splitlines()[0]
-    return f"{kind}.{key}: {msg} (allowed keys: {fields})"
+    try:
+        hints = typing.get_type_hints(schema)
+    except Exception:  # a schema whose annotations do not resolve: the keys at least
+        hints = {}
+    field = key.rsplit(".", 1)[-1]
+    if field in hints:
+        wanted = VALUE_KINDS.get(hints[field], getattr(hints[field], "__name__", str(hints[field])))
+        return f"{kind}.{field}: {msg}; allowed: {wanted}"
+    return f"{kind}.{key}: {msg} (allowed keys: {', '.join(_fields(schema))})"
 
 
 def plugin_manager(

@@ -97,7 +97,10 @@ def test_unknown_plugin_setting_lists_the_allowed_keys():
 @pytest.mark.parametrize(
     ("override", "expected"),
     [
-        ("controller.gain=fast", "controller.gain"),
+        ("controller.gain=fast", "controller.gain: Value 'fast' of type 'str' could not be"),
+        ("controller.gain=fast", "to Float; allowed: a number"),
+        ("controller.min_inliers=1.5", "; allowed: an integer"),
+        ("controller.normalise_rows=maybe", "; allowed: true or false"),
         (
             "controller.name=pid",
             "unknown controller 'pid'; available controllers: epipolar, moments",
