@@ -4,7 +4,7 @@ Each measurement is an ordinary ``python -m framework run`` (its command is prin
 page), run into ``runs/results/<name>/``; the tables are read back from the files every run
 writes (``edge_report.json``, a sweep's ``summary.csv`` and ``statistics.csv``), so the page
 never says more than the runs did. With a warm cache (``runs/cache/``) a second pass only
-servoes; from an empty cache the whole page takes about 45 minutes on two cores.
+servoes; from an empty cache the whole page takes about an hour on two cores.
 
     .venv/bin/python benchmarks/results.py                 # everything
     .venv/bin/python benchmarks/results.py --only edges,local
