@@ -558,7 +558,8 @@ def _missing(cfg, key: str) -> str | None:
 
 def check_task(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for task overrides that contradict each other on the command line:
-    ``task.start`` / ``task.goal`` given with random pairs (the pair's views replace them), or
+    ``task.start`` / ``task.goal`` given with random pairs (the pair's views replace them),
+    ``task=random_pairs`` with ``task.pairs=0`` (no pairs: the experiment's own task), or
     a ``task.pair`` (a sweep's ``range(60)``) beyond the pairs drawn, said before any job runs
     rather than by each job past the end."""
     given: dict[str, list[str]] = {}
@@ -570,6 +571,11 @@ def check_task(conf_dir: Path, args: Sequence[str]) -> str | None:
                 return None  # only Hydra can read it: the run says what is wrong
             given[key] = values
     pairs = given.get("task.pairs")
+    if given.get("task") == ["random_pairs"] and pairs is not None and "0" in pairs:
+        return (
+            "task.pairs: 0 with task=random_pairs, which would run the experiment's own task; "
+            "allowed: 1 or more (or task=perturbed for one start near the goal)"
+        )
     if pairs is None and given.get("task") == ["random_pairs"]:
         from omegaconf import OmegaConf
 

@@ -190,6 +190,10 @@ def test_an_unknown_view_id_lists_each_example_once(run_task):
             ["-m", "task=random_pairs", "task.pairs=10", "task.goal=south_pole,north_pole"],
             "task.goal: not used with random pairs (task.pairs=10",
         ),
+        (  # no pairs drawn: the run would silently be the experiment's own task
+            ["+experiment=sphere", "task=random_pairs", "task.pairs=0"],
+            "task.pairs: 0 with task=random_pairs, which would run the experiment's own task",
+        ),
         (  # a sweep past the pairs drawn: said once, before any job runs
             ["-m", "+experiment=sphere", "task=random_pairs", "task.pair=range(60)"],
             "task.pair: 20; allowed: 0 to 19 (task.pairs=20; more pairs: task.pairs=60)",
