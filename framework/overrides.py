@@ -533,6 +533,10 @@ def clear_earlier(sweep: Path) -> None:
         (sweep / name).unlink(missing_ok=True)
 
 
+#: config groups whose settings are a plugin's (a key the YAML lacks may still be one)
+PLUGIN_GROUPS = ("simulator", "extractor", "controller", "estimator", "strategy", "perturbation")
+
+
 def _missing(cfg, key: str) -> str | None:
     """The error line when ``key`` (dotted; a list's items by index) is no setting of
     ``cfg``."""
@@ -549,7 +553,10 @@ def _missing(cfg, key: str) -> str | None:
             names = sorted(map(str, node)) if OmegaConf.is_dict(node) else []
             near = difflib.get_close_matches(part, names, n=1)
             allowed = (", ".join(names) or "none") + (f" (nearest: {near[0]})" if near else "")
-            return f"{key}: no such setting; allowed{' in ' + where if where else ''}: {allowed}"
+            line = f"{key}: no such setting; allowed{' in ' + where if where else ''}: {allowed}"
+            if where in PLUGIN_GROUPS and not near:  # a plugin's setting its YAML lacks
+                line += f"; a setting the {where} plugin has but its YAML lacks: +{key}=..."
+            return line
         else:
             node = node[part]
         path.append(part)

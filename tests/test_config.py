@@ -161,7 +161,8 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
         ),
         (
             ["-m", "+experiment=sphere", "strategy=cost_optimal,static", "strategy.every=3"],
-            "error: strategy.every: no such setting; allowed in strategy: name",
+            "error: strategy.every: no such setting; allowed in strategy: name; a setting the "
+            "strategy plugin has but its YAML lacks: +strategy.every=...",
         ),
         # what Hydra's grammar cannot read, options it does not have, a group chosen twice
         (
