@@ -31,7 +31,7 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from framework.summary import ratio_interval  # noqa: E402
+from framework.summary import find_jobs, method_statistics  # noqa: E402
 
 OUT = ROOT / "runs" / "results"
 PAGE = ROOT / "docs" / "results.md"
@@ -519,21 +519,22 @@ def training_seeds() -> list[str]:
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for seed, where in sweeps.items():
-        by: dict[str, list[dict]] = {}
-        for path in where.glob("*/result.json"):
-            r = json.loads(path.read_text())
-            by.setdefault(r.get("strategy", ""), []).append(r)
-        co, st = by.get("cost_optimal", []), by.get("static", [])
-        cells = []
-        for group in (co, st):
-            done = [r["iterations"] for r in group if r.get("status") == "converged"]
-            mean = f"{np.mean(done):.0f}" if done else "-"
-            cells.append(f"{len(done)}/{len(group)}, {mean}")
-        ratio = paired_ratio(co, st)
-        recoveries = [
-            f"{np.mean([len(r.get('recoveries') or []) for r in g]):.2f}" if g else "-"
-            for g in (co, st)
-        ]
+        jobs, _ = find_jobs(where)
+        stats = {m.strategy: m for m in method_statistics(jobs, "static")}
+        cells, recoveries = [], []
+        for strategy in ("cost_optimal", "static"):
+            m = stats.get(strategy)
+            runs = [len(j.result.get("recoveries") or []) for j in jobs if j.method[0] == strategy]
+            counted = m.tasks - m.unconnected - m.not_run if m else 0
+            mean = f"{m.iterations.value:.0f}" if m and m.converged else "-"
+            cells.append(f"{m.converged if m else 0}/{counted}, {mean}")
+            recoveries.append(f"{np.mean(runs):.2f}" if runs else "-")
+        band = stats["cost_optimal"].ratio if "cost_optimal" in stats else None
+        ratio = (
+            f"{band.value:.2f} ({band.low:.2f}-{band.high:.2f}) over {band.n}"
+            if band and band.n > 1
+            else "-"
+        )
         ends = [task.get((seed, s), {}) for s in ("cost_optimal", "static")]
         said = [
             str(r["iterations"]) if r.get("status") == "converged" else r.get("status", "-")
@@ -552,18 +553,6 @@ def training_seeds() -> list[str]:
         shown(task_args, True),
         "",
     ]
-
-
-def paired_ratio(a: list[dict], b: list[dict]) -> str:
-    """Geometric mean of a's iterations over b's, pair by pair over the pairs both converged
-    on, with the t-interval of the mean log-ratio."""
-    ours = {r["pair"]: r for r in a if r.get("status") == "converged"}
-    theirs = {r["pair"]: r for r in b if r.get("status") == "converged"}
-    ratios = [ours[p]["iterations"] / theirs[p]["iterations"] for p in ours if p in theirs]
-    if len(ratios) < 2:
-        return "-"
-    r = ratio_interval(ratios)
-    return f"{r.value:.2f} ({r.low:.2f}-{r.high:.2f}) over {r.n}"
 
 
 def robustness() -> list[str]:

@@ -578,12 +578,13 @@ def check_task(conf_dir: Path, args: Sequence[str]) -> str | None:
                 return None  # only Hydra can read it: the run says what is wrong
             given[key] = values
     pairs = given.get("task.pairs")
-    if given.get("task") == ["random_pairs"] and pairs is not None and "0" in pairs:
+    drawn = given.get("task") == ["random_pairs"]
+    if drawn and pairs is not None and "0" in pairs:
         return (
             "task.pairs: 0 with task=random_pairs, which would run the experiment's own task; "
             "allowed: 1 or more (or task=perturbed for one start near the goal)"
         )
-    if pairs is None and given.get("task") == ["random_pairs"]:
+    if pairs is None and drawn:
         from omegaconf import OmegaConf
 
         pairs = [str(OmegaConf.load(Path(conf_dir) / "task" / "random_pairs.yaml").pairs)]

@@ -244,10 +244,9 @@ def _omegaconf_message(kind: str, exc: OmegaConfBaseException, schema: type) -> 
         hints = typing.get_type_hints(schema)
     except Exception:  # a schema whose annotations do not resolve: the keys at least
         hints = {}
-    field = key.rsplit(".", 1)[-1]
-    if field in hints:
-        wanted = VALUE_KINDS.get(hints[field], getattr(hints[field], "__name__", str(hints[field])))
-        return f"{kind}.{field}: {msg}; allowed: {wanted}"
+    if key in hints:
+        wanted = VALUE_KINDS.get(hints[key], getattr(hints[key], "__name__", str(hints[key])))
+        return f"{kind}.{key}: {msg}; allowed: {wanted}"
     return f"{kind}.{key}: {msg} (allowed keys: {', '.join(_fields(schema))})"
 
 
