@@ -31,12 +31,14 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from framework.summary import find_jobs, method_statistics  # noqa: E402
+from framework.summary import find_jobs, method_statistics, ratio_interval  # noqa: E402
 
 OUT = ROOT / "runs" / "results"
 PAGE = ROOT / "docs" / "results.md"
 CONTROLLERS = ("epipolar", "moments")
 STRATEGIES = ("cost_optimal", "distance", "static")
+#: the strategies a switching comparison sets against each other
+STRATEGY_PAIR = ("cost_optimal", "static")
 
 
 def framework(args: list[str], name: str, sweep: bool, env: dict | None = None) -> Path:
@@ -431,23 +433,19 @@ def where_the_cycles_go(scenes: list[str]) -> list[str]:
         "and settle. Only the latter are what switching early can save; the far phase shrinks",
         "only with a shorter route. Where the start already shares features with the goal,",
         'static servoes in one transition (column "one transition": such pairs), and switching',
-        "has nothing to save.",
+        "has nothing to save. Column \"switching's floor\": static's own runs without a cycle",
+        "of closing in on any view short of the goal (its far cycles and its last view's",
+        "others), against static, per pair (geometric mean, 95% t): what the best switching",
+        "could need on static's route. Only a shorter route goes below it.",
         "",
         "| scene | pairs | one transition | static: far phase share "
         "| cost_optimal / static: far cycles | cost_optimal / static: other cycles "
+        "| switching's floor / static | cost_optimal / static "
         "| recoveries (cost_optimal, static) |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | --- | --- | --- |",
     ]
     for scene in scenes:
-        by: dict[int, dict[str, dict]] = {}
-        for path in (OUT / "navigation" / scene / "pairs").glob("*/result.json"):
-            r = json.loads(path.read_text())
-            if "pair" in r:
-                by.setdefault(int(r["pair"]), {})[r.get("strategy", "")] = r
-        both = [
-            x for x in by.values()
-            if all(x.get(s, {}).get("status") == "converged" for s in ("cost_optimal", "static"))
-        ]  # fmt: skip
+        _, both = pair_runs(OUT / "navigation" / scene / "pairs")
         if not both:
             continue
         far = {
@@ -457,13 +455,118 @@ def where_the_cycles_go(scenes: list[str]) -> list[str]:
         rec = {s: sum(len(x[s].get("recoveries") or []) for x in both) for s in its}
         other = {s: its[s] - far[s] for s in its}
         single = sum(len(x["static"].get("view_sequence") or []) == 1 for x in both)
+        floor = [switching_floor(x["static"]["job"]) / x["static"]["iterations"] for x in both]
+        paired = [x["cost_optimal"]["iterations"] / x["static"]["iterations"] for x in both]
         out.append(
             f"| `{scene}` | {len(both)} | {single} | {far['static'] / its['static']:.2f} "
             f"| {far['cost_optimal'] / max(far['static'], 1):.2f} "
             f"| {other['cost_optimal'] / max(other['static'], 1):.2f} "
+            f"| {geometric(floor)} | {geometric(paired)} "
             f"| {rec['cost_optimal']}, {rec['static']} |"
         )
     return [*out, ""]
+
+
+def pair_runs(sweep: Path) -> tuple[list[dict[str, dict]], list[dict[str, dict]]]:
+    """A random-pair sweep's results by pair and strategy (each with its job directory as
+    ``job``), and those of the pairs both of :data:`STRATEGY_PAIR` converged on."""
+    by: dict[int, dict[str, dict]] = {}
+    for path in sweep.glob("*/result.json"):
+        r = json.loads(path.read_text())
+        if "pair" in r:
+            r["job"] = path.parent
+            by.setdefault(int(r["pair"]), {})[r.get("strategy", "")] = r
+    both = [
+        x for x in by.values()
+        if all(x.get(s, {}).get("status") == "converged" for s in STRATEGY_PAIR)
+    ]  # fmt: skip
+    return list(by.values()), both
+
+
+def switching_floor(job: Path) -> int:
+    """A run's cycles without those closing in on the views short of its last one: its far
+    phase (travel at the speed limits) and every cycle at the view it ended at."""
+    trace = json.loads((job / "trace.json").read_text())
+    views, phases = trace["view"], trace["phase"]
+    last = len(views)
+    while last > 0 and views[last - 1] == views[-1]:
+        last -= 1
+    return sum(p == "far" for p in phases[:last]) + len(views) - last
+
+
+def geometric(ratios: list[float]) -> str:
+    """Geometric mean of ratios with the 95% t-interval (framework.summary.ratio_interval)."""
+    iv = ratio_interval(ratios)
+    if len(ratios) < 2:
+        return f"{iv.value:.2f}"
+    return f"{iv.value:.2f} ({iv.low:.2f}-{iv.high:.2f})"
+
+
+#: the speed limits compared: (controller.max_translation, controller.max_rotation_deg); the
+#: first is the controllers' default
+SPEED_LIMITS = ((0.05, 4.0), (0.1, 8.0))
+#: scenes and their numbers of random pairs for the speed comparison
+SPEED_SCENES = (("sphere", 50), ("cylinder", 30))
+
+
+def speed_limit() -> list[str]:
+    """Random pairs with the controller's speed limits doubled: the cycles switching saves
+    (closing in on the views passed) against those the speed limits set (the travel)."""
+    out = [
+        "## How the speed limit moves the comparison",
+        "",
+        "The random pairs of the two experiments' scenes (as above), `cost_optimal` and",
+        "`static`, with the default controller's speed limits and with both doubled. Travel",
+        "between views takes fewer cycles the faster the camera may move; closing in on a",
+        "view and settling there hardly changes. So the share that switching early saves grows",
+        "with the speed, and so does the ratio a paper's comparison reports. Switching's floor",
+        'as in "Where the cycles go": static\'s runs without a cycle of closing in on a view',
+        "short of the goal.",
+        "",
+        "| scene | `max_translation`, `max_rotation_deg` | converged (`cost_optimal`, static) "
+        "| mean iterations (`cost_optimal`, static) | switching's floor / static "
+        "| `cost_optimal` / static | recoveries (`cost_optimal`, static) |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    commands = []
+    for scene, pairs in SPEED_SCENES:
+        for i, (translation, rotation) in enumerate(SPEED_LIMITS):
+            args = [
+                f"+experiment={scene}",
+                "task=random_pairs",
+                f"task.pairs={pairs}",
+                f"task.pair=range({pairs})",
+                "strategy=cost_optimal,static",
+                "hydra/launcher=joblib",
+                "recording.enabled=false",
+                "workers=1",
+            ]
+            limits = [
+                f"controller.max_translation={translation}",
+                f"controller.max_rotation_deg={rotation}",
+            ]
+            default = OUT / "navigation" / scene / "pairs"  # the scenes section's
+            if i == 0 and (default / "summary.csv").is_file():
+                where = default
+            else:
+                where = framework([*args, *limits], f"speed_limit_{scene}_{i}", sweep=True)
+            if i > 0:
+                commands.append(shown([*args, *limits], True))
+            by, both = pair_runs(where)
+            done = [sum(x.get(s, {}).get("status") == "converged" for x in by)
+                    for s in STRATEGY_PAIR]  # fmt: skip
+            means = [np.mean([x[s]["iterations"] for x in both]) if both else math.nan
+                     for s in STRATEGY_PAIR]  # fmt: skip
+            rec = [sum(len(x.get(s, {}).get("recoveries") or []) for x in by) / len(by)
+                   for s in STRATEGY_PAIR]  # fmt: skip
+            floor = [switching_floor(x["static"]["job"]) / x["static"]["iterations"] for x in both]
+            paired = [x["cost_optimal"]["iterations"] / x["static"]["iterations"] for x in both]
+            out.append(
+                f"| `{scene}` | {translation}, {rotation:g}{' (default)' if i == 0 else ''} "
+                f"| {done[0]}/{len(by)}, {done[1]}/{len(by)} | {means[0]:.0f}, {means[1]:.0f} "
+                f"| {geometric(floor)} | {geometric(paired)} | {rec[0]:.2f}, {rec[1]:.2f} |"
+            )
+    return [*out, "", *commands, ""]
 
 
 #: training.seed values of the networks the globe's random pairs are repeated with
@@ -806,6 +909,7 @@ SECTIONS = {
     ),
     "scenes": scenes,
     "training_seeds": training_seeds,
+    "speed_limit": speed_limit,
     "robustness": robustness,
     "speed": speed,
     "graph": graph_scaling,
