@@ -502,9 +502,9 @@ def geometric(ratios: list[float]) -> str:
     return f"{iv.value:.2f} ({iv.low:.2f}-{iv.high:.2f})"
 
 
-#: the speed limits compared: (controller.max_translation, controller.max_rotation_deg); the
-#: first is the controllers' default
-SPEED_LIMITS = ((0.05, 4.0), (0.1, 8.0))
+#: the speed limits compared with the controllers' defaults (0.05, 4 degrees):
+#: (controller.max_translation, controller.max_rotation_deg)
+FASTER = (0.1, 8.0)
 #: scenes and their numbers of random pairs for the speed comparison
 SPEED_SCENES = (("sphere", 50), ("cylinder", 30))
 
@@ -512,60 +512,66 @@ SPEED_SCENES = (("sphere", 50), ("cylinder", 30))
 def speed_limit() -> list[str]:
     """Random pairs with the controller's speed limits doubled: the cycles switching saves
     (closing in on the views passed) against those the speed limits set (the travel)."""
+    translation, rotation = FASTER
     out = [
         "## How the speed limit moves the comparison",
         "",
         "The random pairs of the two experiments' scenes (as above), `cost_optimal` and",
-        "`static`, with the default controller's speed limits and with both doubled. Travel",
-        "between views takes fewer cycles the faster the camera may move; closing in on a",
-        "view and settling there hardly changes. So the share that switching early saves grows",
-        "with the speed, and so does the ratio a paper's comparison reports. Switching's floor",
-        'as in "Where the cycles go": static\'s runs without a cycle of closing in on a view',
-        "short of the goal.",
+        f"`static`, with the controller's speed limits doubled (`max_translation={translation:g}`,",
+        f"`max_rotation_deg={rotation:g}`). Travel between views takes fewer cycles the faster",
+        "the camera may move; closing in on a view and settling there hardly changes. So the",
+        "share that switching early saves grows with the speed, and with it the ratio a",
+        'comparison of the strategies reports: against "Where the cycles go" (the default',
+        "speed limits), the ratio and switching's floor both fall. Last columns: each",
+        "strategy's cycles against its own at the default speed limits, per pair (geometric",
+        "mean, 95% t).",
         "",
-        "| scene | `max_translation`, `max_rotation_deg` | converged (`cost_optimal`, static) "
-        "| mean iterations (`cost_optimal`, static) | switching's floor / static "
-        "| `cost_optimal` / static | recoveries (`cost_optimal`, static) |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "| scene | converged (`cost_optimal`, static) | mean iterations (`cost_optimal`, static) "
+        "| switching's floor / static | `cost_optimal` / static | recoveries per run "
+        "(`cost_optimal`, static) | `cost_optimal`: vs default speed | static: vs default speed |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     commands = []
     for scene, pairs in SPEED_SCENES:
-        for i, (translation, rotation) in enumerate(SPEED_LIMITS):
-            args = [
-                f"+experiment={scene}",
-                "task=random_pairs",
-                f"task.pairs={pairs}",
-                f"task.pair=range({pairs})",
-                "strategy=cost_optimal,static",
-                "hydra/launcher=joblib",
-                "recording.enabled=false",
-                "workers=1",
-            ]
-            limits = [
-                f"controller.max_translation={translation}",
-                f"controller.max_rotation_deg={rotation}",
-            ]
-            default = OUT / "navigation" / scene / "pairs"  # the scenes section's
-            if i == 0 and (default / "summary.csv").is_file():
-                where = default
-            else:
-                where = framework([*args, *limits], f"speed_limit_{scene}_{i}", sweep=True)
-            if i > 0:
-                commands.append(shown([*args, *limits], True))
-            by, both = pair_runs(where)
-            done = [sum(x.get(s, {}).get("status") == "converged" for x in by)
-                    for s in STRATEGY_PAIR]  # fmt: skip
-            means = [np.mean([x[s]["iterations"] for x in both]) if both else math.nan
-                     for s in STRATEGY_PAIR]  # fmt: skip
-            rec = [sum(len(x.get(s, {}).get("recoveries") or []) for x in by) / len(by)
-                   for s in STRATEGY_PAIR]  # fmt: skip
-            floor = [switching_floor(x["static"]["job"]) / x["static"]["iterations"] for x in both]
-            paired = [x["cost_optimal"]["iterations"] / x["static"]["iterations"] for x in both]
-            out.append(
-                f"| `{scene}` | {translation}, {rotation:g}{' (default)' if i == 0 else ''} "
-                f"| {done[0]}/{len(by)}, {done[1]}/{len(by)} | {means[0]:.0f}, {means[1]:.0f} "
-                f"| {geometric(floor)} | {geometric(paired)} | {rec[0]:.2f}, {rec[1]:.2f} |"
-            )
+        args = [
+            f"+experiment={scene}",
+            "task=random_pairs",
+            f"task.pairs={pairs}",
+            f"task.pair=range({pairs})",
+            "strategy=cost_optimal,static",
+            "hydra/launcher=joblib",
+            "recording.enabled=false",
+            "workers=1",
+        ]
+        limits = [
+            f"controller.max_translation={translation}",
+            f"controller.max_rotation_deg={rotation}",
+        ]
+        default = OUT / "navigation" / scene / "pairs"  # the scenes section's
+        if not (default / "summary.csv").is_file():
+            default = framework(args, f"speed_limit_{scene}_default", sweep=True)
+        where = framework([*args, *limits], f"speed_limit_{scene}_1", sweep=True)
+        commands.append(shown([*args, *limits], True))
+        by, both = pair_runs(where)
+        slow = {int(x["static"]["pair"]): x for x in pair_runs(default)[1] if "static" in x}
+        done = [sum(x.get(s, {}).get("status") == "converged" for x in by)
+                for s in STRATEGY_PAIR]  # fmt: skip
+        means = [np.mean([x[s]["iterations"] for x in both]) if both else math.nan
+                 for s in STRATEGY_PAIR]  # fmt: skip
+        rec = [sum(len(x.get(s, {}).get("recoveries") or []) for x in by) / len(by)
+               for s in STRATEGY_PAIR]  # fmt: skip
+        floor = [switching_floor(x["static"]["job"]) / x["static"]["iterations"] for x in both]
+        paired = [x["cost_optimal"]["iterations"] / x["static"]["iterations"] for x in both]
+        gains = [
+            geometric([x[s]["iterations"] / slow[int(x[s]["pair"])][s]["iterations"]
+                       for x in both if int(x[s]["pair"]) in slow])
+            for s in STRATEGY_PAIR
+        ]  # fmt: skip
+        out.append(
+            f"| `{scene}` | {done[0]}/{len(by)}, {done[1]}/{len(by)} "
+            f"| {means[0]:.0f}, {means[1]:.0f} | {geometric(floor)} | {geometric(paired)} "
+            f"| {rec[0]:.2f}, {rec[1]:.2f} | {gains[0]} | {gains[1]} |"
+        )
     return [*out, "", *commands, ""]
 
 
