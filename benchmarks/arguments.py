@@ -64,3 +64,17 @@ def directory(text: str) -> Path:
     if problem:
         raise argparse.ArgumentTypeError(problem.split(": ", 1)[1])
     return Path(text).expanduser()
+
+
+def first_problem(commands: list[list[str]]) -> str | None:
+    """The framework's own error line for the first of ``commands`` (``run`` arguments) it
+    would refuse, said before any of them runs: a misspelt strategy or a bad override would
+    otherwise show only in a log, after the scenes before it had run."""
+    from framework.overrides import check_arguments
+
+    conf = Path(__file__).resolve().parents[1] / "conf"
+    for args in commands:
+        problem = check_arguments(conf, args)
+        if problem:
+            return problem
+    return None

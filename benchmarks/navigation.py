@@ -33,7 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import at_least, directory  # noqa: E402
+from benchmarks.arguments import at_least, directory, first_problem  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, method_statistics  # noqa: E402
 
@@ -79,10 +79,11 @@ def framework(*args: str, log: Path) -> int:
         ).returncode
 
 
-def sweep(scene: str, out: Path, strategies: list[str], extra: list[str], task: list[str], n_jobs):
-    out.mkdir(parents=True, exist_ok=True)
-    code = framework(
-        "run",
+def sweep_args(
+    scene: str, out: Path, strategies: list[str], extra: list[str], task: list[str], n_jobs
+) -> list[str]:
+    """The ``python -m framework run`` arguments of one scene's sweep into ``out``."""
+    return [
         "-m",
         f"+experiment={scene}",
         *task,
@@ -95,8 +96,18 @@ def sweep(scene: str, out: Path, strategies: list[str], extra: list[str], task: 
         "overwrite=true",  # a rerun replaces the last one
         "hydra.callbacks.sweep_report.plots=false",
         *extra,
-        log=out.parent / f"{out.name}.log",
-    )
+    ]
+
+
+def scene_args(scene: str, base: Path, extra: list[str]) -> list[str]:
+    """The arguments of the job that builds what every run of a scene shares."""
+    return [f"+experiment={scene}", "job=scene", f"hydra.run.dir={base / 'scene'}",
+            "overwrite=true", *extra]  # fmt: skip
+
+
+def sweep(scene: str, out: Path, args: list[str]) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    code = framework("run", *args, log=out.parent / f"{out.name}.log")
     if code not in (0, 1):  # 1: some jobs did not run to an end (counted apart)
         raise SystemExit(f"error: the sweep of {scene} failed (exit {code}); see {out}.log")
 
@@ -197,12 +208,28 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     strategies = [s for s in args.strategies.split(",") if s]
     out = args.out.resolve()
+    plan = []  # per scene: its pairs, the scene job's arguments, its sweeps' (out, arguments)
+    for scene in scenes:
+        k = args.pairs or SCENES.get(scene, 20)
+        base = out / scene
+        pairs = ["task=random_pairs", f"task.pairs={k}", f"task.pair=range({k})"]
+        sweeps = [(base / "pairs", sweep_args(scene, base / "pairs", strategies, args.extra,
+                                              pairs, args.jobs))]  # fmt: skip
+        if not args.no_task:
+            sweeps.append(
+                (base / "task", sweep_args(scene, base / "task", strategies, args.extra, [],
+                                           args.jobs))
+            )  # fmt: skip
+        plan.append((scene, k, scene_args(scene, base, args.extra), sweeps))
     if not args.report_only:
+        problem = first_problem([c for _, _, job, sw in plan for c in (job, *(a for _, a in sw))])
+        if problem:
+            print(f"error: {problem}", file=sys.stderr)
+            return 2
         out.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
-    for scene in scenes:
+    for scene, k, job, sweeps in plan:
         started = time.time()
-        k = args.pairs or SCENES.get(scene, 20)
         base = out / scene
         if args.report_only:
             rows += rows_of(scene, "pairs", base / "pairs")
@@ -211,19 +238,12 @@ def main(argv: list[str] | None = None) -> int:
             continue
         base.mkdir(parents=True, exist_ok=True)
         # what every job shares, built once (in parallel workers) before the sweeps
-        code = framework(
-            "run", f"+experiment={scene}", "job=scene", f"hydra.run.dir={base / 'scene'}",
-            "overwrite=true", *args.extra, log=base / "scene.log",
-        )  # fmt: skip
-        if code != 0:
+        if framework("run", *job, log=base / "scene.log") != 0:
             print(f"error: job=scene of {scene} failed; see {base / 'scene.log'}", file=sys.stderr)
             return 1
-        pairs = ["task=random_pairs", f"task.pairs={k}", f"task.pair=range({k})"]
-        sweep(scene, base / "pairs", strategies, args.extra, pairs, args.jobs)
-        rows += rows_of(scene, "pairs", base / "pairs")
-        if not args.no_task:
-            sweep(scene, base / "task", strategies, args.extra, [], args.jobs)
-            rows += rows_of(scene, "task", base / "task")
+        for where, sweep_arguments in sweeps:
+            sweep(scene, where, sweep_arguments)
+            rows += rows_of(scene, where.name, where)
         done = [r for r in rows if r["scene"] == scene and r["tasks_kind"] == "pairs"]
         print(
             f"{scene}: {k} pairs in {time.time() - started:.0f} s; "

@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import directory, whole_numbers  # noqa: E402
+from benchmarks.arguments import directory, first_problem, whole_numbers  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, rate_interval  # noqa: E402
 
@@ -50,14 +50,12 @@ def perturbation(level: float) -> list[str]:
 def run(args: list[str], where: Path, sweep: bool, one_thread: bool = True) -> None:
     """``python -m framework run`` into ``where``; ``one_thread``: OpenCV on one thread per
     process (jobs side by side), else as many as it likes (a timed run alone)."""
-    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
     env = {**os.environ, "OPENCV_FOR_THREADS_NUM": "1"} if one_thread else None
-    cmd = [sys.executable, "-m", "framework", "run", *(["-m"] if sweep else []), *args]
+    cmd = [sys.executable, "-m", "framework", "run", *command(args, where, sweep)]
     where.parent.mkdir(parents=True, exist_ok=True)
     with open(where.with_suffix(".log"), "w") as log:
         code = subprocess.run(
-            [*cmd, f"{key}={where}", "overwrite=true"], cwd=ROOT, stdout=log,
-            stderr=subprocess.STDOUT, env=env, check=False,
+            cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, env=env, check=False,
         ).returncode  # fmt: skip
     if code not in (0, 1) if sweep else code != 0:  # a sweep's 1: some jobs did not run
         raise SystemExit(f"error: {' '.join(args)} failed (exit {code}); see {where}.log")
@@ -73,27 +71,42 @@ def row(level: float, coast: int, what: str, converged: int, tasks: int, args: l
     }  # fmt: skip
 
 
-def measure(level: float, coast: int | None, out: Path, seeds: int, extra: list[str]) -> list[dict]:
-    """The three measurements at one level, with ``stop.coast=coast`` (None: the default)."""
+def plan(level: float, coast: int | None, out: Path, seeds: int, extra: list[str]):
+    """The three measurements at one level, with ``stop.coast=coast`` (None: the default):
+    (name, ``run`` arguments, output directory, whether a sweep) each."""
     setting = [] if coast is None else [f"stop.coast={coast}"]
     p = [*perturbation(level), *setting, "recording.enabled=false", *extra]
     here = out / f"level{level:g}" / ("" if coast is None else f"coast{coast}")
-    rows = []
     local = ["+experiment=sphere_local", f"seed=range({seeds})", "hydra/launcher=joblib",
              "workers=1", "hydra.callbacks.sweep_report.plots=false", *p]  # fmt: skip
-    run(local, here / "local", sweep=True)
-    jobs, _ = find_jobs(here / "local")
-    done = sum(j.status == "converged" for j in jobs)
-    rows.append(row(level, coast, "sphere_local", done, len(jobs), ["-m", *local]))
-    edges = ["+experiment=sphere", "job=edge_study", *p]
-    run(edges, here / "edges", sweep=False)
-    report = json.loads((here / "edges" / "edge_report.json").read_text())
-    rows.append(row(level, coast, "edge study", report["converged"], report["edges"], edges))
-    pole = ["+experiment=sphere", "strategy=cost_optimal", *p]
-    run(pole, here / "pole", sweep=False)
-    result = json.loads((here / "pole" / "result.json").read_text())
-    converged = int(result["status"] == "converged")
-    rows.append(row(level, coast, "pole to pole", converged, 1, pole))
+    return [
+        ("sphere_local", local, here / "local", True),
+        ("edge study", ["+experiment=sphere", "job=edge_study", *p], here / "edges", False),
+        ("pole to pole", ["+experiment=sphere", "strategy=cost_optimal", *p], here / "pole", False),
+    ]
+
+
+def command(args: list[str], where: Path, sweep: bool) -> list[str]:
+    """The ``run`` arguments :func:`run` gives the framework."""
+    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    return [*(["-m"] if sweep else []), *args, f"{key}={where}", "overwrite=true"]
+
+
+def measure(level: float, coast: int | None, out: Path, seeds: int, extra: list[str]) -> list[dict]:
+    """The three measurements at one level, with ``stop.coast=coast`` (None: the default)."""
+    rows = []
+    for what, args, where, sweep in plan(level, coast, out, seeds, extra):
+        run(args, where, sweep=sweep)
+        if what == "sphere_local":
+            jobs, _ = find_jobs(where)
+            done = sum(j.status == "converged" for j in jobs)
+            rows.append(row(level, coast, what, done, len(jobs), ["-m", *args]))
+        elif what == "edge study":
+            report = json.loads((where / "edge_report.json").read_text())
+            rows.append(row(level, coast, what, report["converged"], report["edges"], args))
+        else:
+            result = json.loads((where / "result.json").read_text())
+            rows.append(row(level, coast, what, int(result["status"] == "converged"), 1, args))
     return rows
 
 
@@ -148,6 +161,13 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     coasts = args.coast
     out = args.out.resolve()
+    problem = first_problem(
+        [command(a, where, sweep) for lv in levels for c in coasts
+         for _, a, where, sweep in plan(lv, c, out, args.seeds, args.extra)]
+    )  # fmt: skip
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     rows: list[dict] = []
     for level in levels:
         for coast in coasts:

@@ -321,31 +321,10 @@ def _log_to_file(message: str) -> None:
 
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
-    from framework.overrides import (
-        check_config_flags,
-        check_dirs,
-        check_earlier,
-        check_groups,
-        check_hydra,
-        check_keys,
-        check_syntax,
-        check_task,
-        check_values,
-        prints_only,
-    )
+    from framework.overrides import check_arguments
 
     args = sys.argv[1:]
-    writes = not prints_only(args)  # --cfg, --info, --help write nothing
-    problem = (
-        check_config_flags(CONF_DIR, args)
-        or check_syntax(CONF_DIR, args)
-        or check_groups(CONF_DIR, args)
-        or check_hydra(CONF_DIR, args)
-        or (writes and (check_dirs(args) or check_earlier(args)))
-        or check_keys(CONF_DIR, args)
-        or check_task(CONF_DIR, args)
-        or (writes and check_values(CONF_DIR, args))
-    )
+    problem = check_arguments(CONF_DIR, args)
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)

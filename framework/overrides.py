@@ -136,7 +136,7 @@ def _values(arg: str) -> list[str] | None:
     if o.is_sweep_override():
         try:
             return [str(v) for v in o.sweep_string_iterator()]
-        except HydraException:
+        except (HydraException, ValueError):  # ValueError: range() with a step of 0
             return None
     value = o.value()
     return [value if isinstance(value, str) else "null" if value is None else str(value)]
@@ -212,6 +212,10 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
                 f"'{arg}': a sweep in a single run; allowed: one value, or the sweep with -m "
                 f"(python -m framework run -m ... {arg})"
             )
+        if parsed.is_sweep_override():
+            problem = _sweep_problem(arg, parsed, args)
+            if problem:
+                return problem
         key = arg.split("=", 1)[0]
         group = key.lstrip("+")
         # appending a group twice is Hydra's error; choosing one twice, the last wins
@@ -226,6 +230,30 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
     return None
 
 
+def _sweep_problem(arg: str, parsed, args: Sequence[str]) -> str | None:
+    """The error line for a sweep the basic sweeper cannot run: a ``range`` with a step of 0
+    or without a value, or an ``interval`` (only an optimising sweeper draws from one)."""
+    from hydra.core.override_parser.types import IntervalSweep, RangeSweep
+
+    value = parsed.value()
+    if isinstance(value, IntervalSweep):
+        if any(a.startswith(("hydra/sweeper=", "+hydra/sweeper=")) for a in args):
+            return None  # an optimising sweeper's to read
+        return (
+            f"'{arg}': interval() needs an optimising sweeper (hydra/sweeper=...); allowed: "
+            "a list key=a,b,c or key=range(start,stop,step)"
+        )
+    if isinstance(value, RangeSweep):
+        if value.step == 0:
+            return f"'{arg}': a range with a step of 0; allowed: a step other than 0"
+        if not list(parsed.sweep_string_iterator()):
+            return (
+                f"'{arg}': a range without a value; allowed: start < stop with a positive "
+                "step (range(3) is 0, 1, 2), start > stop with a negative one"
+            )
+    return None
+
+
 def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for the first override choosing an option no config group has (or
     ``null``), or ``None`` when every choice exists (values as Hydra reads them: quotes,
@@ -234,7 +262,27 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
         return None
     dirs = _search_dirs(conf_dir, args)
     for arg in args:
-        if "=" not in arg or arg.startswith("-") or arg.startswith("~"):
+        if arg.startswith("~"):
+            group = arg[1:].split("=", 1)[0]
+            if (
+                "." in group
+                or group.startswith("hydra")
+                or not any((d / group).is_dir() for d in dirs)
+            ):
+                continue
+            allowed = ", ".join(options(group, dirs))
+            if group not in APPENDED:
+                return (
+                    f"{arg}: a config group cannot be removed (the run needs one of its "
+                    f"options); allowed: {group}=<option>, one of {allowed}"
+                )
+            if not any(a.startswith(f"+{group}=") for a in args):  # Hydra: two lines
+                return (
+                    f"{arg}: no +{group}=... to remove; allowed: leaving it out, or "
+                    f"+{group}=<option>, one of {allowed}"
+                )
+            continue
+        if "=" not in arg or arg.startswith("-"):
             continue
         key, value = arg.split("=", 1)
         group = key.lstrip("+")
@@ -253,6 +301,8 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
         for choice in _values(arg) or []:  # None: a sweep only Hydra expands (glob)
             if choice == "null":  # Hydra's traceback: a group's option must be a name
                 return f"{group}: null; allowed: one of its options, {', '.join(allowed)}"
+            if choice == "":  # Hydra: "Could not find 'group/'" and its search path
+                return f"{group}: empty; allowed: one of its options, {', '.join(allowed)}"
             if choice and choice not in allowed:
                 return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
             problem = _option_file(group, str(choice), dirs) if not hydras else None
@@ -822,4 +872,27 @@ def check_hydra(conf_dir: Path, args: Sequence[str]) -> str | None:
                 return f"{key}: '{value}'; allowed: {allowed}"
             cause = exc.__cause__ if exc.__cause__ is not None else exc
             return f"{key}: '{value}': {(str(cause).splitlines() or [''])[0]}"
+        if key == "hydra.launcher.n_jobs" and "0" in (values or []):  # joblib's traceback
+            return (
+                f"{key}: 0; allowed: an integer >= 1 (parallel jobs), or negative (-1: one per "
+                "core, -2: all cores but one)"
+            )
     return None
+
+
+def check_arguments(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for the first thing wrong with ``python -m framework run ARGS``, from
+    each check above in turn, or None: what the command line says before Hydra runs (and a
+    script that launches runs can say before any of them starts)."""
+    writes = not prints_only(args)  # --cfg, --info, --help write nothing
+    return (
+        check_config_flags(conf_dir, args)
+        or check_syntax(conf_dir, args)
+        or check_groups(conf_dir, args)
+        or check_hydra(conf_dir, args)
+        or (writes and (check_dirs(args) or check_earlier(args)))
+        or check_keys(conf_dir, args)
+        or check_task(conf_dir, args)
+        or (writes and check_values(conf_dir, args))
+        or None
+    )

@@ -46,6 +46,9 @@ BUILTINS = (
     "plugins.perturbations.image",
 )
 KINDS = ("simulator", "extractor", "controller", "estimator", "strategy", "perturbation")
+#: what a factory of each kind may name in ``requires``: the parts the core builds for it
+#: only when asked (an estimator that servoes transitions itself: rig, views, transition)
+REQUIRABLE = {kind: () for kind in KINDS} | {"estimator": ("rig", "views", "transition")}
 PLURAL = {
     "simulator": "simulators",
     "extractor": "extractors",
@@ -133,6 +136,14 @@ class Registry:
                         f"cannot hold ({str(exc).splitlines()[0]}); allowed: fields of "
                         "int, float, bool, str, enums, lists and dicts of them, dataclasses"
                     ) from None
+            if isinstance(requires, str):  # ("rig") for ("rig",)
+                requires = (requires,)
+            unknown = [r for r in requires if r not in REQUIRABLE[kind]]
+            if unknown:
+                allowed = ", ".join(REQUIRABLE[kind]) or f"nothing (a {kind} gets its settings)"
+                raise PluginError(
+                    f"plugin {source}: {kind} '{name}' requires {unknown[0]!r}; allowed: {allowed}"
+                )
             doc = description or ((factory.__doc__ or "").strip().splitlines() or [""])[0]
             self._specs[kind][name] = PluginSpec(
                 kind, name, factory, config, source, doc, tuple(requires)

@@ -446,6 +446,11 @@ def check_ranges(cfg: Config) -> None:
         raise ConfigError(
             f"task.pair: {cfg.task.pair}; allowed: 0 to {cfg.task.pairs - 1} (task.pairs)"
         )
+    if not cfg.task.pairs and cfg.task.start and cfg.task.start == cfg.task.goal:
+        raise ConfigError(
+            f"task.start: '{cfg.task.start}' is the goal; allowed: another view or named pose, "
+            'or "" (the goal displaced by task.perturb_translation and task.perturb_rotation_deg)'
+        )
     if not cfg.task.pairs and cfg.task.pair:  # no random pairs: the pair would be ignored
         raise ConfigError(
             f"task.pair: {cfg.task.pair}; allowed: 0 (task.pairs is 0: the task is task.start "

@@ -220,3 +220,9 @@ def test_task_overrides_that_agree_pass():
         ["task=random_pairs", "task.pair=19"],
     ):
         assert check_task(CONF_DIR, args) is None, args
+
+
+def test_a_start_that_is_the_goal_is_one_line(run_task):
+    """Nothing to servo: the run would converge at once and say nothing was wrong."""
+    with pytest.raises(ConfigError, match=r"task\.start: 'lat\+30_lon\+015' is the goal; allowed:"):
+        run_task(["+experiment=sphere_local", "task.start=lat+30_lon+015"])

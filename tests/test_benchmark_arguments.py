@@ -61,3 +61,28 @@ def test_report_only_without_sweeps_is_an_error_and_writes_nothing(tmp_path):
         f"error: --out: no sweeps under {out}; allowed: a benchmark's OUT"
     ]
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("script", "flags", "message"),
+    [
+        ("navigation.py", ["--scenes", "sphere_local,sphere", "--strategies", "cost-optimal"],
+         "error: strategy: no option 'cost-optimal'; allowed: cost_optimal, distance, fixed,"),
+        ("navigation.py", ["--scenes", "sphere_local,sphere", "stop.max_iterations=abc"],
+         "error: stop.max_iterations: 'abc'; allowed: an integer"),
+        ("robustness.py", ["--levels", "0,1", "stop.max_iterations=abc"],
+         "error: stop.max_iterations: 'abc'; allowed: an integer"),
+    ],
+)  # fmt: skip
+def test_an_override_the_framework_refuses_is_its_line_before_any_run(
+    tmp_path, script, flags, message
+):
+    """Said before the first scene's jobs (minutes of them), not found later in a log."""
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / script), "--out", str(out), *flags],
+        capture_output=True, text=True, timeout=120, cwd=ROOT,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.splitlines()) == 1 and proc.stderr.startswith(message), proc.stderr
+    assert not out.exists()

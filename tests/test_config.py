@@ -248,6 +248,39 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             ["+experiment=sphere", "hydra.mode=RUNX"],
             "error: hydra.mode: 'RUNX'; allowed: RUN, MULTIRUN, or null",
         ),
+        (  # joblib's traceback once the sweep has begun
+            [
+                "-m",
+                "+experiment=sphere_local",
+                "seed=0,1",
+                "hydra/launcher=joblib",
+                "hydra.launcher.n_jobs=0",
+            ],
+            "error: hydra.launcher.n_jobs: 0; allowed: an integer >= 1 (parallel jobs), or",
+        ),  # fmt: skip
+        (  # Python's traceback
+            ["-m", "+experiment=sphere_local", "seed=range(0,5,0)"],
+            "error: 'seed=range(0,5,0)': a range with a step of 0; allowed: a step other than 0",
+        ),
+        (  # Hydra launched nothing and the run said so with exit 0
+            ["-m", "+experiment=sphere_local", "seed=range(3,1)"],
+            "error: 'seed=range(3,1)': a range without a value; allowed: start < stop",
+        ),
+        (  # the basic sweeper's traceback
+            ["-m", "+experiment=sphere_local", "seed=interval(0,1)"],
+            "error: 'seed=interval(0,1)': interval() needs an optimising sweeper",
+        ),
+        (  # Hydra: "Could not find 'strategy/'" and its search path
+            ["+experiment=sphere_local", "strategy="],
+            "error: strategy: empty; allowed: one of its options, cost_optimal, distance,",
+        ),
+        (["+experiment="], "error: experiment: empty; allowed: one of its options, cylinder,"),
+        (  # Hydra ran the group's default instead (strategy: fixed)
+            ["+experiment=sphere_local", "~strategy"],
+            "error: ~strategy: a config group cannot be removed (the run needs one of its "
+            "options); allowed: strategy=<option>, one of cost_optimal,",
+        ),
+        (["~experiment"], "error: ~experiment: no +experiment=... to remove; allowed: leaving"),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
@@ -485,6 +518,8 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
         ["-m", "+experiment=sphere_local", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2"],
         ["+experiment=sphere_local", "hydra.job.chdir=false", "hydra.verbose=true"],
         ["+experiment=sphere_local", "hydra.run.dir=runs/x", "+hydra.job.extra=1"],
+        ["-m", "+experiment=sphere_local", "seed=range(4,0,-1)"],  # a negative step
+        ["+experiment=sphere_local", "~experiment"],  # appended, then removed: the base config
     ],
 )
 def test_legitimate_commands_pass_the_checks(args):

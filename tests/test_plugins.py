@@ -3,6 +3,8 @@ module is selected by config, and the CLI lists what is registered."""
 
 from __future__ import annotations
 
+import re
+
 import plugin_for_tests
 import pytest
 
@@ -290,3 +292,31 @@ def test_a_plugin_name_with_a_hyphen_or_a_dot_is_a_name(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
     names = load_registry(["plug_hyphen"]).names("strategy")
     assert "goal-only" in names and "v1.2" in names
+
+
+@pytest.mark.parametrize(
+    ("hook", "kind", "requires", "message"),
+    [
+        ("register_estimators", "estimator", ("rgi",),
+         "estimator 'needy' requires 'rgi'; allowed: rig, views, transition"),
+        ("register_strategies", "strategy", ("views",),
+         "strategy 'needy' requires 'views'; allowed: nothing (a strategy gets its settings)"),
+    ],
+)  # fmt: skip
+def test_a_requirement_the_core_cannot_meet_is_refused_at_registration(
+    hook, kind, requires, message
+):
+    from framework.errors import PluginError
+
+    class Needy:
+        pass
+
+    def register_hook(register):
+        register("needy", lambda cfg, **_: None, requires=requires)
+
+    setattr(Needy, hook, staticmethod(hookimpl(register_hook)))
+    with pytest.raises(PluginError, match=re.escape(message)):
+        Registry(plugin_manager([Needy()]))
+    ok = Needy()
+    setattr(Needy, hook, staticmethod(hookimpl(lambda register: register("fine", object))))
+    assert "fine" in Registry(plugin_manager([ok])).names(kind)
