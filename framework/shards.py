@@ -202,20 +202,29 @@ def _load_estimate(path: Path) -> Estimate:
         return Estimate(z["time"], z["success"], float(z["failure_cost"]))
 
 
-def check_shardable(cfg: Config) -> None:
-    """Shards are of training runs or of view-graph edges: a job that has them, else one
+def check_shardable(cfg: Config, registry: Registry | None = None) -> None:
+    """Shards are of training runs or of view-graph edges: a job that has them (with
+    ``registry``, a navigation only when its strategy plans on the view graph), else one
     :class:`ConfigError` line."""
     if cfg.job not in ("cost_study", "servo", "scene"):
         raise ConfigError(
             f"shard.count: {cfg.shard.count}; allowed: 0 with job={cfg.job} (shards are of "
             "training runs or view-graph edges: job=cost_study, servo or scene)"
         )
+    if cfg.job == "servo" and registry is not None:
+        if not registry.create("strategy", cfg.strategy).needs_graph:
+            name = cfg.strategy["name"]
+            raise ConfigError(
+                f"shard.count: {cfg.shard.count}; allowed: 0 with strategy={name}, which plans "
+                "on no view graph and so trains nothing (shards are of the training runs or "
+                "edges of a planning strategy's navigation, a study or job=scene)"
+            )
 
 
 def run_shard(cfg: Config, registry: Registry, header: dict) -> dict[str, Any]:
     """``shard.count`` > 0: only shard ``shard.index`` of the job's slow part into the cache:
     the view graph's edges when the estimator simulates them, else the training runs."""
-    check_shardable(cfg)
+    check_shardable(cfg, registry)
     cache = Cache(cfg.cache_dir)
     simulates = "rig" in registry.get("estimator", cfg.estimator["name"]).requires
     with Rig.build(cfg, registry) as rig:

@@ -181,6 +181,13 @@ def test_a_job_without_shardable_work_refuses_shards():
     cfg = validate(compose_config(["job=edge_study", "shard.count=2"]))
     with pytest.raises(ConfigError, match=r"^shard\.count: 2; allowed: 0 with job=edge_study \("):
         check_shardable(cfg)
+    # a navigation that plans on no graph trains nothing: its shards would be work no job uses
+    registry = load_registry()
+    cfg = validate(compose_config(["+experiment=sphere_local", "shard.count=2"]))
+    with pytest.raises(ConfigError, match=r"^shard\.count: 2; allowed: 0 with strategy=fixed,"):
+        check_shardable(cfg, registry)
+    cfg = validate(compose_config(["+experiment=sphere", "shard.count=2"]))
+    check_shardable(cfg, registry)  # cost_optimal plans: its training runs are shardable
 
 
 ORACLE = [
