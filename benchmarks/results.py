@@ -467,6 +467,21 @@ def where_the_cycles_go(scenes: list[str]) -> list[str]:
     return [*out, ""]
 
 
+def pairs_sweep(experiment: str, pairs: int) -> list[str]:
+    """The arguments of a sweep of ``cost_optimal`` and static over an experiment's first
+    ``pairs`` random pairs (as the scenes section's benchmark runs them)."""
+    return [
+        f"+experiment={experiment}",
+        "task=random_pairs",
+        f"task.pairs={pairs}",
+        f"task.pair=range({pairs})",
+        "strategy=" + ",".join(STRATEGY_PAIR),
+        "hydra/launcher=joblib",
+        "recording.enabled=false",
+        "workers=1",
+    ]
+
+
 def pair_runs(sweep: Path) -> tuple[list[dict[str, dict]], list[dict[str, dict]]]:
     """A random-pair sweep's results by pair and strategy (each with its job directory as
     ``job``), and those of the pairs both of :data:`STRATEGY_PAIR` converged on."""
@@ -533,16 +548,7 @@ def speed_limit() -> list[str]:
     ]
     commands = []
     for scene, pairs in SPEED_SCENES:
-        args = [
-            f"+experiment={scene}",
-            "task=random_pairs",
-            f"task.pairs={pairs}",
-            f"task.pair=range({pairs})",
-            "strategy=cost_optimal,static",
-            "hydra/launcher=joblib",
-            "recording.enabled=false",
-            "workers=1",
-        ]
+        args = pairs_sweep(scene, pairs)
         limits = [
             f"controller.max_translation={translation}",
             f"controller.max_rotation_deg={rotation}",
@@ -583,16 +589,7 @@ def training_seeds() -> list[str]:
     """The globe's random pairs with networks trained on other training runs: how much of a
     ratio against static is the learned estimator's."""
     pairs = 50
-    base = [
-        "+experiment=sphere",
-        "task=random_pairs",
-        f"task.pairs={pairs}",
-        f"task.pair=range({pairs})",
-        "strategy=cost_optimal,static",
-        "hydra/launcher=joblib",
-        "recording.enabled=false",
-        "workers=1",
-    ]
+    base = pairs_sweep("sphere", pairs)
     sweeps = {}
     default = OUT / "navigation" / "sphere" / "pairs"  # the scenes section's, seed 0
     sweeps[0] = default if (default / "summary.csv").is_file() else None
