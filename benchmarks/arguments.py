@@ -66,15 +66,16 @@ def directory(text: str) -> Path:
     return Path(text).expanduser()
 
 
-def first_problem(commands: list[list[str]]) -> str | None:
-    """The framework's own error line for the first of ``commands`` (``run`` arguments) it
-    would refuse, said before any of them runs: a misspelt strategy or a bad override would
-    otherwise show only in a log, after the scenes before it had run."""
+def first_problem(commands: list[tuple[str, list[str]]]) -> str | None:
+    """The framework's own error line for the first of ``commands`` (a label, and the ``run``
+    arguments) it would refuse, labelled, said before any of them runs: a misspelt strategy
+    or a bad override would otherwise show only in a log, after the scenes before it had
+    run."""
     from framework.overrides import check_arguments
 
     conf = Path(__file__).resolve().parents[1] / "conf"
-    for args in commands:
+    for label, args in commands:
         problem = check_arguments(conf, args)
         if problem:
-            return problem
+            return f"{label}: {problem}"
     return None

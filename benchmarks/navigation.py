@@ -222,7 +222,10 @@ def main(argv: list[str] | None = None) -> int:
             )  # fmt: skip
         plan.append((scene, k, scene_args(scene, base, args.extra), sweeps))
     if not args.report_only:
-        problem = first_problem([c for _, _, job, sw in plan for c in (job, *(a for _, a in sw))])
+        problem = first_problem(
+            [(f"{scene}, job=scene", job) for scene, _, job, _ in plan]
+            + [(f"{scene}, {w.name} sweep", a) for scene, _, _, sw in plan for w, a in sw]
+        )
         if problem:
             print(f"error: {problem}", file=sys.stderr)
             return 2

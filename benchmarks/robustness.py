@@ -162,8 +162,9 @@ def main(argv: list[str] | None = None) -> int:
     coasts = args.coast
     out = args.out.resolve()
     problem = first_problem(
-        [command(a, where, sweep) for lv in levels for c in coasts
-         for _, a, where, sweep in plan(lv, c, out, args.seeds, args.extra)]
+        [(f"level {lv:g}, stop.coast={c}, {what}", command(a, where, sweep))
+         for lv in levels for c in coasts
+         for what, a, where, sweep in plan(lv, c, out, args.seeds, args.extra)]
     )  # fmt: skip
     if problem:
         print(f"error: {problem}", file=sys.stderr)

@@ -134,12 +134,22 @@ def _values(arg: str) -> list[str] | None:
     if o is None:
         return None
     if o.is_sweep_override():
-        try:
-            return [str(v) for v in o.sweep_string_iterator()]
+        try:  # one pass: shuffle() draws anew on every iteration
+            return [_unquoted(v) for v in o.sweep_iterator()]
         except (HydraException, ValueError):  # ValueError: range() with a step of 0
             return None
     value = o.value()
     return [value if isinstance(value, str) else "null" if value is None else str(value)]
+
+
+def _unquoted(value) -> str:
+    """A sweep's item as its job receives it: a quoted item without its quotes
+    (``strategy='static',cost_optimal`` sweeps ``static``), others as Hydra writes them."""
+    from hydra.core.override_parser.types import Override, QuotedString
+
+    if isinstance(value, QuotedString):
+        return value.text
+    return Override._get_value_element_as_str(value)
 
 
 def _overwrite(args: Sequence[str]) -> bool:
@@ -232,66 +242,93 @@ def check_syntax(conf_dir: Path, args: Sequence[str]) -> str | None:
 
 def _sweep_problem(arg: str, parsed, args: Sequence[str]) -> str | None:
     """The error line for a sweep the basic sweeper cannot run: a ``range`` with a step of 0
-    or without a value, or an ``interval`` (only an optimising sweeper draws from one)."""
+    or an empty one, or an ``interval`` (only an optimising sweeper draws from one)."""
     from hydra.core.override_parser.types import IntervalSweep, RangeSweep
 
     value = parsed.value()
     if isinstance(value, IntervalSweep):
-        if any(a.startswith(("hydra/sweeper=", "+hydra/sweeper=")) for a in args):
+        sweepers = [_values(a) or [""] for a in args if a.lstrip("+").startswith("hydra/sweeper=")]
+        if sweepers and sweepers[-1][0] != "basic":
             return None  # an optimising sweeper's to read
         return (
-            f"'{arg}': interval() needs an optimising sweeper (hydra/sweeper=...); allowed: "
-            "a list key=a,b,c or key=range(start,stop,step)"
+            f"'{arg}': interval() is for an optimising sweeper plugin, and the basic sweeper "
+            "runs this sweep; allowed: a list key=a,b,c or key=range(start,stop,step)"
         )
     if isinstance(value, RangeSweep):
         if value.step == 0:
             return f"'{arg}': a range with a step of 0; allowed: a step other than 0"
         if not list(parsed.sweep_string_iterator()):
             return (
-                f"'{arg}': a range without a value; allowed: start < stop with a positive "
-                "step (range(3) is 0, 1, 2), start > stop with a negative one"
+                f"'{arg}': an empty range; allowed: start < stop with a positive step "
+                "(range(3) is 0, 1, 2), start > stop with a negative one"
             )
+    return None
+
+
+def _is_group(group: str, dirs: Sequence[Path]) -> bool:
+    """Whether ``group`` is one of the project's config groups (not Hydra's, not a key)."""
+    return (
+        not group.startswith("hydra")
+        and "." not in group
+        and any((d / group).is_dir() for d in dirs)
+    )
+
+
+def _removal_problem(arg: str, args: Sequence[str], dirs: Sequence[Path]) -> str | None:
+    """The error line for ``~group`` (or ``~group=option``) that Hydra cannot do or would do
+    silently: a group with a default (the run would take the default's place), an appended
+    group not appended, or one removed under another option than it was appended with."""
+    group, _, option = arg[1:].partition("=")
+    if not _is_group(group, dirs):
+        return None
+    allowed = ", ".join(options(group, dirs))
+    if group not in APPENDED:
+        return (
+            f"{arg}: a config group cannot be removed (the run needs one of its options); "
+            f"allowed: {group}=<option>, one of {allowed}"
+        )
+    chosen = [a.split("=", 1)[1] for a in args if a.startswith(f"+{group}=")]
+    if not chosen:  # Hydra: two lines
+        return (
+            f"{arg}: no +{group}=... to remove; allowed: leaving it out, or +{group}=<option>, "
+            f"one of {allowed}"
+        )
+    if option and option != chosen[-1]:  # Hydra: "Could not delete"
+        return (
+            f"{arg}: {group} is '{chosen[-1]}' (+{group}={chosen[-1]}); allowed: ~{group} or "
+            f"~{group}={chosen[-1]}"
+        )
     return None
 
 
 def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for the first override choosing an option no config group has (or
-    ``null``), or ``None`` when every choice exists (values as Hydra reads them: quotes,
-    spaces and sweep functions undone)."""
+    ``null``, or nothing), choosing one with ``++``, or removing a group
+    (:func:`_removal_problem`); ``None`` when every choice exists (values as Hydra reads them:
+    quotes, spaces and sweep functions undone)."""
     if _own_config(args):
         return None
     dirs = _search_dirs(conf_dir, args)
     for arg in args:
         if arg.startswith("~"):
-            group = arg[1:].split("=", 1)[0]
-            if (
-                "." in group
-                or group.startswith("hydra")
-                or not any((d / group).is_dir() for d in dirs)
-            ):
-                continue
-            allowed = ", ".join(options(group, dirs))
-            if group not in APPENDED:
-                return (
-                    f"{arg}: a config group cannot be removed (the run needs one of its "
-                    f"options); allowed: {group}=<option>, one of {allowed}"
-                )
-            if not any(a.startswith(f"+{group}=") for a in args):  # Hydra: two lines
-                return (
-                    f"{arg}: no +{group}=... to remove; allowed: leaving it out, or "
-                    f"+{group}=<option>, one of {allowed}"
-                )
+            problem = _removal_problem(arg, args, dirs)
+            if problem:
+                return problem
             continue
         if "=" not in arg or arg.startswith("-"):
             continue
         key, value = arg.split("=", 1)
         group = key.lstrip("+")
         hydras = group in ("hydra/launcher", "hydra/sweeper")
-        if not hydras and (
-            group.startswith("hydra") or "." in group or not any((d / group).is_dir() for d in dirs)
-        ):
+        if not hydras and not _is_group(group, dirs):
             continue
         allowed = options(group, dirs)
+        if key.startswith("++") and not hydras:  # Hydra: a traceback
+            plus = "+" if group in APPENDED else ""
+            return (
+                f"{key}={value}: ++ sets a setting, not a config group's option; allowed: "
+                f"{plus}{group}={value}"
+            )
         if hydras:
             allowed = sorted({*allowed, *_hydra_options(group)})
         elif group in APPENDED and not key.startswith("+"):
@@ -303,7 +340,7 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
                 return f"{group}: null; allowed: one of its options, {', '.join(allowed)}"
             if choice == "":  # Hydra: "Could not find 'group/'" and its search path
                 return f"{group}: empty; allowed: one of its options, {', '.join(allowed)}"
-            if choice and choice not in allowed:
+            if choice not in allowed:
                 return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
             problem = _option_file(group, str(choice), dirs) if not hydras else None
             if problem:

@@ -77,8 +77,9 @@ class PluginSpec:
     config: type | None
     source: str
     description: str = ""
-    #: what the factory must be given besides its settings (e.g. ``("rig", "views")``: a
-    #: simulator), so the core asks the part, never its name
+    #: what the factory must be given besides its settings (:data:`REQUIRABLE`: an
+    #: estimator that simulates, ``("rig", "views", "transition")``), so the core asks the
+    #: part, never its name
     requires: tuple[str, ...] = ()
 
 
@@ -140,7 +141,9 @@ class Registry:
                 requires = (requires,)
             unknown = [r for r in requires if r not in REQUIRABLE[kind]]
             if unknown:
-                allowed = ", ".join(REQUIRABLE[kind]) or f"nothing (a {kind} gets its settings)"
+                allowed = ", ".join(REQUIRABLE[kind]) or (
+                    f"no requires (a {kind} is built from its settings alone)"
+                )
                 raise PluginError(
                     f"plugin {source}: {kind} '{name}' requires {unknown[0]!r}; allowed: {allowed}"
                 )

@@ -448,8 +448,9 @@ def check_ranges(cfg: Config) -> None:
         )
     if not cfg.task.pairs and cfg.task.start and cfg.task.start == cfg.task.goal:
         raise ConfigError(
-            f"task.start: '{cfg.task.start}' is the goal; allowed: another view or named pose, "
-            'or "" (the goal displaced by task.perturb_translation and task.perturb_rotation_deg)'
+            f"task.start and task.goal: both '{cfg.task.start}'; allowed: a start other than "
+            'the goal, or task.start="" (the goal displaced by task.perturb_translation and '
+            "task.perturb_rotation_deg)"
         )
     if not cfg.task.pairs and cfg.task.pair:  # no random pairs: the pair would be ignored
         raise ConfigError(

@@ -224,5 +224,7 @@ def test_task_overrides_that_agree_pass():
 
 def test_a_start_that_is_the_goal_is_one_line(run_task):
     """Nothing to servo: the run would converge at once and say nothing was wrong."""
-    with pytest.raises(ConfigError, match=r"task\.start: 'lat\+30_lon\+015' is the goal; allowed:"):
+    with pytest.raises(
+        ConfigError, match=r"task\.start and task\.goal: both 'lat\+30_lon\+015'; allowed:"
+    ):
         run_task(["+experiment=sphere_local", "task.start=lat+30_lon+015"])

@@ -67,11 +67,13 @@ def test_report_only_without_sweeps_is_an_error_and_writes_nothing(tmp_path):
     ("script", "flags", "message"),
     [
         ("navigation.py", ["--scenes", "sphere_local,sphere", "--strategies", "cost-optimal"],
-         "error: strategy: no option 'cost-optimal'; allowed: cost_optimal, distance, fixed,"),
+         "error: sphere_local, pairs sweep: strategy: no option 'cost-optimal'; allowed: "
+         "cost_optimal,"),
         ("navigation.py", ["--scenes", "sphere_local,sphere", "stop.max_iterations=abc"],
-         "error: stop.max_iterations: 'abc'; allowed: an integer"),
+         "error: sphere_local, pairs sweep: stop.max_iterations: 'abc'; allowed: an integer"),
         ("robustness.py", ["--levels", "0,1", "stop.max_iterations=abc"],
-         "error: stop.max_iterations: 'abc'; allowed: an integer"),
+         "error: level 0, stop.coast=0, sphere_local: stop.max_iterations: 'abc'; allowed: an "
+         "integer"),
     ],
 )  # fmt: skip
 def test_an_override_the_framework_refuses_is_its_line_before_any_run(

@@ -264,11 +264,11 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
         ),
         (  # Hydra launched nothing and the run said so with exit 0
             ["-m", "+experiment=sphere_local", "seed=range(3,1)"],
-            "error: 'seed=range(3,1)': a range without a value; allowed: start < stop",
+            "error: 'seed=range(3,1)': an empty range; allowed: start < stop with a positive",
         ),
         (  # the basic sweeper's traceback
             ["-m", "+experiment=sphere_local", "seed=interval(0,1)"],
-            "error: 'seed=interval(0,1)': interval() needs an optimising sweeper",
+            "error: 'seed=interval(0,1)': interval() is for an optimising sweeper plugin",
         ),
         (  # Hydra: "Could not find 'strategy/'" and its search path
             ["+experiment=sphere_local", "strategy="],
@@ -281,6 +281,19 @@ def test_cli_bad_input_is_one_line_and_exit_2(cli, tmp_path, cache_dir, override
             "options); allowed: strategy=<option>, one of cost_optimal,",
         ),
         (["~experiment"], "error: ~experiment: no +experiment=... to remove; allowed: leaving"),
+        (  # Hydra: "Could not delete 'experiment=cylinder'"
+            ["+experiment=sphere", "~experiment=cylinder"],
+            "error: ~experiment=cylinder: experiment is 'sphere' (+experiment=sphere); allowed:",
+        ),
+        (  # Hydra's traceback
+            ["+experiment=sphere_local", "++strategy=static"],
+            "error: ++strategy=static: ++ sets a setting, not a config group's option; "
+            "allowed: strategy=static",
+        ),
+        (  # a quoted item is its text: the empty one is refused, as unquoted
+            ["-m", "+experiment=sphere_local", 'strategy=static,""'],
+            "error: strategy: empty; allowed: one of its options,",
+        ),
     ],
 )
 def test_cli_unknown_group_option_is_one_line_before_running(cli, tmp_path, args, expected):
@@ -520,6 +533,8 @@ def test_a_bad_value_every_job_of_a_sweep_shares_is_one_line_before_the_sweep(cl
         ["+experiment=sphere_local", "hydra.run.dir=runs/x", "+hydra.job.extra=1"],
         ["-m", "+experiment=sphere_local", "seed=range(4,0,-1)"],  # a negative step
         ["+experiment=sphere_local", "~experiment"],  # appended, then removed: the base config
+        ["+experiment=sphere", "~experiment=sphere"],
+        ["-m", "+experiment=sphere_local", 'strategy="static",cost_optimal'],  # a quoted item
     ],
 )
 def test_legitimate_commands_pass_the_checks(args):

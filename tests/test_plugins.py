@@ -300,7 +300,8 @@ def test_a_plugin_name_with_a_hyphen_or_a_dot_is_a_name(tmp_path, monkeypatch):
         ("register_estimators", "estimator", ("rgi",),
          "estimator 'needy' requires 'rgi'; allowed: rig, views, transition"),
         ("register_strategies", "strategy", ("views",),
-         "strategy 'needy' requires 'views'; allowed: nothing (a strategy gets its settings)"),
+         "strategy 'needy' requires 'views'; allowed: no requires (a strategy is built from its "
+         "settings alone)"),
     ],
 )  # fmt: skip
 def test_a_requirement_the_core_cannot_meet_is_refused_at_registration(
