@@ -426,43 +426,41 @@ def scenes() -> list[str]:
 def where_the_cycles_go(scenes: list[str]) -> list[str]:
     """Over the pairs both converged on: the cycles each spent in the controller's far phase
     (moving at its speed limits towards a view) and in the others (closing in, settling)."""
+    co, st = STRATEGY_PAIR
     out = [
-        "Where the cycles go, over the pairs `cost_optimal` and `static` both converged on:",
+        f"Where the cycles go, over the pairs `{co}` and `{st}` both converged on:",
         "the far phase moves the camera at the controller's speed limits",
         "(`controller.max_translation`, `max_rotation_deg`), the other phases close in on a view",
-        "and settle. Only the latter are what switching early can save; the far phase shrinks",
-        "only with a shorter route. Where the start already shares features with the goal,",
-        'static servoes in one transition (column "one transition": such pairs), and switching',
-        "has nothing to save. Column \"switching's floor\": static's own runs without a cycle",
-        "of closing in on any view short of the goal (its far cycles and its last view's",
-        "others), against static, per pair (geometric mean, 95% t): what the best switching",
-        "could need on static's route. Only a shorter route goes below it.",
+        "and settle. Switching early saves the closing in on the views short of the goal, and",
+        "cuts corners on the way (shorter travel); a shorter route saves travel too. Where the",
+        "start already shares features with the goal, static servoes in one transition (column",
+        '"one transition": such pairs), and switching has nothing to save. Column "static',
+        "without closing in\": static's runs less every cycle of closing in on a view short of",
+        "the goal, against static, per pair (geometric mean, 95% t): what switching alone saves",
+        "on static's route; a strategy goes below it by cutting corners or by a shorter route",
+        f'(column "below it": the pairs where `{co}` did).',
         "",
         "| scene | pairs | one transition | static: far phase share "
-        "| cost_optimal / static: far cycles | cost_optimal / static: other cycles "
-        "| switching's floor / static | cost_optimal / static "
-        "| recoveries (cost_optimal, static) |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | --- | --- | --- |",
+        f"| {co} / static: far cycles | {co} / static: other cycles "
+        f"| static without closing in / static | below it | recoveries ({co}, static) |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | --- |",
     ]
     for scene in scenes:
         _, both = pair_runs(OUT / "navigation" / scene / "pairs")
         if not both:
             continue
-        far = {
-            s: sum(x[s]["phases"].get("far", 0) for x in both) for s in ("cost_optimal", "static")
-        }
-        its = {s: sum(x[s]["iterations"] for x in both) for s in ("cost_optimal", "static")}
+        far = {s: sum(x[s]["phases"].get("far", 0) for x in both) for s in STRATEGY_PAIR}
+        its = {s: sum(x[s]["iterations"] for x in both) for s in STRATEGY_PAIR}
         rec = {s: sum(len(x[s].get("recoveries") or []) for x in both) for s in its}
         other = {s: its[s] - far[s] for s in its}
-        single = sum(len(x["static"].get("view_sequence") or []) == 1 for x in both)
-        floor = [switching_floor(x["static"]["job"]) / x["static"]["iterations"] for x in both]
-        paired = [x["cost_optimal"]["iterations"] / x["static"]["iterations"] for x in both]
+        single = sum(len(x[st].get("view_sequence") or []) == 1 for x in both)
+        without = [without_closing_in(x[st]) for x in both]
+        below = sum(x[co]["iterations"] < w for x, w in zip(both, without, strict=True))
         out.append(
-            f"| `{scene}` | {len(both)} | {single} | {far['static'] / its['static']:.2f} "
-            f"| {far['cost_optimal'] / max(far['static'], 1):.2f} "
-            f"| {other['cost_optimal'] / max(other['static'], 1):.2f} "
-            f"| {geometric(floor)} | {geometric(paired)} "
-            f"| {rec['cost_optimal']}, {rec['static']} |"
+            f"| `{scene}` | {len(both)} | {single} | {far[st] / its[st]:.2f} "
+            f"| {far[co] / max(far[st], 1):.2f} | {other[co] / max(other[st], 1):.2f} "
+            f"| {geometric([w / x[st]['iterations'] for x, w in zip(both, without, strict=True)])} "
+            f"| {below} | {rec[co]}, {rec[st]} |"
         )
     return [*out, ""]
 
@@ -498,15 +496,21 @@ def pair_runs(sweep: Path) -> tuple[list[dict[str, dict]], list[dict[str, dict]]
     return list(by.values()), both
 
 
-def switching_floor(job: Path) -> int:
-    """A run's cycles without those closing in on the views short of its last one: its far
-    phase (travel at the speed limits) and every cycle at the view it ended at."""
-    trace = json.loads((job / "trace.json").read_text())
+def closing_in(result: dict) -> int:
+    """A run's cycles closing in on (or settling at) the views short of the one it ended at:
+    every cycle of its trace there outside the far phase (the travel at the speed limits)."""
+    trace = json.loads((result["job"] / "trace.json").read_text())
     views, phases = trace["view"], trace["phase"]
     last = len(views)
     while last > 0 and views[last - 1] == views[-1]:
         last -= 1
-    return sum(p == "far" for p in phases[:last]) + len(views) - last
+    return sum(p != "far" for p in phases[:last])
+
+
+def without_closing_in(result: dict) -> int:
+    """A run's iterations less its :func:`closing_in` (a recovery's cycle, which the trace has
+    no row for, stays in)."""
+    return result["iterations"] - closing_in(result)
 
 
 def geometric(ratios: list[float]) -> str:
@@ -520,35 +524,38 @@ def geometric(ratios: list[float]) -> str:
 #: the speed limits compared with the controllers' defaults (0.05, 4 degrees):
 #: (controller.max_translation, controller.max_rotation_deg)
 FASTER = (0.1, 8.0)
-#: scenes and their numbers of random pairs for the speed comparison
-SPEED_SCENES = (("sphere", 50), ("cylinder", 30))
+#: the scenes of the speed comparison (their pairs: the navigation benchmark's)
+SPEED_SCENES = ("sphere", "cylinder")
 
 
 def speed_limit() -> list[str]:
     """Random pairs with the controller's speed limits doubled: the cycles switching saves
     (closing in on the views passed) against those the speed limits set (the travel)."""
+    from benchmarks.navigation import SCENES
+
     translation, rotation = FASTER
+    co, st = STRATEGY_PAIR
     out = [
         "## How the speed limit moves the comparison",
         "",
-        "The random pairs of the two experiments' scenes (as above), `cost_optimal` and",
-        f"`static`, with the controller's speed limits doubled (`max_translation={translation:g}`,",
-        f"`max_rotation_deg={rotation:g}`). Travel between views takes fewer cycles the faster",
-        "the camera may move; closing in on a view and settling there hardly changes. So the",
-        "share that switching early saves grows with the speed, and with it the ratio a",
-        'comparison of the strategies reports: against "Where the cycles go" (the default',
-        "speed limits), the ratio and switching's floor both fall. Last columns: each",
-        "strategy's cycles against its own at the default speed limits, per pair (geometric",
-        "mean, 95% t).",
+        f"The random pairs of the two experiments' scenes (as above), `{co}` and `{st}`,",
+        f"with the controller's speed limits doubled (`max_translation={translation:g}`,",
+        f"`max_rotation_deg={rotation:g}`), against the same pairs at the default limits (the",
+        'scenes table and "Where the cycles go"). Travel between views takes fewer cycles the',
+        "faster the camera may move; closing in on a view need not. Per pair (geometric mean,",
+        "95% t) unless said; closing in: static's mean cycles of closing in on views short of",
+        "the goal, at the default limits and doubled.",
         "",
-        "| scene | converged (`cost_optimal`, static) | mean iterations (`cost_optimal`, static) "
-        "| switching's floor / static | `cost_optimal` / static | recoveries per run "
-        "(`cost_optimal`, static) | `cost_optimal`: vs default speed | static: vs default speed |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        f"| scene | converged ({co}, static) | mean iterations ({co}, static) "
+        f"| {co} / static | static without closing in / static "
+        "| static: closing in (default, doubled) "
+        f"| {co}: vs default limits | static: vs default limits | recoveries per run ({co}, "
+        "static) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     commands = []
-    for scene, pairs in SPEED_SCENES:
-        args = pairs_sweep(scene, pairs)
+    for scene in SPEED_SCENES:
+        args = pairs_sweep(scene, SCENES[scene])
         limits = [
             f"controller.max_translation={translation}",
             f"controller.max_rotation_deg={rotation}",
@@ -559,24 +566,29 @@ def speed_limit() -> list[str]:
         where = framework([*args, *limits], f"speed_limit_{scene}_1", sweep=True)
         commands.append(shown([*args, *limits], True))
         by, both = pair_runs(where)
-        slow = {int(x["static"]["pair"]): x for x in pair_runs(default)[1] if "static" in x}
-        done = [sum(x.get(s, {}).get("status") == "converged" for x in by)
-                for s in STRATEGY_PAIR]  # fmt: skip
-        means = [np.mean([x[s]["iterations"] for x in both]) if both else math.nan
-                 for s in STRATEGY_PAIR]  # fmt: skip
+        slow = {x[st]["pair"]: x for x in pair_runs(default)[1]}
+        if not both or not slow:
+            out.append(f"| `{scene}` | no pair converged with both | | | | | | | |")
+            continue
+        jobs, _ = find_jobs(where)
+        ratio = {m.strategy: m.ratio for m in method_statistics(jobs, st)}[co]
+        done = [sum(x.get(s, {}).get("status") == "converged" for x in by) for s in STRATEGY_PAIR]
+        means = [np.mean([x[s]["iterations"] for x in both]) for s in STRATEGY_PAIR]
         rec = [sum(len(x.get(s, {}).get("recoveries") or []) for x in by) / len(by)
                for s in STRATEGY_PAIR]  # fmt: skip
-        floor = [switching_floor(x["static"]["job"]) / x["static"]["iterations"] for x in both]
-        paired = [x["cost_optimal"]["iterations"] / x["static"]["iterations"] for x in both]
+        without = geometric([without_closing_in(x[st]) / x[st]["iterations"] for x in both])
+        closing = [np.mean([closing_in(x[st]) for x in runs]) for runs in (slow.values(), both)]
         gains = [
-            geometric([x[s]["iterations"] / slow[int(x[s]["pair"])][s]["iterations"]
-                       for x in both if int(x[s]["pair"]) in slow])
+            geometric([x[s]["iterations"] / slow[x[st]["pair"]][s]["iterations"]
+                       for x in both if x[st]["pair"] in slow])
             for s in STRATEGY_PAIR
         ]  # fmt: skip
         out.append(
             f"| `{scene}` | {done[0]}/{len(by)}, {done[1]}/{len(by)} "
-            f"| {means[0]:.0f}, {means[1]:.0f} | {geometric(floor)} | {geometric(paired)} "
-            f"| {rec[0]:.2f}, {rec[1]:.2f} | {gains[0]} | {gains[1]} |"
+            f"| {means[0]:.0f}, {means[1]:.0f} "
+            f"| {ratio.value:.2f} ({ratio.low:.2f}-{ratio.high:.2f}) | {without} "
+            f"| {closing[0]:.1f}, {closing[1]:.1f} | {gains[0]} | {gains[1]} "
+            f"| {rec[0]:.2f}, {rec[1]:.2f} |"
         )
     return [*out, "", *commands, ""]
 
@@ -588,7 +600,9 @@ TRAINING_SEEDS = (1, 2)
 def training_seeds() -> list[str]:
     """The globe's random pairs with networks trained on other training runs: how much of a
     ratio against static is the learned estimator's."""
-    pairs = 50
+    from benchmarks.navigation import SCENES
+
+    pairs = SCENES["sphere"]
     base = pairs_sweep("sphere", pairs)
     sweeps = {}
     default = OUT / "navigation" / "sphere" / "pairs"  # the scenes section's, seed 0
@@ -600,7 +614,7 @@ def training_seeds() -> list[str]:
     seeds = ",".join(str(s) for s in (0, *TRAINING_SEEDS))
     task_args = [
         "+experiment=sphere",
-        "strategy=cost_optimal,static",
+        "strategy=" + ",".join(STRATEGY_PAIR),
         f"training.seed={seeds}",
         "recording.enabled=false",
     ]
@@ -628,7 +642,7 @@ def training_seeds() -> list[str]:
         jobs, _ = find_jobs(where)
         stats = {m.strategy: m for m in method_statistics(jobs, "static")}
         cells, recoveries = [], []
-        for strategy in ("cost_optimal", "static"):
+        for strategy in STRATEGY_PAIR:
             m = stats.get(strategy)
             runs = [len(j.result.get("recoveries") or []) for j in jobs if j.method[0] == strategy]
             counted = m.tasks - m.unconnected - m.not_run if m else 0
@@ -641,7 +655,7 @@ def training_seeds() -> list[str]:
             if band and band.n > 1
             else "-"
         )
-        ends = [task.get((seed, s), {}) for s in ("cost_optimal", "static")]
+        ends = [task.get((seed, s), {}) for s in STRATEGY_PAIR]
         said = [
             str(r["iterations"]) if r.get("status") == "converged" else r.get("status", "-")
             for r in ends

@@ -1,5 +1,5 @@
-"""The results page's analyses of finished runs (benchmarks/results.py): switching's floor, the
-cycles a run would need without closing in on any view short of its last one."""
+"""The results page's analyses of finished runs (benchmarks/results.py): a run's cycles closing
+in on the views short of its last one, which switching early can save."""
 
 from __future__ import annotations
 
@@ -20,27 +20,31 @@ def results():
     return module
 
 
-def write_run(job: Path, pair: int, strategy: str, views: list[str], phases: list[str]) -> None:
+def write_run(job: Path, pair: int, strategy: str, views: list[str], phases: list[str]) -> dict:
     job.mkdir(parents=True)
     status = "converged" if views[-1] == "goal" else "lost"
     result = {"pair": pair, "strategy": strategy, "status": status, "iterations": len(views)}
     (job / "result.json").write_text(json.dumps(result))
     (job / "trace.json").write_text(json.dumps({"view": views, "phase": phases}))
+    return {**result, "job": job}
 
 
-def test_floor_keeps_travel_and_the_last_view_only(results, tmp_path):
-    # three views: the far cycles towards a and b count, their closing in does not; every
-    # cycle at the goal counts (the arrival every strategy pays)
+def test_closing_in_counts_the_views_short_of_the_last_only(results, tmp_path):
+    # three views: the far cycles towards a and b are travel, their others closing in; every
+    # cycle at the goal is the arrival every strategy pays
     views = ["a"] * 5 + ["b"] * 4 + ["goal"] * 6
     phases = ["far", "far", "far", "near", "near", "far", "far", "points", "near"]
     phases += ["far", "far", "near", "near", "near", "near"]
-    write_run(tmp_path / "0", 0, "static", views, phases)
-    assert results.switching_floor(tmp_path / "0") == 3 + 2 + 6
+    run = write_run(tmp_path / "0", 0, "static", views, phases)
+    assert results.closing_in(run) == 2 + 2
+    assert results.without_closing_in(run) == 15 - 4
+    # a recovery's cycle has no row in the trace: it stays in the iterations
+    assert results.without_closing_in({**run, "iterations": 16}) == 12
 
 
-def test_floor_of_a_single_transition_is_the_run(results, tmp_path):
-    write_run(tmp_path / "0", 0, "static", ["goal"] * 7, ["far"] * 3 + ["near"] * 4)
-    assert results.switching_floor(tmp_path / "0") == 7
+def test_a_single_transition_has_nothing_to_close_in_on(results, tmp_path):
+    run = write_run(tmp_path / "0", 0, "static", ["goal"] * 7, ["far"] * 3 + ["near"] * 4)
+    assert results.closing_in(run) == 0 and results.without_closing_in(run) == 7
 
 
 def test_pairs_both_strategies_converged_on(results, tmp_path):
