@@ -79,3 +79,10 @@ def first_problem(commands: list[tuple[str, list[str]]]) -> str | None:
         if problem:
             return f"{label}: {problem}"
     return None
+
+
+def run_arguments(args: list[str], where: Path, sweep: bool) -> list[str]:
+    """``python -m framework run`` arguments that put a run (or a sweep, ``-m``) in ``where``,
+    replacing what an earlier one left there."""
+    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
+    return [*(["-m"] if sweep else []), *args, f"{key}={where}", "overwrite=true"]

@@ -33,7 +33,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import at_least, directory, first_problem  # noqa: E402
+from benchmarks.arguments import at_least, directory, first_problem, run_arguments  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, method_statistics  # noqa: E402
 
@@ -83,8 +83,7 @@ def sweep_args(
     scene: str, out: Path, strategies: list[str], extra: list[str], task: list[str], n_jobs
 ) -> list[str]:
     """The ``python -m framework run`` arguments of one scene's sweep into ``out``."""
-    return [
-        "-m",
+    args = [
         f"+experiment={scene}",
         *task,
         f"strategy={','.join(strategies)}",
@@ -92,17 +91,16 @@ def sweep_args(
         f"hydra.launcher.n_jobs={n_jobs}",
         "recording.enabled=false",
         "workers=1",
-        f"hydra.sweep.dir={out}",
-        "overwrite=true",  # a rerun replaces the last one
         "hydra.callbacks.sweep_report.plots=false",
         *extra,
     ]
+    return run_arguments(args, out, sweep=True)
 
 
 def scene_args(scene: str, base: Path, extra: list[str]) -> list[str]:
     """The arguments of the job that builds what every run of a scene shares."""
-    return [f"+experiment={scene}", "job=scene", f"hydra.run.dir={base / 'scene'}",
-            "overwrite=true", *extra]  # fmt: skip
+    args = [f"+experiment={scene}", "job=scene", *extra]
+    return run_arguments(args, base / "scene", sweep=False)
 
 
 def sweep(scene: str, out: Path, args: list[str]) -> None:

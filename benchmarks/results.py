@@ -31,6 +31,7 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.arguments import run_arguments  # noqa: E402
 from framework.summary import find_jobs, method_statistics, ratio_interval  # noqa: E402
 
 OUT = ROOT / "runs" / "results"
@@ -47,13 +48,12 @@ def framework(args: list[str], name: str, sweep: bool, env: dict | None = None) 
     if REUSE and _finished(where, sweep):
         print(f"{name}: reused", flush=True)
         return where
-    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
-    command = [sys.executable, "-m", "framework", "run", *(["-m"] if sweep else []), *args]
+    command = [sys.executable, "-m", "framework", "run", *run_arguments(args, where, sweep)]
     OUT.mkdir(parents=True, exist_ok=True)
     started = time.time()
     with open(OUT / f"{name}.log", "w") as log:
         proc = subprocess.run(
-            [*command, f"{key}={where}", "overwrite=true"],  # a rerun replaces the last
+            command,
             cwd=ROOT,
             stdout=log,
             stderr=subprocess.STDOUT,

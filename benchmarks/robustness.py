@@ -31,7 +31,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import directory, first_problem, whole_numbers  # noqa: E402
+from benchmarks.arguments import (  # noqa: E402
+    directory,
+    first_problem,
+    run_arguments,
+    whole_numbers,
+)
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, rate_interval  # noqa: E402
 
@@ -51,7 +56,7 @@ def run(args: list[str], where: Path, sweep: bool, one_thread: bool = True) -> N
     """``python -m framework run`` into ``where``; ``one_thread``: OpenCV on one thread per
     process (jobs side by side), else as many as it likes (a timed run alone)."""
     env = {**os.environ, "OPENCV_FOR_THREADS_NUM": "1"} if one_thread else None
-    cmd = [sys.executable, "-m", "framework", "run", *command(args, where, sweep)]
+    cmd = [sys.executable, "-m", "framework", "run", *run_arguments(args, where, sweep)]
     where.parent.mkdir(parents=True, exist_ok=True)
     with open(where.with_suffix(".log"), "w") as log:
         code = subprocess.run(
@@ -84,12 +89,6 @@ def plan(level: float, coast: int | None, out: Path, seeds: int, extra: list[str
         ("edge study", ["+experiment=sphere", "job=edge_study", *p], here / "edges", False),
         ("pole to pole", ["+experiment=sphere", "strategy=cost_optimal", *p], here / "pole", False),
     ]
-
-
-def command(args: list[str], where: Path, sweep: bool) -> list[str]:
-    """The ``run`` arguments :func:`run` gives the framework."""
-    key = "hydra.sweep.dir" if sweep else "hydra.run.dir"
-    return [*(["-m"] if sweep else []), *args, f"{key}={where}", "overwrite=true"]
 
 
 def measure(level: float, coast: int | None, out: Path, seeds: int, extra: list[str]) -> list[dict]:
@@ -162,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     coasts = args.coast
     out = args.out.resolve()
     problem = first_problem(
-        [(f"level {lv:g}, stop.coast={c}, {what}", command(a, where, sweep))
+        [(f"level {lv:g}, stop.coast={c}, {what}", run_arguments(a, where, sweep))
          for lv in levels for c in coasts
          for what, a, where, sweep in plan(lv, c, out, args.seeds, args.extra)]
     )  # fmt: skip
