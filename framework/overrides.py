@@ -149,7 +149,8 @@ def _unquoted(value) -> str:
 
     if isinstance(value, QuotedString):
         return value.text
-    return Override._get_value_element_as_str(value)
+    as_str = getattr(Override, "_get_value_element_as_str", None)  # Hydra 1.3's own writing
+    return as_str(value) if as_str else str(value)
 
 
 def _overwrite(args: Sequence[str]) -> bool:
