@@ -66,6 +66,37 @@ class Estimate:
         return np.where(p > 0.0, time + waste, np.inf)
 
 
+class EstimateError(RuntimeError):
+    """An estimator plugin returned what no planner can use (its bug, not the user's input)."""
+
+
+def checked(estimate: Estimate, n: int, estimator: object) -> Estimate:
+    """``estimate`` of ``n`` transitions, or :class:`EstimateError` naming the estimator when
+    a time is negative or NaN, a success is not a probability, the failure cost is negative
+    or not finite, or a shape is not (n,): Dijkstra on such costs plans nonsense silently."""
+    name = type(estimator).__name__
+    time = np.asarray(estimate.time, dtype=float)
+    success = np.asarray(estimate.success, dtype=float)
+    problems = []
+    if time.shape != (n,) or success.shape != (n,):
+        problems.append(f"shapes {time.shape} and {success.shape} for {n} transitions")
+    else:
+        bad_time = int(np.sum(np.isnan(time) | (time < 0)))
+        bad_success = int(np.sum(~((success >= 0) & (success <= 1))))  # NaN too
+        if bad_time:
+            problems.append(f"a negative or NaN time for {bad_time} of {n} transitions")
+        if bad_success:
+            problems.append(f"a success outside [0, 1] (or NaN) for {bad_success} of {n}")
+    if not (np.isfinite(estimate.failure_cost) and estimate.failure_cost >= 0):
+        problems.append(f"failure_cost {estimate.failure_cost}")
+    if problems:
+        raise EstimateError(
+            f"estimator {name} returned {'; '.join(problems)}; allowed: times >= 0 (inf for "
+            "none), successes in [0, 1], a finite failure_cost >= 0, one of each per transition"
+        )
+    return estimate
+
+
 def check_inputs(inputs: str) -> str:
     if inputs not in INPUTS:
         raise ConfigError(f"estimator.inputs: '{inputs}'; allowed: {', '.join(INPUTS)}")

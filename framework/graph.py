@@ -36,7 +36,7 @@ import numpy as np
 
 from framework.cache import Cache, digest
 from framework.criteria import CriteriaSettings, control_criteria
-from framework.estimator import Estimate, Estimator, Start
+from framework.estimator import Estimate, Estimator, Start, checked
 from framework.geometry import transfer
 from framework.matching import FeatureBank, Matcher
 from framework.moments import feature_error
@@ -583,4 +583,6 @@ def edge_estimates(
         return Estimate(np.zeros(0), np.zeros(0))
     ids = overlaps.ids
     starts = [Start(state_at(views[ids[i]]), ids[j]) for i, j in edges]
-    return estimator.estimate(overlaps.f[part], overlaps.c[part], starts)
+    return checked(
+        estimator.estimate(overlaps.f[part], overlaps.c[part], starts), len(edges), estimator
+    )

@@ -382,6 +382,13 @@ def _option_file(group: str, choice: str, dirs: Sequence[Path]) -> str | None:
                 f"{group}={choice}: {path} names no {group} plugin; allowed: a mapping with "
                 f"'name:' (python -m framework plugins lists them) and its settings"
             )
+        if group in APPENDED and isinstance(content, dict) and not elsewhere:
+            # its keys would land under experiment: ("experiment: '{...}'; allowed: a string")
+            return (
+                f"+{group}={choice}: {path} sets the config's keys without '# @package "
+                f"_global_' on its first line, so they would all go under '{group}:'; allowed: "
+                "that line first, as in conf/experiment/*.yaml"
+            )
         return None
     return None
 
@@ -393,11 +400,21 @@ def check_dirs(args: Sequence[str]) -> str | None:
     (``/proc/x``), an empty one or a dangling link: Hydra writes there before a run starts."""
     import os
 
+    for searched in _search_dirs(Path("."), args)[1:]:  # Hydra: a warning, then no option
+        if not searched.is_dir():
+            return (
+                f"hydra.searchpath: file://{searched} is no directory; allowed: existing "
+                "directories of config groups, [file://DIR,...]"
+            )
     for arg in args:
         key, _, value = arg.lstrip("+").partition("=")
         if key not in ("hydra.run.dir", "hydra.sweep.dir", "cache_dir"):
             continue
         read = _read(args, arg) if value.strip() else value  # as Hydra reads it
+        if read is None and "${" in value and "${hydra:" not in value:
+            problem = _unresolved(args, arg)
+            if problem:  # Hydra: a traceback while formatting its own error
+                return f"{key}: '{value}': {problem}; allowed: ${{...}} of the config's keys"
         literal = read is not None  # no sweep, no interpolation left
         value = read if literal else value
         if not value.strip():
@@ -499,6 +516,42 @@ def _read(args: Sequence[str], arg: str) -> str | None:
         return str(OmegaConf.select(cfg, o.key_or_group, throw_on_resolution_failure=True))
     except Exception:  # Hydra's to resolve, or to refuse, as before
         return None
+
+
+def _first_job(args: Sequence[str]) -> list[str]:
+    """The overrides of ``args`` as the first job of their sweep gets them (a swept override's
+    first value; flags left out)."""
+    out = []
+    for arg in args:
+        if arg.startswith("-"):
+            continue
+        parsed = _parsed(arg)
+        values = _values(arg) if parsed is not None and parsed.is_sweep_override() else None
+        out.append(f"{arg.split('=', 1)[0]}={values[0]}" if values else arg)
+    return out
+
+
+def _unresolved(args: Sequence[str], arg: str) -> str | None:
+    """Why ``arg``'s ``${...}`` does not resolve against the config the command composes (its
+    first line), or None when it does or the config does not compose (the others' to say)."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+    from omegaconf.errors import InterpolationResolutionError
+
+    from framework.app import CONF_DIR
+
+    try:
+        with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+            cfg = compose("config", overrides=_first_job(args), return_hydra_config=True)
+    except Exception:
+        return None
+    try:
+        OmegaConf.select(cfg, arg.lstrip("+").split("=", 1)[0], throw_on_resolution_failure=True)
+    except InterpolationResolutionError as exc:
+        return (str(exc).splitlines() or [""])[0]
+    except Exception:
+        return None
+    return None
 
 
 def _given(args: Sequence[str], key: str) -> str | None:
@@ -918,6 +971,40 @@ def check_hydra(conf_dir: Path, args: Sequence[str]) -> str | None:
     return None
 
 
+def check_composes(conf_dir: Path, args: Sequence[str]) -> str | None:
+    """The error line for a config Hydra cannot compose for another reason than the command
+    line's own overrides (which the checks above read): a ``defaults:`` list in a user's
+    option or experiment file naming an option no group has. Hydra's message is several
+    lines with its search path; a sweep is composed as its first job."""
+    if _own_config(args) or prints_only(args):
+        return None
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import MissingConfigException
+
+    first = _first_job(args)
+    jobs = [first]  # and each other option of a swept group, the rest as the first job
+    dirs = _search_dirs(conf_dir, args)
+    for k, arg in enumerate(a for a in args if not a.startswith("-")):
+        key = arg.split("=", 1)[0]
+        if _is_group(key.lstrip("+"), dirs):
+            jobs += [[*first[:k], f"{key}={v}", *first[k + 1 :]] for v in (_values(arg) or [])[1:]]
+    try:
+        with initialize_config_dir(str(Path(conf_dir).resolve()), version_base="1.3"):
+            for job in jobs:
+                compose("config", overrides=job, return_hydra_config=True)
+    except MissingConfigException as exc:
+        first = (str(exc).splitlines() or [""])[0].rstrip(".")
+        missing = exc.missing_cfg_file or ""
+        group = missing.rpartition("/")[0]
+        allowed = ", ".join(exc.options) if exc.options else ""
+        if not allowed and group:
+            allowed = ", ".join(options(group, _search_dirs(conf_dir, args)))
+        return f"{first}; allowed: {allowed or 'an option its group has'}"
+    except Exception:  # the other checks', or the run's, to say
+        return None
+    return None
+
+
 def check_arguments(conf_dir: Path, args: Sequence[str]) -> str | None:
     """The error line for the first thing wrong with ``python -m framework run ARGS``, from
     each check above in turn, or None: what the command line says before Hydra runs (and a
@@ -932,5 +1019,6 @@ def check_arguments(conf_dir: Path, args: Sequence[str]) -> str | None:
         or check_keys(conf_dir, args)
         or check_task(conf_dir, args)
         or (writes and check_values(conf_dir, args))
+        or check_composes(conf_dir, args)
         or None
     )

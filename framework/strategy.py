@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from framework.criteria import CriteriaSettings, control_criteria
-from framework.estimator import Estimator, Start
+from framework.estimator import Estimator, Start, checked
 from framework.moments import feature_error
 from framework.transition import TransitionSettings
 from framework.types import Features, Intrinsics, MatchedSet, ReferenceView
@@ -148,7 +148,11 @@ class Navigation:
             f = np.array([feature_error(m, self.max_points) for m in sets])
             c = np.array([control_criteria(m, self.intrinsics, self.criteria) for m in sets])
             state = self.state()
-            estimate = self.estimator.estimate(f, c, [Start(state, x.view) for x in found])
+            estimate = checked(
+                self.estimator.estimate(f, c, [Start(state, x.view) for x in found]),
+                len(found),
+                self.estimator,
+            )
             success = np.asarray(estimate.success, dtype=float)
             for cand, cost in zip(found, estimate.expected, strict=True):
                 cand.cost = float(cost)

@@ -771,3 +771,63 @@ def test_a_value_of_the_wrong_type_says_what_is_allowed(override, expected):
     with pytest.raises(ConfigError) as raised:
         validate(compose_config([override]))
     assert str(raised.value) == expected
+
+
+@pytest.mark.parametrize(
+    ("files", "args", "expected"),
+    [
+        (  # Hydra: "Could not load", its search path, HYDRA_FULL_ERROR; exit 1
+            {"strategy/mine.yaml": "defaults:\n  - distance_missing\n  - _self_\nevery: 4\n"},
+            ["+experiment=sphere_local", "strategy=mine"],
+            "error: In 'strategy/mine': Could not load 'strategy/distance_missing'; allowed: ",
+        ),
+        (  # the same in a sweep's second option, as every job is composed
+            {"strategy/mine.yaml": "defaults:\n  - distance_missing\n  - _self_\n"},
+            ["-m", "+experiment=sphere_local", "strategy=static,mine"],
+            "error: In 'strategy/mine': Could not load 'strategy/distance_missing'; allowed: ",
+        ),
+        (
+            {
+                "experiment/mine.yaml": "# @package _global_\ndefaults:\n"
+                "  - override /strategy: nosuch\nexperiment: mine\n"
+            },
+            ["+experiment=mine"],
+            "error: In 'config': Could not find 'strategy/nosuch'; allowed: cost_optimal,",
+        ),  # fmt: skip
+        (  # its keys under experiment: ("experiment: '{...}'; allowed: a string")
+            {"experiment/mine.yaml": "experiment: mine\nstop:\n  max_iterations: 30\n"},
+            ["+experiment=mine"],
+            "error: +experiment=mine: ",
+        ),
+        (  # Hydra's traceback while formatting its own error
+            {},
+            ["+experiment=sphere_local", "hydra.run.dir=runs/${nope}"],
+            "error: hydra.run.dir: 'runs/${nope}': Interpolation key 'nope' not found; allowed:",
+        ),  # fmt: skip
+        (
+            {},
+            ["-m", "+experiment=sphere_local", "seed=0,1", "hydra.sweep.dir=runs/${nope}"],
+            "error: hydra.sweep.dir: 'runs/${nope}': Interpolation key 'nope' not found;",
+        ),  # fmt: skip
+        (  # Hydra: a warning, then "no option 'mine'"
+            {},
+            ["+experiment=sphere_local", "hydra.searchpath=[file:///no/such/conf]"],
+            "error: hydra.searchpath: file:///no/such/conf is no directory; allowed: existing",
+        ),
+    ],
+)
+def test_a_users_config_file_hydra_cannot_compose_is_one_line(cli, tmp_path, files, args, expected):
+    conf = tmp_path / "conf"
+    conf.mkdir()
+    for name, text in files.items():
+        (conf / name).parent.mkdir(parents=True, exist_ok=True)
+        (conf / name).write_text(text)
+    where = [] if any(a.startswith("hydra.") for a in args) else [
+        f"hydra.run.dir={tmp_path / 'x'}", f"hydra.sweep.dir={tmp_path / 'x'}"
+    ]  # fmt: skip
+    searched = [] if any("searchpath" in a for a in args) else [f"hydra.searchpath=[file://{conf}]"]
+    proc = cli("run", *args, *searched, *where)
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(expected), proc.stderr
+    assert not (tmp_path / "x").exists()

@@ -556,3 +556,27 @@ def test_a_study_of_an_estimator_that_simulates_is_refused_by_what_it_requires()
         check_models(["mlp:f", "oracle:f"], registry)
     with pytest.raises(ConfigError, match=r"^study\.models: empty; allowed: one or more"):
         check_models([], registry)
+
+
+@pytest.mark.parametrize(
+    ("time", "success", "failure_cost", "message"),
+    [
+        ([1.0, np.nan], [0.5, 0.5], 80.0, "a negative or NaN time for 1 of 2 transitions"),
+        ([1.0, -3.0], [0.5, 0.5], 80.0, "a negative or NaN time for 1 of 2 transitions"),
+        ([1.0, 2.0], [np.nan, 1.5], 80.0, "a success outside [0, 1] (or NaN) for 2 of 2"),
+        ([1.0], [0.5], 80.0, "shapes (1,) and (1,) for 2 transitions"),
+        ([1.0, 2.0], [0.5, 0.5], -1.0, "failure_cost -1.0"),
+    ],
+)
+def test_an_estimate_no_planner_can_use_names_the_estimator(time, success, failure_cost, message):
+    """NaN costs made every edge 'ruled out' (the user's goal 'cannot be reached'), and
+    negative ones planned silently; both are the estimator's bug, said as such."""
+    from framework.estimator import Estimate, EstimateError, checked
+
+    class Broken:
+        pass
+
+    with pytest.raises(EstimateError, match=r"^estimator Broken returned .*" + re.escape(message)):
+        checked(Estimate(np.array(time), np.array(success), failure_cost), 2, Broken())
+    fine = Estimate(np.array([0.0, np.inf]), np.array([1.0, 0.0]), 80.0)
+    assert checked(fine, 2, Broken()) is fine
