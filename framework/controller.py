@@ -39,6 +39,31 @@ class Command:
     phase: str = ""
 
 
+class CommandError(RuntimeError):
+    """A controller plugin returned a command the loop cannot apply (its bug, not the user's)."""
+
+
+def checked_command(command: object, controller: object) -> Command:
+    """``command``, or :class:`CommandError` naming the controller when it is no
+    :class:`Command`, or its twist or offset is not 6 finite numbers: applied, it would move
+    the camera by NaN or fail deep inside the simulator."""
+    name = type(controller).__name__
+    if not isinstance(command, Command):
+        raise CommandError(
+            f"controller {name} returned {type(command).__name__}; allowed: a Command"
+        )
+    for field in ("twist", "offset"):
+        value = np.asarray(getattr(command, field), dtype=float)
+        if value.shape != (6,) or not np.all(np.isfinite(value)):
+            raise CommandError(
+                f"controller {name} returned {'an' if field == 'offset' else 'a'} {field} of "
+                f"shape {value.shape}"
+                f"{'' if np.all(np.isfinite(value)) else ' with NaN or inf'}; allowed: 6 "
+                "finite numbers (vx, vy, vz, wx, wy, wz)"
+            )
+    return command
+
+
 class Controller(ABC):
     """Base class of every controller plugin. Factories receive ``working_distance`` (m) and
     ``intrinsics`` (:class:`framework.types.Intrinsics`)."""

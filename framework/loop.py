@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from framework.controller import Command, Controller
+from framework.controller import Command, Controller, checked_command
 from framework.extractor import Extractor
 from framework.matching import Matcher
 from framework.moments import feature_error
@@ -121,7 +121,10 @@ class Loop:
         coasting = False
         if len(matched) >= self.least_matches:
             error = feature_error(matched, self.max_points)
-            command = self.controller.command(matched, error, view, self.sim.twist_basis())
+            command = checked_command(
+                self.controller.command(matched, error, view, self.sim.twist_basis()),
+                self.controller,
+            )
             self._held, self._dropouts = (error, command), 0
         elif self._held is not None and self._dropouts < self.coast:
             self._dropouts += 1

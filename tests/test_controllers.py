@@ -5,6 +5,7 @@ arm's subspace; a controller written outside the tree, selected through ``plugin
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,7 @@ from conftest import ROOT, compose_config
 from scipy.spatial.transform import Rotation
 
 from framework.cache import Cache
+from framework.controller import Command, CommandError, checked_command
 from framework.geometry import make_pose, pose_error, twist_to_transform
 from framework.loop import servo_to
 from framework.registry import load_registry
@@ -336,3 +338,25 @@ def test_epipolar_survives_the_image_of_its_own_view():
 
     points = np.random.default_rng(0).uniform(-0.3, 0.3, (40, 2))
     assert relative_rotation(points, points.copy(), 1e-3, 12) is None
+
+
+@pytest.mark.parametrize(
+    ("command", "message"),
+    [
+        ("twist", "str; allowed: a Command"),
+        (Command(np.zeros(3), np.zeros(6)), "a twist of shape (3,); allowed: 6 finite numbers"),
+        (Command(np.full(6, np.nan), np.zeros(6)), "a twist of shape (6,) with NaN or inf;"),
+        (Command(np.zeros(6), np.array([0, 0, np.inf, 0, 0, 0])), "an offset of shape (6,) with"),
+    ],
+)
+def test_a_command_the_loop_cannot_apply_names_the_controller(command, message):
+    """A twist of the wrong shape failed inside scipy's rotations, a NaN one inside an SVD;
+    both are the controller's bug, said as such before the camera moves."""
+
+    class Broken:
+        pass
+
+    with pytest.raises(CommandError, match=r"^controller Broken returned .*" + re.escape(message)):
+        checked_command(command, Broken())
+    fine = Command(np.zeros(6), np.ones(6))
+    assert checked_command(fine, Broken()) is fine
