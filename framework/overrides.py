@@ -342,7 +342,14 @@ def check_groups(conf_dir: Path, args: Sequence[str]) -> str | None:
             if choice == "":  # Hydra: "Could not find 'group/'" and its search path
                 return f"{group}: empty; allowed: one of its options, {', '.join(allowed)}"
             if choice not in allowed:
-                return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}"
+                from framework.registry import KINDS
+
+                plugin = (  # a plugin of a module given with plugins=[...] has no YAML
+                    f" (a plugin without a YAML of its own: {group}.name={choice})"
+                    if group in KINDS and any(a.lstrip("+").startswith("plugins=") for a in args)
+                    else ""
+                )
+                return f"{group}: no option '{choice}'; allowed: {', '.join(allowed)}{plugin}"
             problem = _option_file(group, str(choice), dirs) if not hydras else None
             if problem:
                 return problem

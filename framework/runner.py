@@ -221,6 +221,11 @@ class Servo:
                     break
         except KeyboardInterrupt:
             run.status, run.reason = "interrupted", f"interrupted at iteration {run.iteration}"
+        if run.status == "timeout" and not run.reason:  # the budget ran out, nothing failed
+            run.reason = (
+                f"not arrived within stop.max_iterations ({self.stop.max_iterations}), "
+                f"servoing to view {run.current}"
+            )
         looped = time.perf_counter() - looping
         result = run.result(sim.get_pose(), info.goal_pose, sim.working_distance)
         # servo cycles per second of the loop's wall clock (hooks, recording included)
