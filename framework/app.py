@@ -194,7 +194,11 @@ def _execute(
         raise UserError(why) from None
     except Exception as exc:
         msg = f"{type(exc).__name__}: {exc}"
-        _write_failed(output_dir, failed_result(header, "error", msg, started))
+        failed = failed_result(header, "error", msg, started)
+        done = getattr(exc, "partial_result", None)  # the cycles a run did before it failed
+        if isinstance(done, dict):
+            failed = {**failed, **done, "status": "error", "reason": msg}
+        _write_failed(output_dir, failed)
         raise
     result = {**header, **result, "wall_time_s": time.time() - started}
     try:

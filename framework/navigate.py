@@ -188,6 +188,19 @@ def _servo(
         pm.register(recorder)
     try:
         return servo.run(info, nav), tracer
+    except Exception as exc:  # a bug: keep what the run did for its result.json and a look
+        views = tracer.trace["view"]
+        exc.partial_result = {  # read by framework.app when it writes the failed result
+            "iterations": int(tracer.trace["iteration"][-1]) if views else 0,
+            "view_sequence": [v for k, v in enumerate(views) if k == 0 or v != views[k - 1]],
+            "switches": tracer.switches,
+            "path_length_m": tracer.path_length(),
+        }
+        try:
+            _write_trace(info.output_dir / "trace.json", tracer.trace)
+        except OSError as failed:
+            log.warning("cannot write the trace of the failed run (%s)", failed)
+        raise
     finally:
         pm.unregister(tracer)
         if recorder is not None:

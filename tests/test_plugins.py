@@ -3,6 +3,7 @@ module is selected by config, and the CLI lists what is registered."""
 
 from __future__ import annotations
 
+import json
 import re
 
 import plugin_for_tests
@@ -321,3 +322,48 @@ def test_a_requirement_the_core_cannot_meet_is_refused_at_registration(
     ok = Needy()
     setattr(Needy, hook, staticmethod(hookimpl(lambda register: register("fine", object))))
     assert "fine" in Registry(plugin_manager([ok])).names(kind)
+
+
+BREAKS_AT_5 = """
+from framework import hookimpl
+from framework.strategy import Strategy
+
+
+class Breaks(Strategy):
+    needs_graph = False
+
+    def views_needed(self, goal, grid):
+        return [goal]
+
+    def start(self, nav):
+        return nav.goal
+
+    def select(self, observation):
+        if observation.iteration == 5:
+            raise ValueError("a bug at cycle 5")
+        return observation.current_view
+
+
+@hookimpl
+def register_strategies(register):
+    register("breaks", lambda cfg, **_: Breaks())
+"""
+
+
+def test_a_plugin_that_fails_mid_run_keeps_what_the_run_did(cli, tmp_path, cache_dir):
+    """The bug is one line and exit 1; the cycles before it stay in result.json and trace.json
+    (they were lost: iterations 0, no trace)."""
+    (tmp_path / "plug_breaks.py").write_text(BREAKS_AT_5)
+    out = tmp_path / "run"
+    proc = cli(
+        "run", "+experiment=sphere_local", "plugins=[plug_breaks]", "strategy.name=breaks",
+        "recording.enabled=false", f"cache_dir={cache_dir}", f"hydra.run.dir={out}",
+        env={"PYTHONPATH": str(tmp_path)},
+    )  # fmt: skip
+    assert proc.returncode == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    result = json.loads((out / "result.json").read_text())
+    assert result["status"] == "error" and "a bug at cycle 5" in result["reason"]
+    assert result["iterations"] == 4 and result["view_sequence"] == ["lat+30_lon+015"]
+    trace = json.loads((out / "trace.json").read_text())
+    assert trace["iteration"] == [1, 2, 3, 4]
