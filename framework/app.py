@@ -73,7 +73,7 @@ def _claim(output_dir: Path, overwrite: bool) -> None:
             try:
                 fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
-                owner = _live_owner(marker)
+                owner = live_owner(marker)
                 if owner:
                     raise UserError(
                         f"hydra.run.dir: another run ({owner}) is writing to {output_dir}; "
@@ -124,7 +124,7 @@ def _restart_log(output_dir: Path) -> None:
                     handler.release()
 
 
-def _live_owner(marker: Path) -> str | None:
+def live_owner(marker: Path) -> str | None:
     """``pid N`` (``on HOST``) of the run whose marker this is while it lives; None when it
     is gone (its pid no longer runs here, or the marker is empty and seconds old: killed as
     it began). Another host's run is taken to live: its pid cannot be asked."""

@@ -636,6 +636,14 @@ def check_earlier(args: Sequence[str]) -> str | None:
             f"{key}: '{where}' holds an earlier sweep ({len(jobs)} jobs), not a run; allowed: "
             "another directory (overwrite=true replaces a run with a run)"
         )
+    from framework.app import RUNNING, live_owner
+
+    owner = live_owner(where / RUNNING) if (where / RUNNING).exists() else None
+    if owner and not sweep:  # not an earlier run: one under way
+        return (
+            f"{key}: another run ({owner}) is writing to {where}; allowed: another {key}, or "
+            "wait until it ends"
+        )
     if _overwrite(args):
         return None
     if sweep and earlier_sweep:

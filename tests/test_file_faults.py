@@ -121,3 +121,27 @@ def test_an_earlier_result_the_command_line_could_not_see_is_refused(run_task, t
     )
     assert sorted(p.name for p in run.iterdir()) == ["result.json"]
     assert (run / "result.json").read_text() == '{"status": "converged"}'
+
+
+def test_a_run_in_progress_is_said_to_be_one_without_overwrite_too(tmp_path):
+    """Without overwrite the command line's check found the running run's result.json and
+    called it an earlier run, telling the user to overwrite it."""
+    import subprocess
+    import sys
+
+    from framework.overrides import check_earlier
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "running"}')
+    alive = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (run / app.RUNNING).write_text(f"{alive.pid} {socket.gethostname()}\n")
+        said = check_earlier(["+experiment=sphere_local", f"hydra.run.dir={run}"])
+    finally:
+        alive.kill()
+        alive.wait()
+    assert said == (
+        f"hydra.run.dir: another run (pid {alive.pid}) is writing to {run}; allowed: another "
+        "hydra.run.dir, or wait until it ends"
+    )
