@@ -75,7 +75,7 @@ def planned_jobs(sweep_dir: Path) -> int | None:
 
 #: every file a report writes at the top of its sweep directory (figures only when drawn)
 REPORT_FILES = ("summary.csv", "summary.md", "statistics.csv", "routes.png", "error.png",
-                "matches.png", "statistics.png")  # fmt: skip
+                "matches.png", "statistics.png", "summary.previous.csv")  # fmt: skip
 
 
 def _write_text(path: Path, text: str) -> None:
@@ -195,7 +195,13 @@ def build_report(
             )
         figures = [name for name, ok in drawn if ok]
 
-    _write_text(sweep_dir / "summary.csv", csv_text([j.row() for j in jobs], CSV_COLUMNS))
+    earlier = sweep_dir / "summary.csv"
+    if earlier.is_file() and any(j.status == "unreadable" for j in jobs):
+        # its rows of the jobs unreadable now may be the only ones left: kept beside
+        kept = sweep_dir / "summary.previous.csv"
+        _write_text(kept, earlier.read_text())
+        warnings.append(f"the earlier summary.csv is kept as {kept.name}: some jobs are unreadable")
+    _write_text(earlier, csv_text([j.row() for j in jobs], CSV_COLUMNS))
     rows = [m.as_row() for m in methods]
     if rows:
         _write_text(sweep_dir / "statistics.csv", csv_text(rows, list(rows[0])))

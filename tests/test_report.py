@@ -230,6 +230,18 @@ def test_unreadable_result_is_listed_with_a_warning(sweep):
     assert rows[4]["status"] == "unreadable"
 
 
+def test_a_summary_whose_jobs_became_unreadable_is_kept_beside_the_new_one(sweep):
+    """Its rows of those jobs may be the only copy left of what they did."""
+    build_report(sweep, plots=False)
+    earlier = (sweep / "summary.csv").read_text()
+    assert read_csv(sweep / "summary.csv")[4]["status"] != "unreadable"
+    (sweep / "4" / "result.json").write_text('{"status": "conv')  # truncated
+    report = build_report(sweep, plots=False)
+    assert (sweep / "summary.previous.csv").read_text() == earlier
+    assert any("summary.previous.csv" in w for w in report.warnings)
+    assert read_csv(sweep / "summary.csv")[4]["status"] == "unreadable"
+
+
 @pytest.mark.parametrize(
     ("content", "why"),
     [('{"status": "converged"}', "converged without its iterations"), ('{"x": 1}', "no status")],
