@@ -4,10 +4,14 @@ whose file cannot be written."""
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import logging
 import socket
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -76,25 +80,29 @@ def test_a_cache_dir_that_is_a_file_leaves_an_error_result_not_a_running_one(tmp
     assert cache.read_text() == "mine"
 
 
-def test_a_run_directory_another_run_is_writing_to_is_refused_and_left_as_it_was(
-    run_task, tmp_path
-):
-    """Two runs started within the same second share ``runs/<date>/<time>``: the second finds
-    the first's marker (its pid alive) and is one line, the first's files untouched."""
-    import subprocess
-    import sys
-
-    run = tmp_path / "run"
+@contextlib.contextmanager
+def run_under_way(run: Path):
+    """A run directory as a run under way leaves it (its marker naming a live process, its
+    result.json saying running): yields the directory and that process."""
     run.mkdir()
     (run / "result.json").write_text('{"status": "running"}')
     alive = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
         (run / app.RUNNING).write_text(f"{alive.pid} {socket.gethostname()}\n")
-        with pytest.raises(UserError) as caught:
-            run_task([*LOCAL, "overwrite=true"])  # overwrite replaces a run, not a running one
+        yield run, alive
     finally:
         alive.kill()
         alive.wait()
+
+
+def test_a_run_directory_another_run_is_writing_to_is_refused_and_left_as_it_was(
+    run_task, tmp_path
+):
+    """Two runs started within the same second share ``runs/<date>/<time>``: the second finds
+    the first's marker (its pid alive) and is one line, the first's files untouched."""
+    with run_under_way(tmp_path / "run") as (run, alive):
+        with pytest.raises(UserError) as caught:
+            run_task([*LOCAL, "overwrite=true"])  # overwrite replaces a run, not a running one
     assert str(caught.value) == (
         f"hydra.run.dir: another run (pid {alive.pid}) is writing to {run}; allowed: another "
         "hydra.run.dir, or wait until it ends"
@@ -126,21 +134,10 @@ def test_an_earlier_result_the_command_line_could_not_see_is_refused(run_task, t
 def test_a_run_in_progress_is_said_to_be_one_without_overwrite_too(tmp_path):
     """Without overwrite the command line's check found the running run's result.json and
     called it an earlier run, telling the user to overwrite it."""
-    import subprocess
-    import sys
-
     from framework.overrides import check_earlier
 
-    run = tmp_path / "run"
-    run.mkdir()
-    (run / "result.json").write_text('{"status": "running"}')
-    alive = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    try:
-        (run / app.RUNNING).write_text(f"{alive.pid} {socket.gethostname()}\n")
+    with run_under_way(tmp_path / "run") as (run, alive):
         said = check_earlier(["+experiment=sphere_local", f"hydra.run.dir={run}"])
-    finally:
-        alive.kill()
-        alive.wait()
     assert said == (
         f"hydra.run.dir: another run (pid {alive.pid}) is writing to {run}; allowed: another "
         "hydra.run.dir, or wait until it ends"
