@@ -54,11 +54,11 @@ def checked_command(command: object, controller: object) -> Command:
         )
     for field in ("twist", "offset"):
         value = np.asarray(getattr(command, field), dtype=float)
-        if value.shape != (6,) or not np.all(np.isfinite(value)):
+        finite = bool(np.all(np.isfinite(value)))
+        if value.shape != (6,) or not finite:
             raise CommandError(
                 f"controller {name} returned {'an' if field == 'offset' else 'a'} {field} of "
-                f"shape {value.shape}"
-                f"{'' if np.all(np.isfinite(value)) else ' with NaN or inf'}; allowed: 6 "
+                f"shape {value.shape}{'' if finite else ' with NaN or inf'}; allowed: 6 "
                 "finite numbers (vx, vy, vz, wx, wy, wz)"
             )
     return command

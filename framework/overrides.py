@@ -944,12 +944,8 @@ def check_hydra(conf_dir: Path, args: Sequence[str]) -> str | None:
     ]
     if not own:
         return None
-    rest = [a for a in args if not a.startswith(("-", "~")) and a not in own]
-    shaping = []
-    for arg in rest:  # the first value of a swept override shapes the config as its jobs
-        values = _values(arg)
-        key = arg.split("=", 1)[0]
-        shaping.append(f"{key}={values[0]}" if values else arg)
+    # the config as the sweep's first job gets it
+    shaping = _first_job([a for a in args if not a.startswith("~") and a not in own])
     from hydra import compose, initialize_config_dir
 
     def composed(extra: list[str]):
@@ -1008,13 +1004,12 @@ def check_composes(conf_dir: Path, args: Sequence[str]) -> str | None:
             for job in jobs:
                 compose("config", overrides=job, return_hydra_config=True)
     except MissingConfigException as exc:
-        first = (str(exc).splitlines() or [""])[0].rstrip(".")
-        missing = exc.missing_cfg_file or ""
-        group = missing.rpartition("/")[0]
+        said = (str(exc).splitlines() or [""])[0].rstrip(".")
+        group = (exc.missing_cfg_file or "").rpartition("/")[0]
         allowed = ", ".join(exc.options) if exc.options else ""
         if not allowed and group:
-            allowed = ", ".join(options(group, _search_dirs(conf_dir, args)))
-        return f"{first}; allowed: {allowed or 'an option its group has'}"
+            allowed = ", ".join(options(group, dirs))
+        return f"{said}; allowed: {allowed or 'an option its group has'}"
     except Exception:  # the other checks', or the run's, to say
         return None
     return None
