@@ -452,6 +452,16 @@ def check_ranges(cfg: Config) -> None:
             'the goal, or task.start="" (the goal displaced by task.perturb_translation and '
             "task.perturb_rotation_deg)"
         )
+    unperturbed = "task.pairs" if cfg.task.pairs else "task.start" if cfg.task.start else ""
+    for key in ("perturb_translation", "perturb_rotation_deg"):
+        value = getattr(cfg.task, key)
+        # the start is a view or a named pose, as given
+        if unperturbed and value != getattr(TaskConfig, key):
+            raise ConfigError(
+                f"task.{key}: {value:g} has no effect with {unperturbed} set (the start is "
+                'then a view as it is); allowed: with task.start="" and task.pairs=0 (the '
+                "goal displaced)"
+            )
     if not cfg.task.pairs and cfg.task.pair:  # no random pairs: the pair would be ignored
         raise ConfigError(
             f"task.pair: {cfg.task.pair}; allowed: 0 (task.pairs is 0: the task is task.start "

@@ -59,6 +59,14 @@ def check(overrides: list[str]) -> None:
             "task=random_pairs task.pairs=0 task.pair=5",
             "task.pair: 5; allowed: 0 (task.pairs is 0: the task is task.start and task.goal)",
         ),
+        (  # the start is a view as it is: a perturbation would be ignored
+            "task=random_pairs task.perturb_translation=0.2",
+            "task.perturb_translation: 0.2 has no effect with task.pairs set",
+        ),
+        (
+            "task.start=lat+00_lon+000 task.perturb_rotation_deg=0",
+            "task.perturb_rotation_deg: 0 has no effect with task.start set",
+        ),
         (
             "training.validation_fraction=0",
             "training.validation_fraction: 0; allowed: a finite number > 0 and < 1",
