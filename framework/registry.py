@@ -213,7 +213,22 @@ class Registry:
     def create(self, kind: str, group: DictConfig | dict, **context: Any) -> Any:
         """Build the part a config group names, passing ``context`` to its factory."""
         spec, settings = self.settings(kind, group)
+        return build(spec, settings, **context)
+
+
+def build(spec: PluginSpec, settings: Any, **context: Any) -> Any:
+    """``spec.factory(settings, ...)`` with those of ``context`` (what the core gives a part
+    of this kind: a controller the working distance and the intrinsics, say) that the factory
+    takes: all of them when it takes ``**kwargs``, else the ones it names, so a plain class
+    ``__init__(self, cfg)`` is a factory of any kind."""
+    try:
+        params = inspect.signature(spec.factory).parameters.values()
+    except (TypeError, ValueError):  # no signature to read (a builtin): give it everything
         return spec.factory(settings, **context)
+    if not any(p.kind is p.VAR_KEYWORD for p in params):
+        named = {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+        context = {k: v for k, v in context.items() if k in named}
+    return spec.factory(settings, **context)
 
 
 def _name(spec: PluginSpec) -> str:

@@ -20,7 +20,7 @@ from framework.extractor import Extractor
 from framework.loop import Loop
 from framework.matching import Matcher
 from framework.moments import DEFINITION
-from framework.registry import Registry, load_registry
+from framework.registry import Registry, build, load_registry
 from framework.schema import Config
 from framework.simulator import Simulator
 from framework.stop import StopRule
@@ -51,8 +51,8 @@ class Rig:
         try:
             matcher = Matcher(extractor.norm, sim.intrinsics, cfg.matcher)
             spec, settings = registry.settings("controller", cfg.controller)
-            controller = spec.factory(
-                settings, working_distance=sim.working_distance, intrinsics=sim.intrinsics
+            controller = build(
+                spec, settings, working_distance=sim.working_distance, intrinsics=sim.intrinsics
             )
             perturbation = registry.create("perturbation", cfg.perturbation)
         except BaseException:

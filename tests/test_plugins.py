@@ -11,7 +11,7 @@ import pytest
 
 from framework import hookimpl
 from framework.errors import PluginNotFound
-from framework.registry import PLURAL, Registry, load_registry, plugin_manager
+from framework.registry import PLURAL, PluginSpec, Registry, build, load_registry, plugin_manager
 
 
 def test_in_tree_plugins_are_registered_by_kind():
@@ -21,6 +21,30 @@ def test_in_tree_plugins_are_registered_by_kind():
     assert "fixed" in registry.names("strategy")
     for spec in registry.specs():
         assert spec.source.startswith("in-tree (plugins.")
+
+
+def test_a_factory_gets_the_keywords_it_takes():
+    """What the core gives a part of a kind (a controller: the working distance and the
+    intrinsics) reaches a factory as far as it takes it: a class taking only its settings is
+    a factory of any kind, one taking ``**kwargs`` gets everything."""
+
+    class OnlySettings:
+        def __init__(self, cfg):
+            self.cfg = cfg
+
+    def named(cfg, working_distance):
+        return cfg, working_distance
+
+    def everything(cfg, **context):
+        return cfg, context
+
+    def spec(factory):
+        return PluginSpec("controller", "mine", factory, None, "test")
+
+    given = {"working_distance": 1.75, "intrinsics": "K"}
+    assert build(spec(OnlySettings), "settings", **given).cfg == "settings"
+    assert build(spec(named), "settings", **given) == ("settings", 1.75)
+    assert build(spec(everything), "settings", **given) == ("settings", given)
 
 
 def test_the_built_ins_need_no_installed_package(monkeypatch):
