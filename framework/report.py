@@ -254,4 +254,11 @@ def report(sweep_dir: str, plots: bool = True, baseline: str | None = None) -> i
             file=sys.stderr,
         )
         return 1
+    if built.statuses.get("interrupted"):  # a result each, but the sweep is not complete
+        print(
+            f"error: {built.statuses['interrupted']} of {built.planned} jobs were interrupted "
+            "(their results say how far each got); run the sweep again to complete it",
+            file=sys.stderr,
+        )
+        return 1
     return 0

@@ -369,6 +369,22 @@ def test_cli_report_rebuilds_the_summary(cli, sweep):
     assert "9 jobs" in proc.stdout and (sweep / "summary.md").is_file()
 
 
+def test_cli_report_of_a_sweep_with_interrupted_jobs_exits_1(cli, sweep):
+    """Interrupted jobs have results (how far each got), so the report is written; but the
+    sweep is not complete, and a script must see that: one error line, code 1."""
+    result = sweep / "0" / "result.json"
+    data = json.loads(result.read_text())
+    data.update(status="interrupted", reason="not started: the sweep was interrupted")
+    result.write_text(json.dumps(data))
+    proc = cli("report", "--no-plots", str(sweep))
+    assert proc.returncode == 1, proc.stderr
+    assert [line for line in proc.stderr.splitlines() if line.startswith("error:")] == [
+        "error: 1 of 9 jobs were interrupted (their results say how far each got); run the "
+        "sweep again to complete it"
+    ]
+    assert "1 interrupted" in proc.stdout and (sweep / "summary.csv").is_file()
+
+
 def test_projection_is_scene_agnostic():
     globe = [v["pose"] for v in globe_views(30.0)]
     assert np.allclose(scene_centre(globe), 0.0, atol=1e-9)
