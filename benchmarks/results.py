@@ -688,7 +688,7 @@ def robustness() -> list[str]:
         "(`perturbation=image`); reference views and training runs clean. Converged / tasks",
         "(Wilson 95% interval), with the view lost at the first frame with fewer than",
         "`stop.lost_below` matches (`stop.coast=0`, the paper's reading) and with the camera",
-        "standing still through up to that many such frames (`stop.coast=3`, the default;",
+        "standing still through up to three such frames (`stop.coast=3`, the default;",
         "docs/design.md, Dropouts).",
         "",
         "| level | occluded | noise sigma | measurement | "
@@ -1019,6 +1019,7 @@ def main() -> int:
         "Measured on a 2-core machine by `benchmarks/results.py` (which writes this page; run",
         "`.venv/bin/python benchmarks/results.py --only SECTION` for one section). Every table",
         "says the command that reproduces it. These are this code's results, not the paper's.",
+        f"Sections: {', '.join(f'`{name}`' for name in SECTIONS)}.",
         "",
     ]
     for name in SECTIONS:

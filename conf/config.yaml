@@ -12,8 +12,9 @@ defaults:
 
 seed: 0
 experiment: ""
-# servo: run a task; cost_study: train and compare the time-to-convergence estimators;
-# edge_study: servo along sampled view-graph edges and report how many arrive
+# servo: run a task; scene: teach-in, training, the view graph and its diagnostics, no run;
+# cost_study: train and compare the time-to-convergence estimators; edge_study: servo along
+# sampled view-graph edges and report how many arrive
 job: servo
 # Teach-in views, textures, datasets, models; keyed by every setting that changes them.
 cache_dir: runs/cache
@@ -84,12 +85,13 @@ graph:
   # An overlap whose matches the taught geometry puts a median of more than this many pixels
   # off is no edge: repeated texture (the same photograph twice in a panorama), not a shared
   # part of the scene. True overlaps lie within a few pixels, repeated texture beyond 50 in
-  # every scene measured (docs/results.md, scenes); 0: the paper's edges, every overlap
+  # every scene measured (docs/design.md, Edges); 0: the paper's edges, every overlap
   alias_px: 50
 
 # The navigation's rules beyond the paper, for every strategy (framework/recovery.py).
 # The paper: navigation.recovery.enabled=false navigation.learn_costs=false
-# navigation.min_success=0 (and for cost_optimal strategy.progress=false)
+# navigation.min_success=0 stop.coast=0 graph.alias_px=0 (and for cost_optimal
+# strategy.progress=false strategy.move_on=settled)
 navigation:
   recovery:
     enabled: true

@@ -34,7 +34,7 @@ Recovery makes the run survive such a transition, whatever the strategy:
   transition from the view gone back to, when that is another (the start's own transition
   has no view before it): the camera returns to where the failed one began. On the
   semi-cylinder a start's first view three rows down failed, and from the view gone back to
-  it was chosen again, four times (751 iterations; 398 now).
+  it was chosen again, four times (751 iterations; 398 with this rule).
 
 A run ends ``lost`` only when no reference view matches any more and ``diverged`` only when
 the recoveries are exhausted (``budget``). ``navigation.recovery.enabled=false`` gives the

@@ -262,8 +262,9 @@ class Config:
     study: StudyConfig = field(default_factory=StudyConfig)
     edge_study: EdgeStudyConfig = field(default_factory=EdgeStudyConfig)
     shard: ShardConfig = field(default_factory=ShardConfig)
-    #: what a run does: servo (a task), cost_study (train and compare the estimators) or
-    #: edge_study (servo along sampled view-graph edges)
+    #: what a run does: servo (a task), scene (teach-in, training and the view graph with its
+    #: diagnostics), cost_study (train and compare the estimators) or edge_study (servo along
+    #: sampled view-graph edges)
     job: str = "servo"
     seed: int = 0
     #: Teach-in views, textures, datasets and models, keyed by their settings.

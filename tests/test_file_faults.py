@@ -63,8 +63,8 @@ def test_a_recording_that_cannot_be_flushed_is_a_warning_not_a_lost_run(tmp_path
 
 
 def test_a_cache_dir_that_is_a_file_leaves_an_error_result_not_a_running_one(tmp_path):
-    """The run says why it did not run (the check used to come before the run's own error
-    handling, and left result.json saying 'running')."""
+    """The run says why it did not run: result.json says so, never 'running' (the check
+    belongs inside the run's own error handling)."""
     from conftest import compose_config
 
     from framework.app import execute

@@ -376,7 +376,7 @@ def register_strategies(register):
 
 def test_a_plugin_that_fails_mid_run_keeps_what_the_run_did(cli, tmp_path, cache_dir):
     """The bug is one line and exit 1; the cycles before it stay in result.json and trace.json
-    (they were lost: iterations 0, no trace)."""
+    (not iterations 0 and no trace)."""
     (tmp_path / "plug_breaks.py").write_text(BREAKS_AT_5)
     out = tmp_path / "run"
     proc = cli(

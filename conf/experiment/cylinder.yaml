@@ -30,7 +30,6 @@ task:
 stop:
   max_iterations: 1500
 # No subsampling of the matched set (at most 300 matches): a subset that shifts whenever one
-# match comes or goes makes the error jump near the goal (cylinder_local, seeds 0-9: median
-# 98 iterations with 200, 37 with all matches).
+# match comes or goes makes the moments jump near the goal.
 moments:
   max_points: 300

@@ -7,9 +7,8 @@
 defaults:
   - override /simulator: cylinder
 experiment: cylinder_local
-# All matches in the moments (up to about 800 here): a subsample of 200 that shifts whenever one
-# match comes or goes makes the error jump near the goal (seeds 0-9: 22-294 iterations, median
-# 98, with 200; 21-151, median 37, with all; 10 of 10 converge either way).
+# All matches in the moments (up to about 800 here): a subsample that shifts whenever one match
+# comes or goes makes the moments jump near the goal.
 moments:
   max_points: 2000
 task:
