@@ -8,6 +8,7 @@ so a report interrupted half-way leaves the previous one intact.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -124,11 +125,26 @@ def build_report(
     iterations are against ``baseline`` (by default the one the sweep was run with); one that
     is no strategy of the jobs is a warning when they ran several, and with ``strict`` (the
     command line's ``--baseline``) a :class:`UserError` before anything is written."""
+    if not str(sweep_dir).strip():
+        raise UserError("report: an empty path; allowed: a run or sweep directory")
     sweep_dir = Path(sweep_dir)
     if sweep_dir.is_file():
         raise UserError(f"report: '{sweep_dir}' is a file; allowed: a run or sweep directory")
     if not sweep_dir.is_dir():
         raise UserError(f"report: no such directory '{sweep_dir}'")
+    if not os.access(sweep_dir, os.R_OK | os.X_OK):
+        raise UserError(
+            f"report: cannot read '{sweep_dir}' (permission denied); allowed: a directory the "
+            "report may read and write"
+        )
+    in_the_way = [
+        n for n in REPORT_FILES if (sweep_dir / n).exists() and not (sweep_dir / n).is_file()
+    ]
+    if in_the_way:
+        raise UserError(
+            f"report: '{sweep_dir / in_the_way[0]}' is a directory where the report writes a "
+            "file; allowed: move it out of the way"
+        )
     if next(sweep_dir.rglob("result.json"), None) is None:  # before the heavy imports
         raise UserError(
             f"report: no result.json under '{sweep_dir}' (is it a run or sweep directory?)"
@@ -199,7 +215,8 @@ def build_report(
     if earlier.is_file() and any(j.status == "unreadable" for j in jobs):
         # its rows of the jobs unreadable now may be the only ones left: kept beside
         kept = sweep_dir / "summary.previous.csv"
-        _write_text(kept, earlier.read_text())
+        data = earlier.read_bytes()  # as it is, whatever its encoding
+        atomic_write(kept, lambda tmp: tmp.write_bytes(data))
         warnings.append(f"the earlier summary.csv is kept as {kept.name}: some jobs are unreadable")
     _write_text(earlier, csv_text([j.row() for j in jobs], CSV_COLUMNS))
     rows = [m.as_row() for m in methods]
@@ -220,9 +237,10 @@ def build_report(
 def unwritable_report(sweep_dir: Path | str, exc: OSError) -> str:
     """The error line of a report its directory does not take (full, read-only); the files of
     the previous report are left as they were (every file is written atomically)."""
+    where = f"{exc.filename} in {sweep_dir}" if exc.filename else f"in {sweep_dir}"
     return (
-        f"report: cannot write in {sweep_dir} ({exc.strerror}); allowed: a writable directory "
-        "with room for the report"
+        f"report: cannot write {where} ({exc.strerror}); allowed: a writable directory with "
+        "room for the report"
     )
 
 

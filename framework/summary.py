@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -155,7 +156,11 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
     ``result.json`` that cannot be read (its job is kept, with status ``unreadable``)."""
     sweep_dir = Path(sweep_dir)
     jobs, warnings = [], []
-    found = [p for p in sweep_dir.rglob("result.json") if not p.parent.name.startswith(".")]
+    found, closed = [], []  # closed: directories that cannot be listed (their jobs unseen)
+    for top, dirs, files in os.walk(sweep_dir, onerror=closed.append):
+        dirs[:] = [d for d in dirs if not d.startswith(".")]
+        if "result.json" in files:
+            found.append(Path(top) / "result.json")
     for path in sorted(found, key=lambda p: _sort_key(p.parent.relative_to(sweep_dir))):
         rel = path.parent.relative_to(sweep_dir)
         name = str(rel) if rel.parts else "."
@@ -176,6 +181,14 @@ def find_jobs(sweep_dir: Path) -> tuple[list[Job], list[str]]:
             overrides = overrides_of(path.parent / ".hydra" / "overrides.yaml")
             result = {"status": "unreadable", "reason": str(exc), "overrides": overrides}
         jobs.append(Job(name, path.parent, result))
+    for exc in closed:  # a job directory the report may not read is no job never started
+        where = Path(exc.filename)
+        if where == sweep_dir:
+            continue
+        rel = where.relative_to(sweep_dir)
+        warnings.append(f"{where}: cannot be read ({exc.strerror}); listed as 'unreadable'")
+        result = {"status": "unreadable", "reason": exc.strerror, "overrides": []}
+        jobs.append(Job(str(rel), where, result))
     # job directories (Hydra's .hydra/ inside) that have no result.json: killed before their
     # run could write one
     have = {j.path.resolve() for j in jobs}
@@ -212,10 +225,19 @@ _FIELDS: dict[str, tuple[type | tuple[type, ...], type | tuple[type, ...] | None
     "loop_hz": (_NUMBER, None),
 }
 _KIND = {list: "a list", dict: "an object", str: "a string", _NUMBER: "a number"}
+#: the statuses a run's result.json can say (README, Outputs)
+STATUSES = ("converged", "lost", "timeout", "diverged", "interrupted", "error", "running",
+            "completed")  # fmt: skip
 
 
 def _check_fields(result: dict) -> None:
-    """ValueError naming the first field a report reads whose value has the wrong type."""
+    """ValueError naming the first field a report reads whose value has the wrong type, or a
+    status no run writes, or a negative count of iterations."""
+    if result["status"] not in STATUSES:
+        raise ValueError(f"status '{result['status']}'; allowed: {', '.join(STATUSES)}")
+    its = result.get("iterations")
+    if isinstance(its, int | float) and not isinstance(its, bool) and not its >= 0:
+        raise ValueError(f"iterations {its}; allowed: 0 or more")
     for key, (kind, item) in _FIELDS.items():
         value = result.get(key)
         if value is None:

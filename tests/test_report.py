@@ -242,6 +242,50 @@ def test_a_summary_whose_jobs_became_unreadable_is_kept_beside_the_new_one(sweep
     assert read_csv(sweep / "summary.csv")[4]["status"] == "unreadable"
 
 
+def test_an_earlier_summary_in_another_encoding_is_kept_byte_for_byte(sweep):
+    earlier = b"\xff\xfe\x00\x01 written by another tool"
+    (sweep / "summary.csv").write_bytes(earlier)
+    (sweep / "4" / "result.json").write_text('{"status": "conv')  # truncated
+    build_report(sweep, plots=False)
+    assert (sweep / "summary.previous.csv").read_bytes() == earlier
+
+
+def test_a_report_file_that_is_a_directory_is_one_line_and_nothing_written(sweep):
+    build_report(sweep, plots=False)
+    before = (sweep / "summary.md").read_bytes()
+    (sweep / "statistics.csv").unlink()
+    (sweep / "statistics.csv").mkdir()
+    with pytest.raises(UserError, match="statistics.csv' is a directory where the report"):
+        build_report(sweep, plots=False)
+    assert (sweep / "summary.md").read_bytes() == before
+
+
+def test_a_job_directory_the_report_may_not_read_is_unreadable_not_never_started(
+    sweep, monkeypatch
+):
+    """A directory the user may not list (another user's, chmod 000) hides whether its job
+    ran: it is listed as unreadable, and the earlier summary, whose row may be the only copy
+    left, is kept."""
+    import errno
+    import os
+
+    build_report(sweep, plots=False)
+    earlier = (sweep / "summary.csv").read_text()
+    closed, scandir = str(sweep / "4"), os.scandir
+
+    def guarded(path="."):
+        if str(path) == closed:
+            raise PermissionError(errno.EACCES, "Permission denied", str(path))
+        return scandir(path)
+
+    monkeypatch.setattr(os, "scandir", guarded)
+    report = build_report(sweep, plots=False)
+    assert any("4: cannot be read (Permission denied)" in w for w in report.warnings)
+    rows = {r["job"]: r for r in read_csv(sweep / "summary.csv")}
+    assert rows["4"]["status"] == "unreadable"
+    assert (sweep / "summary.previous.csv").read_text() == earlier
+
+
 @pytest.mark.parametrize(
     ("content", "why"),
     [('{"status": "converged"}', "converged without its iterations"), ('{"x": 1}', "no status")],
@@ -262,6 +306,8 @@ def test_a_result_without_what_a_result_has_is_unreadable_not_a_success(sweep, c
         ("setup_s", {"graph": "x"}, "'setup_s' holds other than a number"),
         ("recoveries", 5, "'recoveries' is int; allowed: a list"),
         ("view_sequence", 5, "'view_sequence' is int; allowed: a list"),
+        ("status", "banana", "status 'banana'; allowed: converged, lost, timeout,"),
+        ("iterations", -5, "iterations -5; allowed: 0 or more"),
     ],
 )
 def test_a_result_field_of_the_wrong_type_is_unreadable_not_a_crash(sweep, field, value, why):
