@@ -39,6 +39,9 @@ log = logging.getLogger(__name__)
 
 #: in a run directory while its run is under way: the run's pid and host
 RUNNING = ".running"
+#: in a run directory that ``overwrite=true`` replaces: the earlier run, until the new one is
+#: past its input (:func:`set_aside`)
+REPLACED = ".replaced"
 
 
 def execute(
@@ -106,6 +109,51 @@ def earlier_input_error(path: Path) -> bool:
     input corrected may have the directory."""
     result = read_json_object(path)
     return result is not None and result.get("input_error") is True
+
+
+def set_aside(run_dir: Path) -> bool:
+    """``overwrite=true`` over an earlier run in ``run_dir``: everything in it moves into
+    ``run_dir/.replaced`` before Hydra writes the new run's config and log there, so that a
+    run refused for its input (a typo, a view the scene lacks) leaves the earlier run as it
+    was (:func:`settle`). True when there was an earlier run to set aside."""
+    import shutil
+
+    earlier = run_dir / "result.json"
+    if not earlier.is_file() or earlier_input_error(earlier):
+        return False
+    aside = run_dir / REPLACED
+    if aside.exists():  # a replacement killed outright: its earlier run was being replaced
+        shutil.rmtree(aside)
+    aside.mkdir()
+    for entry in list(run_dir.iterdir()):
+        if entry.name not in (REPLACED, RUNNING):
+            entry.rename(aside / entry.name)
+    return True
+
+
+def settle(run_dir: Path) -> None:
+    """After a run that :func:`set_aside` made room for: one that got past its input replaces
+    the earlier run (which goes); one refused for its input (its result says
+    ``input_error``, or it wrote none) is undone, and the earlier run comes back as it was."""
+    import shutil
+
+    aside = run_dir / REPLACED
+    if not aside.is_dir():
+        return
+    result = run_dir / "result.json"
+    if result.is_file() and not earlier_input_error(result):
+        shutil.rmtree(aside)
+        return
+    for entry in list(run_dir.iterdir()):
+        if entry.name in (REPLACED, RUNNING):
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink()
+    for entry in list(aside.iterdir()):
+        entry.rename(run_dir / entry.name)
+    aside.rmdir()
 
 
 def _restart_log(output_dir: Path) -> None:
@@ -222,10 +270,15 @@ def _mark_running(output_dir: Path, header: dict, started: float) -> None:
         for stale in ("trace.json", "views.json", "views.png", "run.rrd", "edge_report.json"):
             (output_dir / stale).unlink(missing_ok=True)
     except OSError as exc:
-        raise UserError(
+        # a rename names the file it replaces second (the first is its temporary file)
+        why = (
             f"hydra.run.dir: cannot write the run directory {output_dir} ({exc.strerror}: "
-            f"{exc.filename}); allowed: a writable directory"
-        ) from None
+            f"{exc.filename2 or exc.filename}); allowed: a writable directory"
+        )
+        with contextlib.suppress(OSError):  # never a result that says running
+            failed = {**failed_result(header, "error", why, started), "input_error": True}
+            atomic_write_json(output_dir / "result.json", failed)
+        raise UserError(why) from None
 
 
 def _check_plugin_groups(cfg: Config, registry: Registry, header: dict) -> None:
@@ -325,13 +378,25 @@ def _log_to_file(message: str) -> None:
 
 def hydra_main() -> None:
     """``python -m framework run [overrides]``: compose the config with Hydra and run."""
-    from framework.overrides import check_arguments
+    from framework.overrides import check_arguments, replaced_run_dir
 
     args = sys.argv[1:]
     problem = check_arguments(CONF_DIR, args)
     if problem:
         print(f"error: {problem}", file=sys.stderr)
         sys.exit(2)
+    replaced = replaced_run_dir(args)
+    if replaced is not None and set_aside(replaced):
+        try:
+            _hydra_run()
+        finally:  # also on exit 2 (refused) or an interrupt
+            settle(replaced)
+        return
+    _hydra_run()
+
+
+def _hydra_run() -> None:
+    """Hydra's application: compose, then :func:`execute` each job."""
     import hydra
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode

@@ -659,6 +659,15 @@ def check_earlier(args: Sequence[str]) -> str | None:
     return None
 
 
+def replaced_run_dir(args: Sequence[str]) -> Path | None:
+    """The directory of a single run that ``overwrite=true`` lets replace an earlier run
+    there (its ``hydra.run.dir``), or None (a sweep, no directory given, nothing written)."""
+    if prints_only(args) or _is_sweep(args) or not _overwrite(args):
+        return None
+    value = _given(args, "hydra.run.dir")
+    return None if value is None else Path(value).expanduser()
+
+
 def _inside_earlier(where: Path) -> str | None:
     """The earlier run (a directory with its ``result.json``, a sweep's job among them) or
     sweep (Hydra's ``multirun.yaml``) that ``where`` lies inside, if any: a report counts every

@@ -142,3 +142,61 @@ def test_a_run_in_progress_is_said_to_be_one_without_overwrite_too(tmp_path):
         f"hydra.run.dir: another run (pid {alive.pid}) is writing to {run}; allowed: another "
         "hydra.run.dir, or wait until it ends"
     )
+
+
+def _files(run: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(run)): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("mistake", ["controller.gain=abc", "task.goal=nosuch"])
+def test_overwrite_with_a_mistake_leaves_the_earlier_run_as_it_was(
+    cli, cache_dir, tmp_path, mistake
+):
+    """``overwrite=true`` replaces an earlier run only with one that got past its input: a
+    typo, or a view the scene lacks (found once the scene is built), is one line and exit 2,
+    and every file of the earlier run (its config, log, result, trace) is as it was."""
+    run = tmp_path / "run"
+    common = ["run", *LOCAL, f"cache_dir={cache_dir}", f"hydra.run.dir={run}"]
+    assert cli(*common).returncode == 0
+    before = _files(run)
+    proc = cli(*common, "overwrite=true", mistake)
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert _files(run) == before
+    assert sorted(p.name for p in run.iterdir()) == sorted(
+        {Path(name).parts[0] for name in before}
+    )  # nothing set aside is left behind
+    proc = cli(*common, "overwrite=true", "seed=1")  # a run past its input replaces it
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((run / "result.json").read_text())["seed"] == 1
+    assert not (run / app.REPLACED).exists()
+
+
+def test_a_replacement_killed_outright_is_itself_replaced(tmp_path):
+    """A replacing run killed before it ended leaves the earlier run set aside and its own
+    result saying running; the next overwrite=true replaces both."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "converged"}')
+    assert app.set_aside(run)
+    (run / "result.json").write_text('{"status": "running"}')  # killed: never settled
+    assert app.set_aside(run)
+    assert json.loads((run / app.REPLACED / "result.json").read_text()) == {"status": "running"}
+    (run / "result.json").write_text('{"status": "error", "input_error": true}')
+    app.settle(run)  # refused: the killed run's files come back, its own predecessor is gone
+    assert sorted(p.name for p in run.iterdir()) == ["result.json"]
+    assert json.loads((run / "result.json").read_text()) == {"status": "running"}
+
+
+def test_a_run_that_cannot_clear_its_directory_leaves_an_error_result_not_a_running_one(
+    run_task, tmp_path
+):
+    """A stale file's name taken by a directory (trace.json): one line, and result.json says
+    why, as an input error, so the corrected run may have the directory."""
+    (tmp_path / "run" / "trace.json").mkdir(parents=True)
+    with pytest.raises(UserError, match=r"cannot write the run directory .*trace\.json"):
+        run_task(LOCAL)
+    result = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert result["status"] == "error" and result["input_error"] is True
+    (tmp_path / "run" / "trace.json").rmdir()
+    assert run_task(LOCAL)[0]["status"] == "converged"
