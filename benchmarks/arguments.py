@@ -1,10 +1,56 @@
-"""Argument types the benchmarks share: a bad flag is argparse's one line and exit 2."""
+"""What the benchmarks share: their parser (a bad flag is one line and exit 2), argument types,
+the framework runs they launch, and Ctrl-C (``interrupted``, exit 130, as the framework's)."""
 
 from __future__ import annotations
 
 import argparse
+import signal
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
+
+from framework.cli import OneLineParser
+
+#: seconds a framework run gets to close its results after an interrupt
+CLOSING_S = 120
+
+
+def argument_parser(description: str) -> argparse.ArgumentParser:
+    """The benchmark's parser: its errors on one line (what is wrong; the usage), exit 2."""
+    return OneLineParser(description=description)
+
+
+def entry(main: Callable[[], int]) -> int:
+    """``main()``'s exit code; Ctrl-C (or SIGTERM) is one line and 130, as a framework run's,
+    once the runs it launched have closed their results (:func:`child`)."""
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        return main()
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+def child(command: list[str], **popen) -> subprocess.CompletedProcess:
+    """``subprocess.run(command, **popen)``, except on an interrupt: the run is asked to stop
+    (SIGINT: a terminal's Ctrl-C reaches it too, a ``kill`` of this process only this one) and
+    given :data:`CLOSING_S` to close its results and its sweep's summary, where
+    ``subprocess.run`` would kill it outright."""
+    capture = popen.pop("capture_output", False)
+    if capture:
+        popen.update(stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    with subprocess.Popen(command, **popen) as proc:
+        try:
+            out, err = proc.communicate()
+        except KeyboardInterrupt:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=CLOSING_S)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+            raise
+    return subprocess.CompletedProcess(command, proc.returncode, out, err)
 
 
 def at_least(low: int) -> Callable[[str], int]:

@@ -10,7 +10,6 @@ servo must pay. Ratios measured in one run, so a noisy machine affects both side
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 import time
@@ -22,7 +21,7 @@ from hydra import compose, initialize_config_dir
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import at_least, directory  # noqa: E402
+from benchmarks.arguments import argument_parser, at_least, directory, entry  # noqa: E402
 from framework import hookimpl  # noqa: E402
 from framework.app import CONF_DIR, execute  # noqa: E402
 from framework.registry import add_plugin, remove_plugin  # noqa: E402
@@ -51,7 +50,7 @@ class StageTimes:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argument_parser(__doc__.splitlines()[0])
     parser.add_argument("--simulator", default="globe", choices=["globe", "globe_pybullet"])
     parser.add_argument("--extractor", default="sift", choices=["sift", "orb"])
     parser.add_argument("--runs", type=at_least(1), default=3)
@@ -94,4 +93,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

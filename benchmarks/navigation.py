@@ -23,7 +23,6 @@ the pairs both converged on (geometric mean, t-interval of the mean log-ratio);
 
 from __future__ import annotations
 
-import argparse
 import os
 import subprocess
 import sys
@@ -33,7 +32,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import at_least, directory, first_problem, run_arguments  # noqa: E402
+from benchmarks.arguments import (  # noqa: E402
+    argument_parser,
+    at_least,
+    child,
+    directory,
+    entry,
+    first_problem,
+    run_arguments,
+)
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text, find_jobs, method_statistics  # noqa: E402
 
@@ -69,13 +76,12 @@ def framework(*args: str, log: Path) -> int:
     """``python -m framework ARGS``, output to ``log``; its exit code."""
     env = {**os.environ, "OPENCV_FOR_THREADS_NUM": "1"}
     with open(log, "w") as fh:
-        return subprocess.run(
+        return child(
             [sys.executable, "-m", "framework", *args],
             cwd=ROOT,
             env=env,
             stdout=fh,
             stderr=subprocess.STDOUT,
-            check=False,
         ).returncode
 
 
@@ -185,7 +191,7 @@ def figure(rows: list[dict], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argument_parser(__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=directory, default=ROOT / "runs" / "benchmarks" / "navigation")
     ap.add_argument("--scenes", default=",".join(SCENES), help="experiments, comma-separated")
     ap.add_argument(
@@ -200,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
     args = ap.parse_args(argv)
     scenes = [s for s in args.scenes.split(",") if s]
+    if not scenes:
+        print(f"error: --scenes: none given; allowed: {', '.join(SCENES)}", file=sys.stderr)
+        return 2
     unknown = [s for s in scenes if not (ROOT / "conf" / "experiment" / f"{s}.yaml").is_file()]
     if unknown:
         print(f"error: --scenes: no experiment '{unknown[0]}' in conf/experiment", file=sys.stderr)
@@ -261,4 +270,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

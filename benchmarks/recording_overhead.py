@@ -14,7 +14,6 @@ over its smallest, minus one.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 from pathlib import Path
@@ -25,7 +24,7 @@ from hydra import compose, initialize_config_dir
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import directory  # noqa: E402
+from benchmarks.arguments import argument_parser, directory, entry  # noqa: E402
 from framework.app import CONF_DIR, execute  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text  # noqa: E402
@@ -49,7 +48,7 @@ def loop_hz(mode: str, cache_dir: Path, out: Path) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argument_parser(__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10, help="runs of each mode")
     parser.add_argument("--cache-dir", type=directory, default=ROOT / "runs" / "cache")
     parser.add_argument(
@@ -87,4 +86,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

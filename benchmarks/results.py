@@ -12,7 +12,6 @@ servoes; from an empty cache the whole page takes about an hour on two cores.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -31,7 +30,7 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import run_arguments  # noqa: E402
+from benchmarks.arguments import argument_parser, child, entry, run_arguments  # noqa: E402
 from framework.summary import find_jobs, method_statistics, ratio_interval  # noqa: E402
 
 OUT = ROOT / "runs" / "results"
@@ -52,7 +51,7 @@ def framework(args: list[str], name: str, sweep: bool, env: dict | None = None) 
     OUT.mkdir(parents=True, exist_ok=True)
     started = time.time()
     with open(OUT / f"{name}.log", "w") as log:
-        proc = subprocess.run(
+        proc = child(
             command,
             cwd=ROOT,
             stdout=log,
@@ -367,7 +366,7 @@ def benchmark(name: str, stem: str) -> list[dict[str, str]]:
     if not (REUSE and table.is_file()):
         started = time.time()
         script = ROOT / "benchmarks" / f"{name}.py"
-        proc = subprocess.run([sys.executable, str(script), "--out", str(out_dir)], cwd=ROOT)
+        proc = child([sys.executable, str(script), "--out", str(out_dir)], cwd=ROOT)
         print(f"{name}: exit {proc.returncode} after {time.time() - started:.0f} s")
         if proc.returncode != 0:
             raise SystemExit(f"error: benchmarks/{name}.py failed")
@@ -994,13 +993,16 @@ def write_glance() -> None:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argument_parser(__doc__.splitlines()[0])
     parser.add_argument("--only", default=",".join(SECTIONS), help="sections, comma-separated")
     parser.add_argument("--reuse", action="store_true", help="read the benchmarks' last statistics")
     args = parser.parse_args()
     global REUSE
     REUSE = args.reuse
     chosen = [s for s in args.only.split(",") if s]
+    if not chosen:
+        print(f"error: --only: no section; allowed: {', '.join(SECTIONS)}", file=sys.stderr)
+        return 2
     unknown = [s for s in chosen if s not in SECTIONS]
     if unknown:
         print(
@@ -1049,4 +1051,4 @@ def _sections(text: str) -> dict[str, str]:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

@@ -21,7 +21,6 @@ setting and measurement (converged / tasks with the Wilson 95 % interval);
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -32,8 +31,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.arguments import (  # noqa: E402
+    argument_parser,
+    at_least,
+    child,
     directory,
+    entry,
     first_problem,
+    numbers,
     run_arguments,
     whole_numbers,
 )
@@ -59,9 +63,7 @@ def run(args: list[str], where: Path, sweep: bool, one_thread: bool = True) -> N
     cmd = [sys.executable, "-m", "framework", "run", *run_arguments(args, where, sweep)]
     where.parent.mkdir(parents=True, exist_ok=True)
     with open(where.with_suffix(".log"), "w") as log:
-        code = subprocess.run(
-            cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, env=env, check=False,
-        ).returncode  # fmt: skip
+        code = child(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, env=env).returncode
     if code not in (0, 1) if sweep else code != 0:  # a sweep's 1: some jobs did not run
         raise SystemExit(f"error: {' '.join(args)} failed (exit {code}); see {where}.log")
 
@@ -140,25 +142,15 @@ def figure(rows: list[dict], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argument_parser(__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=directory, default=ROOT / "runs" / "results" / "robustness")
-    ap.add_argument("--levels", default="0,1,2,3,4")
-    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--levels", type=numbers(0, 8), default="0,1,2,3,4")
+    ap.add_argument("--seeds", type=at_least(1), default=20)
     ap.add_argument("--coast", type=whole_numbers(0), default="0,3",
                     help="stop.coast settings, comma-separated")  # fmt: skip
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
     args = ap.parse_args(argv)
-    try:
-        levels = [float(v) for v in args.levels.split(",") if v]
-    except ValueError:
-        print(
-            f"error: --levels: '{args.levels}'; allowed: numbers, comma-separated", file=sys.stderr
-        )
-        return 2
-    if not levels or any(not 0 <= lv <= 8 for lv in levels) or args.seeds < 1:
-        print("error: --levels must be in 0..8 and --seeds >= 1", file=sys.stderr)
-        return 2
-    coasts = args.coast
+    levels, coasts = args.levels, args.coast
     out = args.out.resolve()
     problem = first_problem(
         [(f"level {lv:g}, stop.coast={c}, {what}", run_arguments(a, where, sweep))
@@ -182,4 +174,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

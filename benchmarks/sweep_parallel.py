@@ -22,7 +22,6 @@ import argparse
 import json
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -31,7 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import at_least, directory  # noqa: E402
+from benchmarks.arguments import argument_parser, at_least, child, directory, entry  # noqa: E402
 
 
 def sweep(out: Path, args: argparse.Namespace, *extra: str, env: dict | None = None) -> float:
@@ -54,7 +53,7 @@ def sweep(out: Path, args: argparse.Namespace, *extra: str, env: dict | None = N
         *extra,
     ]
     started = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
+    proc = child(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
     elapsed = time.perf_counter() - started
     if proc.returncode != 0:
         sys.exit(f"sweep failed:\n{proc.stderr[-2000:]}")
@@ -66,7 +65,7 @@ def job_times(out: Path) -> list[float]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argument_parser(__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=at_least(1), default=300)
     parser.add_argument("--jobs", type=at_least(1), default=2)
     parser.add_argument("--cache-dir", type=directory, default=str(ROOT / "runs" / "cache"))
@@ -130,4 +129,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

@@ -17,7 +17,6 @@ success rates and the loop rates.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -27,7 +26,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import directory  # noqa: E402
+from benchmarks.arguments import (  # noqa: E402
+    argument_parser,
+    at_least,
+    directory,
+    entry,
+    first_problem,
+)
 from benchmarks.robustness import measure, run  # noqa: E402
 from framework.cache import atomic_write  # noqa: E402
 from framework.summary import csv_text  # noqa: E402
@@ -94,14 +99,18 @@ def figure(rows: list[dict], hz: dict[str, float], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argument_parser(__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=directory, default=ROOT / "runs" / "results" / "tracking")
-    ap.add_argument("--seeds", type=int, default=20, help="sphere_local seeds")
-    ap.add_argument("--runs", type=int, default=5, help="timed pole-to-pole runs each")
+    ap.add_argument("--seeds", type=at_least(1), default=20, help="sphere_local seeds")
+    ap.add_argument("--runs", type=at_least(1), default=5, help="timed pole-to-pole runs each")
     ap.add_argument("extra", nargs="*", help="overrides for every run (e.g. cache_dir=...)")
     args = ap.parse_args(argv)
-    if args.seeds < 1 or args.runs < 1:
-        print("error: --seeds and --runs must be at least 1", file=sys.stderr)
+    problem = first_problem(
+        [(f"extractor={e}", ["-m", "+experiment=sphere", f"extractor={e}", *args.extra])
+         for e in EXTRACTORS]  # as a sweep: its values are checked before it runs
+    )  # fmt: skip
+    if problem:  # an override every run takes, said before any of them runs
+        print(f"error: {problem}", file=sys.stderr)
         return 2
     out = args.out.resolve()
     rows = [r for e in EXTRACTORS for r in rates(e, out, args.seeds, args.extra)]
@@ -127,4 +136,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

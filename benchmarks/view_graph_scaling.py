@@ -27,9 +27,7 @@ Writes ``OUT/view_graph_scaling.csv`` (and ``.json``), OUT ``runs/results/view_g
 
 from __future__ import annotations
 
-import argparse
 import json
-import subprocess
 import sys
 import tempfile
 import time
@@ -43,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "runs" / "results" / "view_graph_scaling"
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.arguments import at_least, directory, numbers  # noqa: E402
+from benchmarks.arguments import argument_parser, at_least, child, directory, entry, numbers  # noqa: E402
 from framework import graph  # noqa: E402
 from framework.app import CONF_DIR  # noqa: E402
 from framework.cache import Cache, atomic_write  # noqa: E402
@@ -146,7 +144,9 @@ def cold_graph_run(step: float, cache_dir: str) -> dict:
             "recording.enabled=false", f"cache_dir={cache}",
             f"hydra.run.dir={tmp}/run",
         ]  # fmt: skip
-        subprocess.run(command, cwd=ROOT, check=True, capture_output=True)
+        proc = child(command, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise SystemExit(f"error: {' '.join(command)} failed:\n{proc.stderr[-2000:]}")
         return json.loads((Path(tmp) / "run" / "result.json").read_text())
 
 
@@ -156,7 +156,7 @@ def exponent(views: list[int], seconds: list[float]) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argument_parser(__doc__.splitlines()[0])
     parser.add_argument(
         "--steps", type=numbers(1, 90), default="30,15,10", help="grid steps in degrees"
     )
@@ -218,4 +218,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(entry(main))

@@ -21,7 +21,7 @@ from framework.errors import UserError
 PROG = "python -m framework"
 
 
-class _Parser(argparse.ArgumentParser):
+class OneLineParser(argparse.ArgumentParser):
     """argparse, with its errors on one line (argparse prints the usage, then the error)."""
 
     def error(self, message: str) -> NoReturn:
@@ -30,7 +30,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parser() -> argparse.ArgumentParser:
-    top = _Parser(prog=PROG, description="Large-view visual servoing: runs, sweeps, reports.")
+    top = OneLineParser(prog=PROG, description="Large-view visual servoing: runs, sweeps, reports.")
     verbs = top.add_subparsers(dest="verb", metavar="{run,plugins,report,view}", required=True)
     verbs.add_parser(
         "run",
@@ -57,7 +57,7 @@ def parser() -> argparse.ArgumentParser:
     view.add_argument("paths", nargs="+", metavar="PATH", help="run or sweep directories, .rrd")
     view.add_argument("--print", action="store_true", help="print the viewer command only")
     for sub in verbs.choices.values():
-        sub.__class__ = _Parser  # one-line errors in every verb too
+        sub.__class__ = OneLineParser  # one-line errors in every verb too
     top.verbs = verbs.choices
     return top
 
