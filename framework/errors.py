@@ -56,3 +56,25 @@ def check_range(
             else ("a finite number")
         )
         raise ConfigError(f"{key}: {value:g}; allowed: {what} {' and '.join(bounds)}".rstrip())
+
+
+def check_bools(schema: type, raw: object, prefix: str = "") -> None:
+    """ConfigError for a number given to a true-or-false setting of the dataclass ``schema``
+    (``raw``: the values as given, nested mappings): OmegaConf reads any number as one, so
+    ``recording.enabled=2`` would be true without a word."""
+    import dataclasses
+    import typing
+
+    if not (dataclasses.is_dataclass(schema) and isinstance(raw, dict)):
+        return
+    try:
+        hints = typing.get_type_hints(schema)
+    except Exception:  # annotations that do not resolve: nothing to check by type
+        return
+    for f in dataclasses.fields(schema):
+        if f.name not in raw:
+            continue
+        value, hint = raw[f.name], hints.get(f.name)
+        if hint is bool and isinstance(value, int | float) and not isinstance(value, bool):
+            raise ConfigError(f"{prefix}{f.name}: {value}; allowed: true or false")
+        check_bools(hint, value, f"{prefix}{f.name}.")

@@ -24,7 +24,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from framework import hookspecs
-from framework.errors import ConfigError, PluginError, PluginNotFound, UserError
+from framework.errors import ConfigError, PluginError, PluginNotFound, UserError, check_bools
 
 log = logging.getLogger(__name__)
 #: the built-in plugin modules, registered directly (in this order) before any entry point
@@ -190,6 +190,7 @@ class Registry:
             if params:
                 raise ConfigError(f"{kind} '{name}' takes no settings, got: {', '.join(params)}")
             return spec, None
+        check_bools(spec.config, params, f"{kind}.")
         try:
             merged = OmegaConf.merge(OmegaConf.structured(spec.config), params)
             settings = OmegaConf.to_object(merged)

@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import InterpolationResolutionError, OmegaConfBaseException
 
 from framework.criteria import CriteriaSettings
-from framework.errors import ConfigError, check_range
+from framework.errors import ConfigError, check_bools, check_range
 from framework.graph import METHODS
 from framework.matching import MatcherSettings
 from framework.recovery import RecoveryRule
@@ -295,6 +295,7 @@ def validate(cfg: DictConfig | dict) -> Config:
         raise ConfigError(
             f"plugins: '{name}' is not a list; allowed: a list of modules, e.g. plugins=[{name}]"
         )
+    check_bools(Config, raw)
     try:
         merged = OmegaConf.merge(OmegaConf.structured(Config), raw)
         cfg = OmegaConf.to_object(merged)

@@ -110,6 +110,10 @@ def check(overrides: list[str]) -> None:
         ("strategy=cost_optimal strategy.neighbourhood=-1", "strategy.neighbourhood: -1;"),
         ("strategy=distance strategy.every=0", "strategy.every: 0; allowed: an integer >= 1"),
         ("strategy=distance strategy.min_matches=-5", "strategy.min_matches: -5; allowed"),
+        # OmegaConf reads any number as true or false: said instead
+        ("recording.enabled=2", "recording.enabled: 2; allowed: true or false"),
+        ("navigation.recovery.enabled=0", "navigation.recovery.enabled: 0; allowed: true or"),
+        ("controller.normalise_rows=2", "controller.normalise_rows: 2; allowed: true or false"),
     ],
 )
 def test_out_of_range_values_are_one_line(override, message):
