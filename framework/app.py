@@ -267,8 +267,11 @@ def _mark_running(output_dir: Path, header: dict, started: float) -> None:
         output_dir.mkdir(parents=True, exist_ok=True)
         marker = failed_result(header, "running", "running", started)
         atomic_write_json(output_dir / "result.json", marker)
-        for stale in ("trace.json", "views.json", "views.png", "run.rrd", "edge_report.json"):
-            (output_dir / stale).unlink(missing_ok=True)
+        from framework.report import REPORT_FILES  # a report of the run this one replaces
+
+        stale = ("trace.json", "views.json", "views.png", "run.rrd", "edge_report.json")
+        for name in (*stale, *REPORT_FILES):
+            (output_dir / name).unlink(missing_ok=True)
     except OSError as exc:
         # a rename names the file it replaces second (the first is its temporary file)
         why = (

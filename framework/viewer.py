@@ -26,12 +26,16 @@ def _natural_key(path: Path) -> list:
     return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", str(path))]
 
 
-def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
+def find_recordings(paths: Iterable[str | Path], warn=None) -> list[Path]:
     """The ``.rrd`` files of ``paths`` (files as given, directories searched recursively), in
     natural order and without duplicates. Raises :class:`UserError` for a path that does not
-    exist, is not an ``.rrd`` file or holds none."""
+    exist, is not an ``.rrd`` file or holds none, or a recording that cannot be opened; in a
+    directory, an ``run.rrd`` that is no file (a directory, a dangling link) is left out and
+    said through ``warn``."""
     found: list[Path] = []
     for raw in paths:
+        if not str(raw).strip():
+            raise UserError("an empty path; allowed: a run or sweep directory, or an .rrd file")
         path = Path(raw)
         if not path.exists():
             raise UserError(f"no such file or directory: {raw}")
@@ -40,15 +44,18 @@ def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
                 raise UserError(f"not a Rerun recording (.rrd): {raw}")
             files = [path]
         else:
-            files = sorted((p for p in path.rglob("*.rrd") if p.is_file()), key=_natural_key)
+            candidates = sorted(path.rglob("*.rrd"), key=_natural_key)
+            files = [p for p in candidates if p.is_file()]
+            for p in candidates:
+                if not p.is_file() and warn is not None:
+                    what = "a dangling link" if p.is_symlink() else "not a file"
+                    warn(f"{p}: {what}; left out")
             if not files:
                 raise UserError(f"no .rrd recording found in {raw}")
         for f in files:
-            if not _is_recording(f):
-                raise UserError(
-                    f"not a Rerun recording: {f} (an .rrd file begins with {MAGIC.decode()}; "
-                    "this one does not)"
-                )
+            problem = _not_a_recording(f)
+            if problem:
+                raise UserError(f"{f}: {problem}")
         found.extend(f for f in files if f not in found)
     return found
 
@@ -57,12 +64,20 @@ def find_recordings(paths: Iterable[str | Path]) -> list[Path]:
 MAGIC = b"RRF"
 
 
-def _is_recording(path: Path) -> bool:
+def _not_a_recording(path: Path) -> str | None:
+    """Why ``path`` is no recording the Viewer can open (None: it begins as one does)."""
     try:
         with open(path, "rb") as fh:
-            return fh.read(len(MAGIC)) == MAGIC
-    except OSError:
-        return False
+            head = fh.read(len(MAGIC))
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror})"
+    if not head:
+        return "empty (its run ended before the recording began)"
+    if head != MAGIC:
+        return (
+            f"not a Rerun recording (an .rrd file begins with {MAGIC.decode()}; this one does not)"
+        )
+    return None
 
 
 def rerun_executable() -> list[str]:
@@ -85,7 +100,7 @@ def viewer_command(recordings: Iterable[str | Path]) -> list[str]:
 def view(paths: list[str], dry_run: bool = False) -> int:
     """The ``view`` verb; returns the exit code (the Viewer's, 2 for bad paths)."""
     try:
-        recordings = find_recordings(paths)
+        recordings = find_recordings(paths, warn=lambda w: print(f"warning: {w}", file=sys.stderr))
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

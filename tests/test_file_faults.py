@@ -200,3 +200,15 @@ def test_a_run_that_cannot_clear_its_directory_leaves_an_error_result_not_a_runn
     assert result["status"] == "error" and result["input_error"] is True
     (tmp_path / "run" / "trace.json").rmdir()
     assert run_task(LOCAL)[0]["status"] == "converged"
+
+
+def test_a_report_of_the_run_a_run_replaces_goes_with_it(run_task, tmp_path):
+    """``report RUN_DIR`` of a refused run wrote its summary there; the corrected run takes the
+    directory, and no summary of the refused run is left beside its result."""
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text('{"status": "error", "input_error": true}')
+    (run / "summary.md").write_text("1 jobs: 1 error")
+    (run / "summary.csv").write_text("job,status\n.,error\n")
+    assert run_task(LOCAL)[0]["status"] == "converged"
+    assert not (run / "summary.md").exists() and not (run / "summary.csv").exists()

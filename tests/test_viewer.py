@@ -5,6 +5,7 @@ No Viewer is ever started: the command is checked with ``--print`` and ``viewer_
 
 from __future__ import annotations
 
+import re
 import shlex
 import sys
 from pathlib import Path
@@ -57,13 +58,42 @@ def test_bad_paths_are_user_errors(sweep: Path, make, message: str) -> None:
         find_recordings([make(sweep)])
 
 
-@pytest.mark.parametrize("content", [b"", b"not a recording at all"], ids=["empty", "garbage"])
-def test_a_file_named_rrd_that_is_no_recording_is_a_user_error(sweep, content) -> None:
+@pytest.mark.parametrize(
+    ("content", "why"),
+    [
+        (b"", "2/run.rrd: empty (its run ended before the recording began)"),
+        (b"not a recording at all", "2/run.rrd: not a Rerun recording (an .rrd file begins"),
+    ],
+    ids=["empty", "garbage"],
+)
+def test_a_file_named_rrd_that_is_no_recording_is_a_user_error(sweep, content, why) -> None:
     """Named .rrd, but not one: refused by its first bytes, given or found in a sweep."""
     (sweep / "2" / "run.rrd").write_bytes(content)
     for given in (sweep / "2" / "run.rrd", sweep):
-        with pytest.raises(UserError, match=r"not a Rerun recording: .*2/run\.rrd \(an \.rrd"):
+        with pytest.raises(UserError, match=re.escape(why)):
             find_recordings([given])
+
+
+def test_a_recording_that_is_no_file_is_said_and_left_out(sweep) -> None:
+    """In a sweep, a job's run.rrd that is a directory or a dangling link is no recording to
+    open: a warning names it, the others open."""
+    (sweep / "2" / "run.rrd").unlink()
+    (sweep / "2" / "run.rrd").mkdir()
+    (sweep / "1" / "run.rrd").unlink()
+    (sweep / "1" / "run.rrd").symlink_to(sweep / "nowhere.rrd")
+    said: list[str] = []
+    found = find_recordings([sweep], warn=said.append)
+    assert sweep / "0" / "run.rrd" in found and len(found) == len(set(found))
+    assert all("1/run.rrd" not in str(f) and "2/run.rrd" not in str(f) for f in found)
+    assert sorted(said) == [
+        f"{sweep / '1' / 'run.rrd'}: a dangling link; left out",
+        f"{sweep / '2' / 'run.rrd'}: not a file; left out",
+    ]
+
+
+def test_an_empty_path_is_a_user_error() -> None:
+    with pytest.raises(UserError, match="an empty path; allowed: a run or sweep directory"):
+        find_recordings([""])
 
 
 def test_viewer_command_is_the_venv_rerun_with_the_files(sweep: Path) -> None:
