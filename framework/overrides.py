@@ -612,6 +612,11 @@ def check_earlier(args: Sequence[str]) -> str | None:
         )
     if not where.is_dir():
         return None
+    if (where / "result.json").is_dir():  # no run's: where this run's result would go
+        return (
+            f"{key}: '{where / 'result.json'}' is a directory, where the run writes its "
+            "result; allowed: move it out of the way, or another directory"
+        )
     from framework.report import REPORT_FILES
 
     jobs = _sweep_jobs(where)

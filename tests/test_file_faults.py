@@ -212,3 +212,17 @@ def test_a_report_of_the_run_a_run_replaces_goes_with_it(run_task, tmp_path):
     (run / "summary.csv").write_text("job,status\n.,error\n")
     assert run_task(LOCAL)[0]["status"] == "converged"
     assert not (run / "summary.md").exists() and not (run / "summary.csv").exists()
+
+
+@pytest.mark.parametrize("overwrite", [[], ["overwrite=true"]])
+def test_result_json_a_directory_is_said_as_such_on_the_command_line(tmp_path, overwrite):
+    from framework.overrides import check_earlier
+
+    (tmp_path / "run" / "result.json").mkdir(parents=True)
+    said = check_earlier(
+        ["+experiment=sphere_local", f"hydra.run.dir={tmp_path / 'run'}", *overwrite]
+    )
+    assert said == (
+        f"hydra.run.dir: '{tmp_path / 'run' / 'result.json'}' is a directory, where the run "
+        "writes its result; allowed: move it out of the way, or another directory"
+    )
