@@ -101,6 +101,19 @@ def solve_in_subspace(
     return B @ (np.linalg.pinv(w[:, None] * (A @ B)) @ (w * b))
 
 
+def check_gain(gain: float, key: str = "controller.gain") -> None:
+    """ConfigError for a gain of 2 or more: a proportional law applied once a control period
+    takes the error to ``(1 - gain) e``, which shrinks only for 0 < gain < 2 (beyond, the
+    camera overshoots by more than it corrects, and a huge gain overflows)."""
+    from framework.errors import ConfigError
+
+    if gain >= 2:
+        raise ConfigError(
+            f"{key}: {gain:g}; allowed: less than 2 (the error of a control period is "
+            "(1 - gain) times the last, which shrinks only for 0 < gain < 2)"
+        )
+
+
 def saturate(twist: np.ndarray, max_v: float, max_w: float) -> np.ndarray:
     """Scale the whole twist by one factor so that |v| <= max_v and |w| <= max_w.
 

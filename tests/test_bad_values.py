@@ -29,6 +29,8 @@ def check(overrides: list[str]) -> None:
         ("controller.gain=-0.3", "controller.gain: -0.3; allowed"),
         ("controller.gain=nan", "controller.gain: nan; allowed"),
         ("controller.gain=inf", "controller.gain: inf; allowed"),
+        ("controller.gain=2", "controller.gain: 2; allowed: less than 2 (the error of a control"),
+        ("controller=moments controller.gain=1e308", "controller.gain: 1e+308; allowed: less"),
         ("stop.max_iterations=0", "stop.max_iterations: 0; allowed: 1 or more"),
         ("stop.max_iterations=-5", "stop.max_iterations: -5; allowed: 1 or more"),
         ("simulator.texture_width=0", "simulator.texture_width: 0; allowed: an integer >= 64"),

@@ -54,7 +54,7 @@ import cv2
 import numpy as np
 
 from framework import hookimpl
-from framework.controller import Command, Controller, saturate, solve_in_subspace
+from framework.controller import Command, Controller, check_gain, saturate, solve_in_subspace
 from framework.errors import ConfigError, check_range
 from framework.types import Intrinsics, MatchedSet, ReferenceView
 
@@ -103,6 +103,7 @@ class EpipolarConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"controller.{name}: {value:g}; allowed: a finite number > 0")
+        check_gain(self.gain)
         for name in ("max_rotation_deg", "handover_rotation_deg", "roll_agreement_deg"):
             check_range(f"controller.{name}", getattr(self, name), 0, 180, low_open=True)
         if self.min_inliers < 5:

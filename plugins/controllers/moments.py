@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from framework import hookimpl
-from framework.controller import Command, Controller, saturate, solve_in_subspace
+from framework.controller import Command, Controller, check_gain, saturate, solve_in_subspace
 from framework.errors import ConfigError, check_range
 from framework.types import MatchedSet, ReferenceView
 
@@ -48,6 +48,7 @@ class MomentsConfig:
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"controller.{name}: {value:g}; allowed: a finite number > 0")
         check_range("controller.max_rotation_deg", self.max_rotation_deg, 0, 180, low_open=True)
+        check_gain(self.gain)
 
 
 class MomentsController(Controller):
