@@ -123,6 +123,9 @@ def _handling(handler: Any) -> Iterator[None]:
         for s in (signal.SIGINT, *SIGNALS)
         if signal.getsignal(s) is not signal.SIG_IGN
     }
+    # a signal mask is inherited across exec: a process started by one that blocks these
+    # (a test runner's thread, a process manager) would hold them pending, never handled
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, set(previous))
     try:
         yield
     finally:

@@ -23,12 +23,29 @@ SLOW = ["+experiment=sphere_local", "controller.gain=0.02", "stop.max_iterations
         "stop.tolerance_translation=0", "navigation.recovery.stall=0"]  # fmt: skip
 
 
-def start_run(cache_dir: Path, run_dir: Path, *extra: str) -> subprocess.Popen:
+def start_run(cache_dir: Path, run_dir: Path, *extra: str, preexec_fn=None) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "framework", "run", *SLOW, f"cache_dir={cache_dir}",
          f"hydra.run.dir={run_dir}", *extra],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=preexec_fn,
     )  # fmt: skip
+
+
+def test_a_run_started_with_the_signals_blocked_still_ends_on_one(cache_dir, tmp_path):
+    """A signal mask is inherited across exec: started by a process that blocks SIGTERM (a
+    test runner's thread did), the run held it pending, never handled, and servoed on."""
+
+    def blocked():
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT})
+
+    run_dir = tmp_path / "run"
+    proc = start_run(cache_dir, run_dir, preexec_fn=blocked)
+    wait_servoing(proc, run_dir)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "interrupted"
 
 
 def wait_servoing(proc: subprocess.Popen, run_dir: Path, timeout: float = 120.0) -> None:
