@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,23 @@ from framework.app import CONF_DIR, execute
 from framework.registry import load_registry
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def signals_as_in_a_terminal():
+    """The processes the tests start get SIGINT, SIGTERM and SIGHUP as a terminal's command
+    does, however the suite was started: a shell's background job (``make test &``) ignores
+    SIGINT and ``nohup`` SIGHUP, and a process inherits both (and a blocked mask), so a test's
+    Ctrl-C would reach a run that, rightly, ignores it."""
+    terminal = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    if hasattr(signal, "SIGHUP"):
+        terminal[signal.SIGHUP] = signal.SIG_DFL
+    before = {s: signal.signal(s, handler) for s, handler in terminal.items()}
+    blocked = signal.pthread_sigmask(signal.SIG_UNBLOCK, set(terminal))
+    yield
+    signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+    for s, handler in before.items():
+        signal.signal(s, handler)
 
 
 @pytest.fixture(scope="session")
