@@ -4,6 +4,7 @@ a killed run leaves no earlier result looking current (the bad-input review's ca
 from __future__ import annotations
 
 import json
+import operator
 import os
 import signal
 import subprocess
@@ -21,6 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: machine (a slow gain alone arrived within seconds on a fast one)
 SLOW = ["+experiment=sphere_local", "controller.gain=0.02", "stop.max_iterations=100000",
         "stop.tolerance_translation=0", "navigation.recovery.stall=0"]  # fmt: skip
+#: test ids by the signal's name (its number says SIGHUP as "1")
+NAME = operator.attrgetter("name")
 
 
 def start_run(cache_dir: Path, run_dir: Path, *extra: str, preexec_fn=None) -> subprocess.Popen:
@@ -58,7 +61,7 @@ def wait_servoing(proc: subprocess.Popen, run_dir: Path, timeout: float = 120.0)
     time.sleep(2.0)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=NAME)
 def test_a_signal_while_servoing_ends_the_run_as_interrupted(cache_dir, tmp_path, signum):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
@@ -80,7 +83,7 @@ def test_a_signal_while_servoing_ends_the_run_as_interrupted(cache_dir, tmp_path
 
 
 @pytest.mark.parametrize("delay", [0.3, 0.5, 0.8])
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=NAME)
 def test_a_signal_before_the_run_begins_is_one_line_and_exit_130(
     cache_dir, tmp_path, signum, delay
 ):
