@@ -1,5 +1,6 @@
 # The root config. Every key is validated against framework/schema.py before anything runs;
-# each plugin group (simulator, extractor, strategy) against the schema its plugin registered.
+# each plugin group (simulator, extractor, controller, estimator, strategy, perturbation)
+# against the schema its plugin registered.
 defaults:
   - simulator: globe
   - extractor: sift
@@ -70,7 +71,8 @@ criteria:
 # The view graph: an edge where two reference views share >= min_shared features (the
 # paper's five), costed by the estimator's expected iterations, failures included
 # (framework/estimator.py); the same for every scene. Online, a view is a candidate with
-# >= min_shared matches and an estimated success >= navigation.min_success.
+# >= strategy.min_matches matches (cost_optimal: min_shared) and an estimated success >=
+# navigation.min_success.
 graph:
   min_shared: 5
   # which pairs are voted on: all_pairs (every pair), flann (each view's shortlist of most
@@ -165,12 +167,13 @@ recording:
   background: false  # true: encode and log on the recorder's own thread (spare cores)
 
 hydra:
-  # After every multirun: summary.csv, summary.md and the figures in the sweep directory
+  # After every multirun: summary.csv, summary.md, statistics.csv and the figures in the sweep
+# directory
   # (framework/callbacks.py; rebuild with `python -m framework report SWEEP_DIR`).
   callbacks:
     sweep_report:
       _target_: framework.callbacks.SweepReport
-      plots: true   # false: summary.csv / summary.md only
+      plots: true   # false: summary.csv, summary.md and statistics.csv only
       baseline: static   # iterations of every other strategy as a ratio to this one's
   job:
     name: run

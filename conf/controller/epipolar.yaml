@@ -11,6 +11,6 @@ min_inliers: 12              # E's rotation is trusted with this many inliers ..
 roll_agreement_deg: 20.0     # ... while its roll agrees with the keypoints' f_gamma
 handover_rotation_deg: 1.5   # hand over to point IBVS when E's rotation is below this ...
 handover_parallax: 0.02      # ... and the derotated parallax (about t / Z) below this
-pnp_min_inliers: 6           # too few for E: the rotation from PnP on the taught depths
-pnp_px: 2.0                  # with this many inliers within this many pixels (0: never)
+pnp_min_inliers: 6           # too few for E: the rotation from PnP on the taught depths (0: never)
+pnp_px: 2.0                  # with this many inliers within this many pixels
 normalise_rows: true

@@ -5,4 +5,5 @@ gain: 0.3
 interaction: full            # full | diagonal (only L's diagonal, for comparison)
 max_translation: 0.05        # twist saturation per control period (one common factor)
 max_rotation_deg: 4.0
-normalise_rows: true         # arms (fewer motions than moments): weigh each moment by its row of L
+# arms (fewer motions than moments): weigh each moment by the inverse norm of its row of L
+normalise_rows: true
