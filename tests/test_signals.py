@@ -26,11 +26,34 @@ SLOW = ["+experiment=sphere_local", "controller.gain=0.02", "stop.max_iterations
 NAME = operator.attrgetter("name")
 
 
+#: the processes the test under way started: one still running when it ends (the test failed)
+#: is killed, lest a run that never stops load the machine for every test after it
+STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def no_run_outlives_its_test():
+    yield
+    while STARTED:
+        proc = STARTED.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+def popen(args: list[str], **kwargs) -> subprocess.Popen:
+    """``subprocess.Popen`` in the repository, its output read as text, killed with the test."""
+    proc = subprocess.Popen(
+        args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs
+    )
+    STARTED.append(proc)
+    return proc
+
+
 def start_run(cache_dir: Path, run_dir: Path, *extra: str, preexec_fn=None) -> subprocess.Popen:
-    return subprocess.Popen(
+    return popen(
         [sys.executable, "-m", "framework", "run", *SLOW, f"cache_dir={cache_dir}",
          f"hydra.run.dir={run_dir}", *extra],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         preexec_fn=preexec_fn,
     )  # fmt: skip
 
@@ -159,10 +182,9 @@ def test_a_basic_sweep_interrupted_says_so_in_one_line(cache_dir, tmp_path):
     first ends the sweep with one line (the job, its partial result, the summary), exit 130;
     the jobs after it never start."""
     sweep = tmp_path / "sweep"
-    proc = subprocess.Popen(
+    proc = popen(
         [sys.executable, "-m", "framework", "run", "-m", *SLOW, "seed=0,1",
          f"cache_dir={cache_dir}", f"hydra.sweep.dir={sweep}"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
     wait_servoing(proc, sweep / "0")
     proc.send_signal(signal.SIGTERM)
@@ -262,6 +284,7 @@ def test_workers_end_with_a_parent_killed_outright(cache_dir, tmp_path):
     tests = str(Path(__file__).parent)
     script.write_text(WORKERS_SCRIPT.format(tests=tests, pids=str(pids), cache=str(cache_dir)))
     proc = subprocess.Popen([sys.executable, str(script)], cwd=ROOT)
+    STARTED.append(proc)
     t0 = time.time()
     while not (pids.is_file() and len(pids.read_text().split()) >= 2):
         assert proc.poll() is None and time.time() - t0 < 120, "the workers did not start"
@@ -289,10 +312,9 @@ def test_a_signal_the_process_was_started_to_ignore_stays_ignored(cache_dir, tmp
     """Under ``nohup`` SIGHUP is ignored from the start: neither before the run begins nor
     during it does it end the run."""
     run_dir = tmp_path / "run"
-    proc = subprocess.Popen(
+    proc = popen(
         [sys.executable, "-m", "framework", "run", "+experiment=sphere_local",
          "recording.enabled=false", f"cache_dir={cache_dir}", f"hydra.run.dir={run_dir}"],
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN),
     )  # fmt: skip
     for delay in (0.5, 1.5):
