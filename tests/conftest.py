@@ -18,8 +18,7 @@ from framework.registry import load_registry
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="session", autouse=True)
-def signals_as_in_a_terminal():
+def pytest_configure(config):
     """The processes the tests start get SIGINT, SIGTERM and SIGHUP as a terminal's command
     does, however the suite was started: a shell's background job (``make test &``) ignores
     SIGINT and ``nohup`` SIGHUP, and a process inherits both (and a blocked mask), so a test's
@@ -27,12 +26,9 @@ def signals_as_in_a_terminal():
     terminal = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
     if hasattr(signal, "SIGHUP"):
         terminal[signal.SIGHUP] = signal.SIG_DFL
-    before = {s: signal.signal(s, handler) for s, handler in terminal.items()}
-    blocked = signal.pthread_sigmask(signal.SIG_UNBLOCK, set(terminal))
-    yield
-    signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-    for s, handler in before.items():
+    for s, handler in terminal.items():
         signal.signal(s, handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, set(terminal))
 
 
 @pytest.fixture(scope="session")
